@@ -1,0 +1,392 @@
+//! Fast joint-space forward dynamics, `H nudot + C nu = T`, exploiting the
+//! block sparsity of the NOC matrix N.
+//!
+//! Body k's block row of N (its twist `t_k = N_k nu`, ERRATA E1/E2) has
+//! non-zero columns only for the bus speeds and the joints on k's path to the
+//! bus, so `H = N^T M N` and `C nu = N^T (M Ndot nu + W M N nu)` are assembled
+//! body by body, in B components:
+//! * `M Ndot nu + W M N nu` is each body's inertial wrench at zero
+//!   generalized acceleration (the ERRATA E3 blocks applied to nu, written as
+//!   a parent-to-child sweep);
+//! * `N^T` applied to per-body wrenches is a child-to-parent sweep that sums
+//!   wrenches over subtrees and projects them on each joint axis;
+//! * `N^T M N` uses composite (subtree) inertias about the bus CoM.
+//!
+//! The bus translation and the wheel spins are then eliminated in closed form,
+//! leaving a dense SPD system of size 3 + n_joints solved by Cholesky.
+//! [`crate::noc`] builds the same quantities from the explicit dense N and
+//! Ndot; tests check the two agree.
+
+use heliotrope_model::{attitude::dcm_from_quat, attitude::skew, Poses, Spacecraft};
+use nalgebra::{Cholesky, DMatrix, DVector, Matrix3, Vector3};
+
+use crate::loads::Loads;
+use crate::state::State;
+
+/// Generalized accelerations `nudot`, split by block.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Accelerations {
+    /// Bus angular acceleration (inertial derivative), in B [rad/s^2].
+    pub omega_dot_b: Vector3<f64>,
+    /// Bus CoM acceleration, inertial [m/s^2].
+    pub a_i: Vector3<f64>,
+    /// Joint accelerations [rad/s^2].
+    pub theta_ddot: Vec<f64>,
+    /// Rotor spin accelerations relative to the bus [rad/s^2].
+    pub wheel_accel: Vec<f64>,
+}
+
+/// The wrench the parent applies to appendage j (and its subtree) through
+/// joint j, in B: the constraint wrench plus the motor torque along the axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointWrench {
+    /// Force on the child [N], B components.
+    pub force_b: Vector3<f64>,
+    /// Moment on the child about the joint point [N m], B components. Its
+    /// component along the joint axis equals the joint motor torque.
+    pub moment_b: Vector3<f64>,
+}
+
+/// A spacecraft plus preallocated scratch for repeated evaluations.
+/// Nothing is cached between calls: every result is returned explicitly.
+#[derive(Debug, Clone)]
+pub struct Multibody {
+    sc: Spacecraft,
+    poses: Poses,
+    omega: Vec<Vector3<f64>>,
+    alpha: Vec<Vector3<f64>>,
+    acc: Vec<Vector3<f64>>,
+    sub_n: Vec<Vector3<f64>>,
+    sub_f: Vec<Vector3<f64>>,
+    sub_a: Vec<Matrix3<f64>>,
+    sub_s: Vec<Vector3<f64>>,
+    sub_m: Vec<f64>,
+    u: Vec<Vector3<f64>>,
+    w: Vec<Vector3<f64>>,
+    k: DMatrix<f64>,
+    rhs: DVector<f64>,
+}
+
+impl Multibody {
+    pub fn new(sc: Spacecraft) -> Self {
+        let nb = sc.bodies.len();
+        let n = 3 + sc.n_joints();
+        Multibody {
+            poses: Poses::new(&sc),
+            omega: vec![Vector3::zeros(); nb],
+            alpha: vec![Vector3::zeros(); nb],
+            acc: vec![Vector3::zeros(); nb],
+            sub_n: vec![Vector3::zeros(); nb],
+            sub_f: vec![Vector3::zeros(); nb],
+            sub_a: vec![Matrix3::zeros(); nb],
+            sub_s: vec![Vector3::zeros(); nb],
+            sub_m: vec![0.0; nb],
+            u: vec![Vector3::zeros(); nb],
+            w: vec![Vector3::zeros(); nb],
+            k: DMatrix::zeros(n, n),
+            rhs: DVector::zeros(n),
+            sc,
+        }
+    }
+
+    pub fn spacecraft(&self) -> &Spacecraft {
+        &self.sc
+    }
+
+    /// Body poses at the angles of the last evaluation.
+    pub fn poses(&self) -> &Poses {
+        &self.poses
+    }
+
+    /// Refreshes poses and body angular velocities (in B) for `state`.
+    fn kinematics(&mut self, state: &State) {
+        self.poses.update(&self.sc, &state.theta);
+        self.omega[0] = state.omega_b;
+        for k in 1..self.sc.bodies.len() {
+            let p = self.sc.joint(k).parent;
+            self.omega[k] = self.omega[p] + self.poses.bodies[k].axis_b * state.theta_dot[k - 1];
+        }
+    }
+
+    /// Angular and CoM accelerations of every body (inertial derivatives, in
+    /// B) for bus accelerations `(omega_dot_b, a_b)` and joint accelerations
+    /// `theta_ddot` (all zero gives the velocity-product terms `Ndot nu`).
+    fn body_accelerations(&mut self, state: &State, omega_dot_b: Vector3<f64>, a_b: Vector3<f64>, theta_ddot: Option<&[f64]>) {
+        self.alpha[0] = omega_dot_b;
+        self.acc[0] = a_b;
+        for k in 1..self.sc.bodies.len() {
+            let p = self.sc.joint(k).parent;
+            let (pose, ppose) = (&self.poses.bodies[k], &self.poses.bodies[p]);
+            let (wp, wk) = (self.omega[p], self.omega[k]);
+            let d = pose.joint_b_m - ppose.com_b_m;
+            let a_joint = self.acc[p] + self.alpha[p].cross(&d) + wp.cross(&wp.cross(&d));
+            let mut alpha = self.alpha[p] + wp.cross(&pose.axis_b) * state.theta_dot[k - 1];
+            if let Some(tdd) = theta_ddot {
+                alpha += pose.axis_b * tdd[k - 1];
+            }
+            let rho = pose.com_b_m - pose.joint_b_m;
+            self.acc[k] = a_joint + alpha.cross(&rho) + wk.cross(&wk.cross(&rho));
+            self.alpha[k] = alpha;
+        }
+    }
+
+    /// Per-body wrench `M t_dot + W M t - w_ext` (about each CoM, in B),
+    /// summed over subtrees about the bus CoM into `sub_n`, `sub_f`. Wheel
+    /// rotors (balanced, at the bus CoM) are added to the bus.
+    fn subtree_wrenches(&mut self, state: &State, loads: Option<&Loads>, wheel_accel: Option<&[f64]>) {
+        let nb = self.sc.bodies.len();
+        for k in 0..nb {
+            let pose = &self.poses.bodies[k];
+            let (i, wk) = (pose.inertia_b_kg_m2, self.omega[k]);
+            let mut tau = i * self.alpha[k] + wk.cross(&(i * wk));
+            let mut f = self.acc[k] * self.sc.bodies[k].mass_kg;
+            if let Some(l) = loads {
+                if k == 0 {
+                    tau -= l.torque_b;
+                    f -= l.force_b;
+                } else {
+                    if let Some(t) = l.body_torque_b.get(k - 1) {
+                        tau -= t;
+                    }
+                    if let Some(fe) = l.body_force_b.get(k - 1) {
+                        f -= fe;
+                    }
+                }
+            }
+            self.sub_n[k] = tau + pose.com_b_m.cross(&f);
+            self.sub_f[k] = f;
+        }
+        // The bus inertia includes the rotors as installed (locked), so each
+        // rotor adds only its relative spin: J e Omega_dot + J Omega (omega_b x e).
+        let w0 = self.omega[0];
+        for (iw, wheel) in self.sc.wheels.iter().enumerate() {
+            let e = wheel.axis_b.into_inner();
+            let spin_accel = wheel_accel.map_or(0.0, |a| a[iw]);
+            self.sub_n[0] += (e * spin_accel + w0.cross(&e) * state.wheel_speed[iw]) * wheel.spin_inertia_kg_m2;
+        }
+        for k in (1..nb).rev() {
+            let p = self.sc.joint(k).parent;
+            let (n, f) = (self.sub_n[k], self.sub_f[k]);
+            self.sub_n[p] += n;
+            self.sub_f[p] += f;
+        }
+    }
+
+    /// Composite inertias about the bus CoM (in B) of every subtree, without
+    /// the wheel rotors: rotational block `sub_a`, first moment `sub_s`, mass `sub_m`.
+    fn composite_inertias(&mut self) {
+        let nb = self.sc.bodies.len();
+        for k in 0..nb {
+            let pose = &self.poses.bodies[k];
+            let m = self.sc.bodies[k].mass_kg;
+            let r = pose.com_b_m;
+            self.sub_a[k] = pose.inertia_b_kg_m2 + (Matrix3::identity() * r.norm_squared() - r * r.transpose()) * m;
+            self.sub_s[k] = r * m;
+            self.sub_m[k] = m;
+        }
+        for k in (1..nb).rev() {
+            let p = self.sc.joint(k).parent;
+            let (a, s, m) = (self.sub_a[k], self.sub_s[k], self.sub_m[k]);
+            self.sub_a[p] += a;
+            self.sub_s[p] += s;
+            self.sub_m[p] += m;
+        }
+        // u_j, w_j: angular and linear parts of IC_sub(j) S_j, S_j = [e_j; p_j x e_j].
+        for k in 1..nb {
+            let pose = &self.poses.bodies[k];
+            let (e, pe) = (pose.axis_b, pose.joint_b_m.cross(&pose.axis_b));
+            self.u[k] = self.sub_a[k] * e + self.sub_s[k].cross(&pe);
+            self.w[k] = pe * self.sub_m[k] - self.sub_s[k].cross(&e);
+        }
+    }
+
+    /// `S_i^T x` for the twist `x = [ang; lin]` about the bus CoM.
+    #[inline]
+    fn project(&self, k: usize, ang: &Vector3<f64>, lin: &Vector3<f64>) -> f64 {
+        let pose = &self.poses.bodies[k];
+        pose.axis_b.dot(ang) + pose.joint_b_m.cross(&pose.axis_b).dot(lin)
+    }
+
+    /// Joint-space forward dynamics: solves `H nudot = T - C nu` for `state` under `loads`.
+    pub fn forward_dynamics(&mut self, state: &State, loads: &Loads) -> Result<Accelerations, DynamicsError> {
+        let mut out = Accelerations {
+            omega_dot_b: Vector3::zeros(),
+            a_i: Vector3::zeros(),
+            theta_ddot: vec![0.0; self.sc.n_joints()],
+            wheel_accel: vec![0.0; self.sc.n_wheels()],
+        };
+        self.forward_dynamics_into(state, loads, &mut out)?;
+        Ok(out)
+    }
+
+    /// As [`Self::forward_dynamics`], writing into `out` (no allocation).
+    pub fn forward_dynamics_into(&mut self, state: &State, loads: &Loads, out: &mut Accelerations) -> Result<(), DynamicsError> {
+        let nb = self.sc.bodies.len();
+        let nj = nb - 1;
+        self.kinematics(state);
+        self.body_accelerations(state, Vector3::zeros(), Vector3::zeros(), None);
+        self.subtree_wrenches(state, Some(loads), None);
+        self.composite_inertias();
+
+        // Right-hand side T - C nu, bus-speed rows in B.
+        let rhs_v = -self.sub_f[0];
+        let mut rhs_w = -self.sub_n[0];
+        for (iw, wheel) in self.sc.wheels.iter().enumerate() {
+            // Eliminate the wheel rows J (e.omega_dot + Omega_dot) = tau_w.
+            rhs_w -= wheel.axis_b.into_inner() * loads.wheel_torque[iw];
+        }
+        let (m, s) = (self.sub_m[0], self.sub_s[0]);
+        let s_x = skew(&s);
+        // Eliminate the bus translation: x_v = (rhs_v - H_vw w_dot - sum w_j thdd_j) / M.
+        // With the wheel torque as input the rotors spin freely about their
+        // axes, so their axial inertia drops out of the bus block.
+        let mut k_ww = self.sub_a[0] + s_x * s_x / m;
+        for wheel in &self.sc.wheels {
+            let e = wheel.axis_b.into_inner();
+            k_ww -= e * e.transpose() * wheel.spin_inertia_kg_m2;
+        }
+        self.k.fixed_view_mut::<3, 3>(0, 0).copy_from(&k_ww);
+        let r0 = rhs_w - s.cross(&rhs_v) / m;
+        self.rhs.fixed_rows_mut::<3>(0).copy_from(&r0);
+        for j in 1..nb {
+            let col = self.u[j] - s.cross(&self.w[j]) / m;
+            self.k.fixed_view_mut::<3, 1>(0, 2 + j).copy_from(&col);
+            self.k.fixed_view_mut::<1, 3>(2 + j, 0).copy_from(&col.transpose());
+            let gen = self.project(j, &self.sub_n[j], &Vector3::zeros()) - self.poses.bodies[j].axis_b.dot(&self.poses.bodies[j].joint_b_m.cross(&self.sub_f[j]));
+            self.rhs[2 + j] = loads.joint_torque[j - 1] - gen - self.w[j].dot(&rhs_v) / m;
+            // Translation coupling for every pair, then S_i^T IC_sub(j) S_j
+            // for i ancestor-or-self of j (other pairs have no H^B entry).
+            for i in 1..=j {
+                let h = -self.w[i].dot(&self.w[j]) / m;
+                self.k[(2 + i, 2 + j)] = h;
+                self.k[(2 + j, 2 + i)] = h;
+            }
+            let mut i = j;
+            loop {
+                let h = self.k[(2 + i, 2 + j)] + self.project(i, &self.u[j], &self.w[j]);
+                self.k[(2 + i, 2 + j)] = h;
+                self.k[(2 + j, 2 + i)] = h;
+                match self.sc.joint(i).parent {
+                    0 => break,
+                    p => i = p,
+                }
+            }
+        }
+        let k = std::mem::take(&mut self.k);
+        let chol = match Cholesky::new(k) {
+            Some(c) => c,
+            None => {
+                self.k = DMatrix::zeros(3 + nj, 3 + nj);
+                return Err(DynamicsError::SingularMassMatrix);
+            }
+        };
+        chol.solve_mut(&mut self.rhs);
+        self.k = chol.unpack();
+
+        let wdot = Vector3::new(self.rhs[0], self.rhs[1], self.rhs[2]);
+        let mut x_v = rhs_v + s.cross(&wdot); // H_vw = -s^x
+        for j in 1..nb {
+            out.theta_ddot[j - 1] = self.rhs[2 + j];
+            x_v -= self.w[j] * self.rhs[2 + j];
+        }
+        x_v /= m;
+        let c_ib = dcm_from_quat(&state.q_bi).transpose();
+        out.omega_dot_b = wdot;
+        out.a_i = c_ib * x_v;
+        for (iw, wheel) in self.sc.wheels.iter().enumerate() {
+            out.wheel_accel[iw] = loads.wheel_torque[iw] / wheel.spin_inertia_kg_m2 - wheel.axis_b.dot(&wdot);
+        }
+        Ok(())
+    }
+
+    /// The mass matrix H in nu order (`v_i` inertial), dense.
+    pub fn mass_matrix(&mut self, q_bi: &nalgebra::Vector4<f64>, theta: &[f64]) -> DMatrix<f64> {
+        self.poses.update(&self.sc, theta);
+        self.composite_inertias();
+        let (nb, nw) = (self.sc.bodies.len(), self.sc.n_wheels());
+        let n = 6 + (nb - 1) + nw;
+        let mut h = DMatrix::zeros(n, n);
+        let c_bi = dcm_from_quat(q_bi);
+        let c_ib = c_bi.transpose();
+        let s_x = skew(&self.sub_s[0]);
+        let a = self.sub_a[0];
+        for (iw, wheel) in self.sc.wheels.iter().enumerate() {
+            let e = wheel.axis_b.into_inner();
+            let jw = wheel.spin_inertia_kg_m2;
+            h.fixed_view_mut::<3, 1>(0, 5 + nb + iw).copy_from(&(e * jw));
+            h.fixed_view_mut::<1, 3>(5 + nb + iw, 0).copy_from(&(e * jw).transpose());
+            h[(5 + nb + iw, 5 + nb + iw)] = jw;
+        }
+        // v_B = C_BI v_i, so the v columns of H are those of H^B times C_BI.
+        h.fixed_view_mut::<3, 3>(0, 0).copy_from(&a);
+        h.fixed_view_mut::<3, 3>(0, 3).copy_from(&(s_x * c_bi));
+        h.fixed_view_mut::<3, 3>(3, 0).copy_from(&(c_ib * s_x.transpose()));
+        h.fixed_view_mut::<3, 3>(3, 3).copy_from(&(Matrix3::identity() * self.sub_m[0]));
+        for j in 1..nb {
+            let c = 5 + j;
+            h.fixed_view_mut::<3, 1>(0, c).copy_from(&self.u[j]);
+            h.fixed_view_mut::<1, 3>(c, 0).copy_from(&self.u[j].transpose());
+            let wv = c_ib * self.w[j];
+            h.fixed_view_mut::<3, 1>(3, c).copy_from(&wv);
+            h.fixed_view_mut::<1, 3>(c, 3).copy_from(&wv.transpose());
+            let mut i = j;
+            loop {
+                let v = self.project(i, &self.u[j], &self.w[j]);
+                h[(5 + i, c)] = v;
+                h[(c, 5 + i)] = v;
+                match self.sc.joint(i).parent {
+                    0 => break,
+                    p => i = p,
+                }
+            }
+        }
+        h
+    }
+
+    /// `C(q, nu) nu` in nu order: the generalized forces of the velocity
+    /// products alone (no loads, zero generalized acceleration).
+    pub fn bias_forces(&mut self, state: &State) -> DVector<f64> {
+        self.kinematics(state);
+        self.body_accelerations(state, Vector3::zeros(), Vector3::zeros(), None);
+        self.subtree_wrenches(state, None, None);
+        self.generalized(&state.q_bi)
+    }
+
+    /// Projects the subtree wrenches onto nu (`N^T w`).
+    fn generalized(&self, q_bi: &nalgebra::Vector4<f64>) -> DVector<f64> {
+        let (nb, nw) = (self.sc.bodies.len(), self.sc.n_wheels());
+        let mut out = DVector::zeros(6 + (nb - 1) + nw);
+        out.fixed_rows_mut::<3>(0).copy_from(&self.sub_n[0]);
+        out.fixed_rows_mut::<3>(3).copy_from(&(dcm_from_quat(q_bi).transpose() * self.sub_f[0]));
+        for j in 1..nb {
+            let pose = &self.poses.bodies[j];
+            out[5 + j] = pose.axis_b.dot(&(self.sub_n[j] - pose.joint_b_m.cross(&self.sub_f[j])));
+        }
+        // Rotor rows: e.(w_r x J e e^T w_r) = 0, so C nu has no wheel entries.
+        out
+    }
+
+    /// Wrench through every joint (appendage order) for `state`, `loads`
+    /// and the accelerations `acc` (normally those from
+    /// [`Self::forward_dynamics`]). This is the inverse-dynamics half of the
+    /// NOC (paper Eqs. 6 and 15 rearranged for the constraint wrench).
+    pub fn joint_wrenches(&mut self, state: &State, loads: &Loads, acc: &Accelerations) -> Vec<JointWrench> {
+        self.kinematics(state);
+        let a_b = dcm_from_quat(&state.q_bi) * acc.a_i;
+        self.body_accelerations(state, acc.omega_dot_b, a_b, Some(&acc.theta_ddot));
+        self.subtree_wrenches(state, Some(loads), Some(&acc.wheel_accel));
+        (1..self.sc.bodies.len())
+            .map(|j| {
+                let p = self.poses.bodies[j].joint_b_m;
+                JointWrench { force_b: self.sub_f[j], moment_b: self.sub_n[j] - p.cross(&self.sub_f[j]) }
+            })
+            .collect()
+    }
+}
+
+/// Failures of a dynamics evaluation.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DynamicsError {
+    #[error("mass matrix is not positive definite (degenerate spacecraft or non-finite state)")]
+    SingularMassMatrix,
+}

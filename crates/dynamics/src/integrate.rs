@@ -1,0 +1,214 @@
+//! Time integration of the multibody state under constant applied loads:
+//! fixed-step classical RK4 (quaternion renormalised after each step) and
+//! adaptive DOP853 (Hairer's 8(5,3) pair, from the `ode_solvers` crate).
+
+use std::cell::RefCell;
+
+use heliotrope_model::attitude::quat_rate;
+use nalgebra::{Vector3, Vector4};
+use ode_solvers::{DVector, Dop853, OutputType, System};
+
+use crate::forward::{Accelerations, DynamicsError, Multibody};
+use crate::loads::Loads;
+use crate::state::State;
+
+/// Integration method.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Method {
+    /// Classical 4th-order Runge-Kutta with a fixed step `dt_s`.
+    Rk4 { dt_s: f64 },
+    /// Adaptive Dormand-Prince 8(5,3) with relative and absolute tolerances.
+    Dop853 { rtol: f64, atol: f64 },
+}
+
+/// What [`propagate`] should do besides reaching the final time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PropagateOptions {
+    pub method: Method,
+    /// Number of equally spaced samples to return, including both ends (0: none, else at least 2).
+    pub samples: usize,
+}
+
+/// Integration failures.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IntegrationError {
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+    #[error("invalid integration setting: {0}")]
+    Setting(String),
+    #[error("DOP853 failed: {0}")]
+    Solver(String),
+}
+
+/// Writes the state derivative of packed `y` into `dy`.
+pub(crate) fn derivative(mb: &mut Multibody, loads: &Loads, scratch: &mut (State, Accelerations), y: &[f64], dy: &mut [f64]) -> Result<(), DynamicsError> {
+    let (state, acc) = scratch;
+    state.unpack_from(y);
+    let q_raw = state.q_bi;
+    // The DCM needs a unit quaternion; the kinematics use the raw one so that
+    // the integrator sees a smooth vector field.
+    state.q_bi = q_raw / q_raw.norm();
+    mb.forward_dynamics_into(state, loads, acc)?;
+    let n = state.theta.len();
+    dy[0..4].copy_from_slice(quat_rate(&q_raw, &state.omega_b).as_slice());
+    dy[4..7].copy_from_slice(acc.omega_dot_b.as_slice());
+    dy[7..10].copy_from_slice(state.v_i.as_slice());
+    dy[10..13].copy_from_slice(acc.a_i.as_slice());
+    dy[13..13 + n].copy_from_slice(&state.theta_dot);
+    dy[13 + n..13 + 2 * n].copy_from_slice(&acc.theta_ddot);
+    dy[13 + 2 * n..].copy_from_slice(&acc.wheel_accel);
+    Ok(())
+}
+
+fn scratch_for(mb: &Multibody) -> (State, Accelerations) {
+    let sc = mb.spacecraft();
+    (
+        State::rest(sc),
+        Accelerations { omega_dot_b: Vector3::zeros(), a_i: Vector3::zeros(), theta_ddot: vec![0.0; sc.n_joints()], wheel_accel: vec![0.0; sc.n_wheels()] },
+    )
+}
+
+fn normalise_quaternion(y: &mut [f64]) {
+    let q = Vector4::new(y[0], y[1], y[2], y[3]);
+    let q = q / q.norm();
+    y[0..4].copy_from_slice(q.as_slice());
+}
+
+/// Fixed-step RK4 integrator with preallocated stages.
+pub struct Rk4 {
+    k: [Vec<f64>; 4],
+    tmp: Vec<f64>,
+    scratch: (State, Accelerations),
+}
+
+impl Rk4 {
+    pub fn new(mb: &Multibody) -> Self {
+        let n = State::packed_len(mb.spacecraft());
+        Rk4 { k: std::array::from_fn(|_| vec![0.0; n]), tmp: vec![0.0; n], scratch: scratch_for(mb) }
+    }
+
+    /// Advances packed `y` by `dt_s` under constant `loads`; renormalises the quaternion.
+    pub fn step(&mut self, mb: &mut Multibody, loads: &Loads, y: &mut [f64], dt_s: f64) -> Result<(), DynamicsError> {
+        let [k1, k2, k3, k4] = &mut self.k;
+        derivative(mb, loads, &mut self.scratch, y, k1)?;
+        for (t, (yi, ki)) in self.tmp.iter_mut().zip(y.iter().zip(k1.iter())) {
+            *t = yi + 0.5 * dt_s * ki;
+        }
+        derivative(mb, loads, &mut self.scratch, &self.tmp, k2)?;
+        for (t, (yi, ki)) in self.tmp.iter_mut().zip(y.iter().zip(k2.iter())) {
+            *t = yi + 0.5 * dt_s * ki;
+        }
+        derivative(mb, loads, &mut self.scratch, &self.tmp, k3)?;
+        for (t, (yi, ki)) in self.tmp.iter_mut().zip(y.iter().zip(k3.iter())) {
+            *t = yi + dt_s * ki;
+        }
+        derivative(mb, loads, &mut self.scratch, &self.tmp, k4)?;
+        for i in 0..y.len() {
+            y[i] += dt_s / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        normalise_quaternion(y);
+        Ok(())
+    }
+}
+
+/// The system handed to `ode_solvers` (its callback takes `&self`).
+struct Ode<'a> {
+    mb: RefCell<&'a mut Multibody>,
+    loads: &'a Loads,
+    scratch: RefCell<(State, Accelerations)>,
+    error: &'a RefCell<Option<DynamicsError>>,
+}
+
+impl System<f64, DVector<f64>> for Ode<'_> {
+    fn system(&self, _t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
+        let mut mb = self.mb.borrow_mut();
+        if let Err(e) = derivative(&mut mb, self.loads, &mut self.scratch.borrow_mut(), y.as_slice(), dy.as_mut_slice()) {
+            dy.fill(0.0);
+            self.error.borrow_mut().get_or_insert(e);
+        }
+    }
+
+    fn solout(&mut self, _t: f64, _y: &DVector<f64>, _dy: &DVector<f64>) -> bool {
+        self.error.borrow().is_some()
+    }
+}
+
+/// Integrates `state` for `duration_s` under constant `loads`. Returns the
+/// final state and, if asked, `samples` equally spaced `(t_s, state)` pairs.
+pub fn propagate(mb: &mut Multibody, state: &State, loads: &Loads, duration_s: f64, opts: PropagateOptions) -> Result<(State, Vec<(f64, State)>), IntegrationError> {
+    if !(duration_s.is_finite() && duration_s >= 0.0) {
+        return Err(IntegrationError::Setting(format!("duration_s must be finite and >= 0, found {duration_s}")));
+    }
+    let n = State::packed_len(mb.spacecraft());
+    let mut y = vec![0.0; n];
+    state.pack(&mut y);
+    normalise_quaternion(&mut y);
+    let mut out_state = state.clone();
+    let sample_times: Vec<f64> = match opts.samples {
+        0 => Vec::new(),
+        1 => return Err(IntegrationError::Setting("samples must be 0 or at least 2 (both ends are included)".into())),
+        s => (0..s).map(|i| duration_s * i as f64 / (s - 1) as f64).collect(),
+    };
+    let mut samples = Vec::with_capacity(sample_times.len());
+    let mut record = |t: f64, y: &[f64]| {
+        let mut s = out_state.clone();
+        s.unpack_from(y);
+        samples.push((t, s));
+    };
+    match opts.method {
+        Method::Rk4 { dt_s } => {
+            if !(dt_s.is_finite() && dt_s > 0.0) {
+                return Err(IntegrationError::Setting(format!("dt_s must be finite and > 0, found {dt_s}")));
+            }
+            let mut rk = Rk4::new(mb);
+            let mut t = 0.0;
+            let mut next = 0;
+            let steps = (duration_s / dt_s).ceil() as u64;
+            for i in 0..=steps {
+                while next < sample_times.len() && sample_times[next] <= t + 1e-9 * dt_s {
+                    record(sample_times[next], &y);
+                    next += 1;
+                }
+                if i == steps {
+                    break;
+                }
+                let h = (duration_s - t).min(dt_s);
+                rk.step(mb, loads, &mut y, h)?;
+                t = if i + 1 == steps { duration_s } else { t + h };
+            }
+        }
+        Method::Dop853 { rtol, atol } => {
+            if !(rtol > 0.0 && atol > 0.0 && rtol.is_finite() && atol.is_finite()) {
+                return Err(IntegrationError::Setting(format!("rtol and atol must be positive, found {rtol}, {atol}")));
+            }
+            if duration_s > 0.0 {
+                let dx = if sample_times.len() > 1 { sample_times[1] } else { duration_s };
+                let error = RefCell::new(None);
+                let ode = Ode { scratch: RefCell::new(scratch_for(mb)), mb: RefCell::new(mb), loads, error: &error };
+                let mut solver = Dop853::from_param(ode, 0.0, duration_s, dx, DVector::from_vec(y.clone()), rtol, atol, 0.9, 0.0, 0.333, 6.0, duration_s, 0.0, u32::MAX, 1000, OutputType::Dense);
+                let res = solver.integrate();
+                let (ts, ys) = solver.results().get();
+                let ys: Vec<Vec<f64>> = ys.iter().map(|v| v.as_slice().to_vec()).collect();
+                let ts = ts.clone();
+                drop(solver);
+                if let Some(e) = error.into_inner() {
+                    return Err(e.into());
+                }
+                res.map_err(|e| IntegrationError::Solver(format!("{e:?}")))?;
+                y.copy_from_slice(ys.last().expect("dense output has the end point"));
+                if !sample_times.is_empty() {
+                    for (t, yi) in ts.iter().zip(&ys) {
+                        let mut yi = yi.clone();
+                        normalise_quaternion(&mut yi);
+                        record(*t, &yi);
+                    }
+                }
+            } else if !sample_times.is_empty() {
+                record(0.0, &y);
+            }
+            normalise_quaternion(&mut y);
+        }
+    }
+    out_state.unpack_from(&y);
+    Ok((out_state, samples))
+}

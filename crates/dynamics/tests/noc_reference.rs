@@ -1,0 +1,67 @@
+//! The fast sparse evaluation agrees with the dense NOC of Eqs. 6-21 (ERRATA
+//! E1-E3) on random states of both example craft, to round-off.
+
+mod common;
+
+use common::{load, random_loads, random_state, Rng};
+use heliotrope_dynamics::noc::noc_terms;
+use heliotrope_dynamics::Multibody;
+use nalgebra::DVector;
+
+fn rel(a: &DVector<f64>, b: &DVector<f64>) -> f64 {
+    (a - b).amax() / b.amax().max(1e-300)
+}
+
+#[test]
+fn sparse_evaluation_matches_dense_noc() {
+    for name in ["reference", "deep_tree"] {
+        let sc = load(name);
+        let mut mb = Multibody::new(sc.clone());
+        let mut rng = Rng(7);
+        for _ in 0..25 {
+            let state = random_state(&sc, &mut rng);
+            let loads = random_loads(&sc, &mut rng);
+            let dense = noc_terms(&sc, &state, &loads);
+            let h = mb.mass_matrix(&state.q_bi, &state.theta);
+            let e_h = (&h - &dense.h).amax() / dense.h.amax();
+            assert!(e_h < 1e-13, "{name}: H differs by {e_h:e}");
+            let c_nu = mb.bias_forces(&state);
+            // The dense form subtracts v_0 (7.5 km/s) from v_k to get rdot_k
+            // (~1 m/s), losing ~4 digits; the sparse one never forms v_k.
+            assert!(rel(&c_nu, &dense.c_nu) < 1e-10, "{name}: C nu differs by {:e}", rel(&c_nu, &dense.c_nu));
+            let acc = mb.forward_dynamics(&state, &loads).unwrap();
+            let nudot_dense = dense.h.clone().cholesky().unwrap().solve(&(&dense.t - &dense.c_nu));
+            let mut nudot = DVector::zeros(sc.n_dof());
+            nudot.fixed_rows_mut::<3>(0).copy_from(&acc.omega_dot_b);
+            nudot.fixed_rows_mut::<3>(3).copy_from(&acc.a_i);
+            for (i, x) in acc.theta_ddot.iter().chain(&acc.wheel_accel).enumerate() {
+                nudot[6 + i] = *x;
+            }
+            // Compare block by block, each relative to its own largest entry.
+            let nj = sc.n_joints();
+            for (blk, lo, hi) in [("bus", 0, 6), ("joints", 6, 6 + nj), ("wheels", 6 + nj, sc.n_dof())] {
+                let a = nudot.rows(lo, hi - lo).into_owned();
+                let b = nudot_dense.rows(lo, hi - lo).into_owned();
+                assert!(rel(&a, &b) < 1e-10, "{name}: nudot {blk} differs by {:e}", rel(&a, &b));
+            }
+        }
+    }
+}
+
+#[test]
+fn joint_wrench_axial_moment_is_the_motor_torque() {
+    let sc = load("deep_tree");
+    let mut mb = Multibody::new(sc.clone());
+    let mut rng = Rng(11);
+    for _ in 0..10 {
+        let state = random_state(&sc, &mut rng);
+        let loads = random_loads(&sc, &mut rng);
+        let acc = mb.forward_dynamics(&state, &loads).unwrap();
+        let wrenches = mb.joint_wrenches(&state, &loads, &acc);
+        let poses = heliotrope_model::Poses::at(&sc, &state.theta);
+        for (j, w) in wrenches.iter().enumerate() {
+            let axial = poses.bodies[j + 1].axis_b.dot(&w.moment_b);
+            assert!((axial - loads.joint_torque[j]).abs() < 1e-12 * (1.0 + w.moment_b.norm()), "joint {j}: {axial} vs {}", loads.joint_torque[j]);
+        }
+    }
+}

@@ -1,0 +1,93 @@
+//! Attitude kinematics with the paper's conventions: quaternion `q_bi`
+//! scalar LAST `[e1, e2, e3, eta]`, inertial-to-body, and
+//! `C_BI = (eta^2 - e.e) 1 + 2 e e^T - 2 eta e^x` (maps inertial components to body).
+
+use nalgebra::{Matrix3, Unit, Vector3, Vector4};
+
+/// Skew-symmetric cross-product matrix: `skew(a) * b == a x b`.
+#[inline]
+pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
+/// DCM `C_BI` from the scalar-last quaternion `q_bi` (assumed unit).
+#[inline]
+pub fn dcm_from_quat(q: &Vector4<f64>) -> Matrix3<f64> {
+    let e = Vector3::new(q[0], q[1], q[2]);
+    let eta = q[3];
+    Matrix3::identity() * (eta * eta - e.dot(&e)) + e * e.transpose() * 2.0 - skew(&e) * (2.0 * eta)
+}
+
+/// Scalar-last quaternion of a DCM `C_BI` (Shepperd's method), with eta >= 0.
+pub fn quat_from_dcm(c: &Matrix3<f64>) -> Vector4<f64> {
+    let tr = c.trace();
+    // Pick the largest of 4 eta^2, 4 e_i^2 for conditioning.
+    let cands = [1.0 + tr, 1.0 + 2.0 * c[(0, 0)] - tr, 1.0 + 2.0 * c[(1, 1)] - tr, 1.0 + 2.0 * c[(2, 2)] - tr];
+    let (k, _) = cands.iter().enumerate().fold((0, f64::MIN), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
+    let s = (cands[k]).sqrt() * 2.0; // 4 * component
+    // C_BI = ... - 2 eta e^x, so C[1,2] - C[2,1] = 4 eta e1, etc.
+    let q = match k {
+        0 => Vector4::new((c[(1, 2)] - c[(2, 1)]) / s, (c[(2, 0)] - c[(0, 2)]) / s, (c[(0, 1)] - c[(1, 0)]) / s, s / 4.0),
+        1 => Vector4::new(s / 4.0, (c[(0, 1)] + c[(1, 0)]) / s, (c[(2, 0)] + c[(0, 2)]) / s, (c[(1, 2)] - c[(2, 1)]) / s),
+        2 => Vector4::new((c[(0, 1)] + c[(1, 0)]) / s, s / 4.0, (c[(1, 2)] + c[(2, 1)]) / s, (c[(2, 0)] - c[(0, 2)]) / s),
+        _ => Vector4::new((c[(2, 0)] + c[(0, 2)]) / s, (c[(1, 2)] + c[(2, 1)]) / s, s / 4.0, (c[(0, 1)] - c[(1, 0)]) / s),
+    };
+    if q[3] < 0.0 {
+        -q
+    } else {
+        q
+    }
+}
+
+/// Eq. 7: `qdot = 1/2 [eta w - w x e; -w.e]` with `w = omega_b` (body frame, rad/s).
+#[inline]
+pub fn quat_rate(q: &Vector4<f64>, omega_b: &Vector3<f64>) -> Vector4<f64> {
+    let e = Vector3::new(q[0], q[1], q[2]);
+    let de = (omega_b * q[3] - omega_b.cross(&e)) * 0.5;
+    Vector4::new(de.x, de.y, de.z, -0.5 * omega_b.dot(&e))
+}
+
+/// Frame rotation about a unit axis: maps parent components to the components
+/// in a frame rotated by +`angle_rad` about `axis` (`C_1(theta)` for the X axis).
+#[inline]
+pub fn frame_rotation(axis: &Unit<Vector3<f64>>, angle_rad: f64) -> Matrix3<f64> {
+    let (s, c) = angle_rad.sin_cos();
+    let a = axis.as_ref();
+    Matrix3::identity() * c + a * a.transpose() * (1.0 - c) - skew(a) * s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn c1_matches_paper_eq22() {
+        let th: f64 = 0.3;
+        let c = frame_rotation(&Vector3::x_axis(), th);
+        let expect = Matrix3::new(1.0, 0.0, 0.0, 0.0, th.cos(), th.sin(), 0.0, -th.sin(), th.cos());
+        assert!((c - expect).abs().max() < 1e-15);
+    }
+
+    #[test]
+    fn quaternion_dcm_round_trip_and_frame_rotation() {
+        // q for a frame rotation by phi about a: e = a sin(phi/2), eta = cos(phi/2).
+        let a = Unit::new_normalize(Vector3::new(0.3, -0.5, 0.8));
+        let phi: f64 = 2.1;
+        let q = Vector4::new(a.x * (phi / 2.0).sin(), a.y * (phi / 2.0).sin(), a.z * (phi / 2.0).sin(), (phi / 2.0).cos());
+        let c = dcm_from_quat(&q);
+        assert!((c - frame_rotation(&a, phi)).abs().max() < 1e-14);
+        assert!((quat_from_dcm(&c) - q).abs().max() < 1e-14);
+    }
+
+    #[test]
+    fn quat_rate_matches_dcm_kinematics() {
+        // Cdot_BI = -omega^x C_BI
+        let q = Vector4::new(0.1, -0.2, 0.3, 0.9).normalize();
+        let w = Vector3::new(0.02, -0.05, 0.11);
+        let h = 1e-6;
+        let qp = (q + quat_rate(&q, &w) * h).normalize();
+        let qm = (q - quat_rate(&q, &w) * h).normalize();
+        let cdot = (dcm_from_quat(&qp) - dcm_from_quat(&qm)) / (2.0 * h);
+        assert!((cdot + skew(&w) * dcm_from_quat(&q)).abs().max() < 1e-8);
+    }
+}

@@ -1,0 +1,313 @@
+//! The spacecraft description: bodies (the first is the floating bus),
+//! revolute joints forming a tree, and reaction-wheel rotors on the bus.
+//!
+//! Loaded from TOML (see `examples/spacecraft/reference.toml`) and validated
+//! once; every problem is reported with its path.
+
+use nalgebra::{Matrix3, SymmetricEigen, Unit, Vector3};
+use toml::Value;
+
+use crate::config::{parse_toml, ConfigError, Fields, Problems};
+
+/// A revolute joint attaching a body to its parent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    /// Index of the parent body (always smaller than the child's index).
+    pub parent: usize,
+    /// Unit joint axis; same components in the parent and the child frame.
+    pub axis: Unit<Vector3<f64>>,
+    /// Joint point in the parent frame, from the parent frame's origin [m].
+    pub position_m: Vector3<f64>,
+    /// Child centre of mass from the joint point, in the child frame [m].
+    pub child_com_m: Vector3<f64>,
+}
+
+/// A rigid body. The bus (index 0) has no joint; every other body has one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    pub name: String,
+    pub mass_kg: f64,
+    /// Inertia tensor about the body's own centre of mass, in its own frame [kg m^2].
+    pub inertia_kg_m2: Matrix3<f64>,
+    pub joint: Option<Joint>,
+}
+
+/// A balanced axisymmetric reaction-wheel rotor mounted on the bus. Its mass
+/// and transverse inertia are included in the bus; only the spin inertia is
+/// its own. Its state is the spin rate relative to the bus.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Wheel {
+    pub name: String,
+    /// Unit spin axis in the bus frame.
+    pub axis_b: Unit<Vector3<f64>>,
+    pub spin_inertia_kg_m2: f64,
+}
+
+/// A validated spacecraft: bodies in an order that names each parent before
+/// its children, and wheels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spacecraft {
+    pub bodies: Vec<Body>,
+    pub wheels: Vec<Wheel>,
+}
+
+impl Spacecraft {
+    /// Parses and validates a TOML document.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        Self::from_value(&parse_toml(text)?)
+    }
+
+    /// Validates an already-parsed configuration tree.
+    pub fn from_value(value: &Value) -> Result<Self, ConfigError> {
+        let mut errs = Problems::default();
+        let sc = match Fields::new(value, "", &mut errs) {
+            Some(mut top) => {
+                let sc = read_spacecraft(&mut top, &mut errs);
+                top.finish(&mut errs);
+                sc
+            }
+            None => None,
+        };
+        match sc {
+            Some(sc) if errs.is_empty() => Ok(sc),
+            _ => errs.into_result(|| unreachable!("problems were recorded")),
+        }
+    }
+
+    /// Reads the spacecraft fields of `top` (for documents that embed a
+    /// spacecraft among other sections), recording problems in `errs`.
+    pub fn read(top: &mut Fields<'_>, errs: &mut Problems) -> Option<Self> {
+        read_spacecraft(top, errs)
+    }
+
+    /// Number of appendages (bodies other than the bus).
+    pub fn n_joints(&self) -> usize {
+        self.bodies.len() - 1
+    }
+
+    pub fn n_wheels(&self) -> usize {
+        self.wheels.len()
+    }
+
+    /// Size of the generalized-speed vector nu = [omega_b, v_i, theta_dot, wheel_speed].
+    pub fn n_dof(&self) -> usize {
+        6 + self.n_joints() + self.n_wheels()
+    }
+
+    pub fn total_mass_kg(&self) -> f64 {
+        self.bodies.iter().map(|b| b.mass_kg).sum()
+    }
+
+    /// The joint of body `k` (k >= 1).
+    pub fn joint(&self, k: usize) -> &Joint {
+        self.bodies[k].joint.as_ref().expect("bodies after the bus always have a joint")
+    }
+}
+
+/// Relative tolerance on the symmetry and triangle-inequality checks: tensors
+/// typed with a few significant digits must still load.
+const INERTIA_RTOL: f64 = 1e-9;
+
+struct RawJoint<'a> {
+    parent: &'a str,
+    parent_path: String,
+    joint: Joint,
+}
+
+fn read_spacecraft(top: &mut Fields<'_>, errs: &mut Problems) -> Option<Spacecraft> {
+    let body_tables = top.tables("body", errs);
+    if top.raw("body").is_none() {
+        errs.push("body", "missing field: at least one [[body]] (the bus) is required");
+    } else if body_tables.is_empty() && errs.is_empty() {
+        errs.push("body", "at least one [[body]] (the bus) is required");
+    }
+    let mut bodies: Vec<Option<(Body, Option<RawJoint>)>> = Vec::new();
+    for (i, mut t) in body_tables.into_iter().enumerate() {
+        bodies.push(read_body(&mut t, i, errs));
+        t.finish(errs);
+    }
+    let wheels: Vec<Option<Wheel>> = top
+        .tables("wheel", errs)
+        .into_iter()
+        .map(|mut t| {
+            let w = read_wheel(&mut t, errs);
+            t.finish(errs);
+            w
+        })
+        .collect();
+
+    check_unique_names(
+        bodies.iter().enumerate().filter_map(|(i, b)| b.as_ref().map(|(b, _)| (format!("body[{i}].name"), b.name.as_str()))),
+        errs,
+    );
+    check_unique_names(
+        wheels.iter().enumerate().filter_map(|(i, w)| w.as_ref().map(|w| (format!("wheel[{i}].name"), w.name.as_str()))),
+        errs,
+    );
+    let names: Vec<Option<&str>> = bodies.iter().map(|b| b.as_ref().map(|(b, _)| b.name.as_str())).collect();
+    let mut parents: Vec<Option<usize>> = vec![None; bodies.len()];
+    for (i, b) in bodies.iter().enumerate() {
+        if let Some((_, Some(raw))) = b {
+            match names.iter().position(|n| *n == Some(raw.parent)) {
+                Some(p) if p == i => errs.push(raw.parent_path.clone(), format!("body '{}' cannot be its own parent", raw.parent)),
+                Some(p) => parents[i] = Some(p),
+                None => errs.push(raw.parent_path.clone(), format!("unknown parent '{}'", raw.parent)),
+            }
+        }
+    }
+    check_tree(&bodies, &parents, errs);
+
+    if !errs.is_empty() {
+        return None;
+    }
+    let bodies = bodies
+        .into_iter()
+        .zip(parents)
+        .map(|(b, parent)| {
+            let (mut body, raw) = b.expect("no problems recorded");
+            body.joint = raw.map(|r| Joint { parent: parent.expect("parent resolved"), ..r.joint });
+            body
+        })
+        .collect();
+    let wheels = wheels.into_iter().map(|w| w.expect("no problems recorded")).collect();
+    Some(Spacecraft { bodies, wheels })
+}
+
+fn check_unique_names<'a>(names: impl Iterator<Item = (String, &'a str)>, errs: &mut Problems) {
+    let mut seen: Vec<&str> = Vec::new();
+    for (path, name) in names {
+        if seen.contains(&name) {
+            errs.push(path, format!("duplicate name '{name}'"));
+        } else {
+            seen.push(name);
+        }
+    }
+}
+
+/// Parents must form a tree rooted at the bus and be listed before their children.
+fn check_tree(bodies: &[Option<(Body, Option<RawJoint>)>], parents: &[Option<usize>], errs: &mut Problems) {
+    for i in 1..bodies.len() {
+        let Some(p) = parents[i] else { continue };
+        let path = match &bodies[i] {
+            Some((_, Some(raw))) => raw.parent_path.clone(),
+            _ => continue,
+        };
+        // Walk up the parent chain looking for a cycle through i.
+        let mut chain = vec![i];
+        let mut cur = p;
+        let mut cycle = false;
+        while let Some(next) = parents[cur] {
+            chain.push(cur);
+            if next == i {
+                cycle = true;
+                break;
+            }
+            if chain.contains(&next) {
+                break; // a cycle that does not include i: reported from its own members
+            }
+            cur = next;
+        }
+        if cycle {
+            let name = |k: usize| bodies[k].as_ref().map_or("?", |(b, _)| b.name.as_str()).to_string();
+            let mut names: Vec<String> = chain.iter().map(|&k| name(k)).collect();
+            names.push(name(i));
+            errs.push(path, format!("joints form a cycle: {}", names.join(" -> ")));
+        } else if p > i {
+            errs.push(path, format!("parent '{}' must be listed before its child", bodies[p].as_ref().map_or("?", |(b, _)| b.name.as_str())));
+        }
+    }
+}
+
+fn read_body<'a>(t: &mut Fields<'a>, index: usize, errs: &mut Problems) -> Option<(Body, Option<RawJoint<'a>>)> {
+    let name = t.str("name", errs);
+    let mass = t.f64("mass_kg", errs);
+    if let Some(m) = mass {
+        if m <= 0.0 {
+            errs.push(t.key_path("mass_kg"), format!("must be positive, found {m}"));
+        }
+    }
+    let inertia = t.mat3("inertia_kg_m2", errs);
+    if let Some(i) = inertia {
+        check_inertia(&i, &t.key_path("inertia_kg_m2"), errs);
+    }
+    let joint_path = t.key_path("joint");
+    let joint = match t.opt_table("joint", errs) {
+        Some(mut jt) => {
+            let j = read_joint(&mut jt, errs);
+            jt.finish(errs);
+            if index == 0 {
+                errs.push(joint_path, "the first body is the floating bus and cannot have a joint");
+            }
+            j
+        }
+        None => {
+            if index > 0 && t.raw("joint").is_none() {
+                errs.push(joint_path, "missing field: every body after the bus needs a [body.joint]");
+            }
+            None
+        }
+    };
+    let body = Body { name: name?.to_string(), mass_kg: mass?, inertia_kg_m2: inertia?, joint: None };
+    if index > 0 && joint.is_none() {
+        return None;
+    }
+    Some((body, joint))
+}
+
+fn read_joint<'a>(t: &mut Fields<'a>, errs: &mut Problems) -> Option<RawJoint<'a>> {
+    let parent_path = t.key_path("parent");
+    let parent = t.str("parent", errs);
+    if let Some(kind) = t.str("kind", errs) {
+        if kind != "revolute" {
+            errs.push(t.key_path("kind"), format!("unsupported joint kind '{kind}' (supported: \"revolute\")"));
+        }
+    }
+    let axis = t.vec3("axis", errs).and_then(|a| unit_axis(a, &t.key_path("axis"), errs));
+    let position_m = t.vec3("position_m", errs);
+    let child_com_m = t.vec3("child_com_m", errs);
+    Some(RawJoint {
+        parent: parent?,
+        parent_path,
+        joint: Joint { parent: usize::MAX, axis: axis?, position_m: position_m?, child_com_m: child_com_m? },
+    })
+}
+
+fn read_wheel(t: &mut Fields<'_>, errs: &mut Problems) -> Option<Wheel> {
+    let name = t.str("name", errs);
+    let axis = t.vec3("axis", errs).and_then(|a| unit_axis(a, &t.key_path("axis"), errs));
+    let j = t.f64("spin_inertia_kg_m2", errs);
+    if let Some(j) = j {
+        if j <= 0.0 {
+            errs.push(t.key_path("spin_inertia_kg_m2"), format!("must be positive, found {j}"));
+        }
+    }
+    Some(Wheel { name: name?.to_string(), axis_b: axis?, spin_inertia_kg_m2: j.filter(|j| *j > 0.0)? })
+}
+
+fn unit_axis(a: Vector3<f64>, path: &str, errs: &mut Problems) -> Option<Unit<Vector3<f64>>> {
+    let n = a.norm();
+    if n > 1e-12 {
+        Some(Unit::new_normalize(a))
+    } else {
+        errs.push(path, "axis must be a non-zero vector");
+        None
+    }
+}
+
+/// Symmetric, positive definite, principal moments obeying the triangle inequality.
+fn check_inertia(m: &Matrix3<f64>, path: &str, errs: &mut Problems) {
+    let scale = m.abs().max();
+    let asym = (m - m.transpose()).abs().max();
+    if asym > INERTIA_RTOL * scale.max(f64::MIN_POSITIVE) {
+        errs.push(path, format!("not symmetric (largest |I - I^T| entry {asym:.3e})"));
+        return;
+    }
+    let mut p: Vec<f64> = SymmetricEigen::new(*m).eigenvalues.iter().copied().collect();
+    p.sort_by(f64::total_cmp);
+    let fmt = |p: &[f64]| p.iter().map(|x| format!("{}", (x * 1e6).round() / 1e6)).collect::<Vec<_>>().join(", ");
+    if p[0] <= 0.0 {
+        errs.push(path, format!("not positive definite (principal moments ({}))", fmt(&p)));
+    } else if p[0] + p[1] < p[2] * (1.0 - INERTIA_RTOL) {
+        errs.push(path, format!("principal moments ({}) violate the triangle inequality", fmt(&p)));
+    }
+}
