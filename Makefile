@@ -1,0 +1,40 @@
+# heliotrope: the two set-up commands are `make demo` and `make test`.
+# Everything is installed into .venv from pinned requirement files.
+
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+export CARGO_TERM_COLOR ?= never
+
+.PHONY: demo test test-rust test-python bench develop clean
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+$(STAMP): $(PY) requirements/build.txt requirements/runtime.txt requirements/test.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements/build.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements/runtime.txt -r requirements/test.txt
+	touch $(STAMP)
+
+# Builds the extension in release mode into .venv (re-run on every call; cargo is incremental).
+develop: $(STAMP)
+	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin develop --release --quiet
+
+demo: develop
+	$(PY) -m heliotrope demo
+
+test-rust:
+	cargo test --workspace --release
+
+test-python: develop
+	$(PY) -m pytest -q
+
+test: develop test-rust test-python
+
+bench: develop
+	cargo bench --workspace --quiet -- --noplot 2>&1 | grep -E "time:|^[a-z_/0-9 ]+$$" || true
+	$(PY) -m heliotrope bench
+
+clean:
+	rm -rf $(VENV) target out

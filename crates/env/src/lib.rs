@@ -1,0 +1,1 @@
+//! Orbit and space environment (truth side).

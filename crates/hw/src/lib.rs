@@ -1,0 +1,1 @@
+//! Sensor and actuator models (truth side).

@@ -1,0 +1,110 @@
+//! Conversions between Python objects and Rust values at the boundary.
+
+use nalgebra::{Vector3, Vector4};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use toml::Value;
+
+use crate::errors::value_error;
+
+/// A Python config tree (dicts, lists, numbers, strings, numpy arrays) as a
+/// TOML value; unsupported types are reported with their path.
+pub fn to_toml(obj: &Bound<'_, PyAny>, path: &str, problems: &mut Vec<(String, String)>) -> Option<Value> {
+    if obj.is_instance_of::<PyBool>() {
+        return obj.extract::<bool>().ok().map(Value::Boolean);
+    }
+    if obj.is_instance_of::<PyInt>() {
+        return match obj.extract::<i64>() {
+            Ok(i) => Some(Value::Integer(i)),
+            Err(_) => {
+                problems.push((path.to_string(), "integer out of range".into()));
+                None
+            }
+        };
+    }
+    if obj.is_instance_of::<PyFloat>() {
+        return obj.extract::<f64>().ok().map(Value::Float);
+    }
+    if obj.is_instance_of::<PyString>() {
+        return obj.extract::<String>().ok().map(Value::String);
+    }
+    if let Ok(d) = obj.cast::<PyDict>() {
+        let mut t = toml::Table::new();
+        for (k, v) in d.iter() {
+            let Ok(key) = k.extract::<String>() else {
+                problems.push((path.to_string(), format!("dictionary keys must be strings, found {}", type_name(&k))));
+                continue;
+            };
+            let sub = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
+            if let Some(val) = to_toml(&v, &sub, problems) {
+                t.insert(key, val);
+            }
+        }
+        return Some(Value::Table(t));
+    }
+    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
+        let mut out = Vec::new();
+        for (i, item) in obj.try_iter().ok()?.enumerate() {
+            let item = item.ok()?;
+            if let Some(v) = to_toml(&item, &format!("{path}[{i}]"), problems) {
+                out.push(v);
+            }
+        }
+        return Some(Value::Array(out));
+    }
+    // numpy arrays and scalars: go through their Python equivalents.
+    if obj.hasattr("tolist").unwrap_or(false) {
+        if let Ok(plain) = obj.call_method0("tolist") {
+            return to_toml(&plain, path, problems);
+        }
+    }
+    problems.push((path.to_string(), format!("unsupported type {}", type_name(obj))));
+    None
+}
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type().name().map(|n| n.to_string()).unwrap_or_else(|_| "?".into())
+}
+
+/// A sequence of finite floats of length `len` (any length if `None`), named `name` in errors.
+pub fn floats(obj: &Bound<'_, PyAny>, name: &str, len: Option<usize>) -> PyResult<Vec<f64>> {
+    let v: Vec<f64> = if obj.is_instance_of::<PyFloat>() || obj.is_instance_of::<PyInt>() {
+        return Err(value_error(format!("{name}: expected a sequence of numbers, found a scalar")));
+    } else {
+        let plain = if obj.hasattr("tolist").unwrap_or(false) { obj.call_method0("tolist")? } else { obj.clone() };
+        plain.extract().map_err(|_| value_error(format!("{name}: expected a sequence of numbers, found {}", type_name(obj))))?
+    };
+    if let Some(n) = len {
+        if v.len() != n {
+            return Err(value_error(format!("{name}: expected {n} values, found {}", v.len())));
+        }
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(value_error(format!("{name}[{i}]: must be finite, found {}", v[i])));
+    }
+    Ok(v)
+}
+
+pub fn vec3(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vector3<f64>> {
+    let v = floats(obj, name, Some(3))?;
+    Ok(Vector3::new(v[0], v[1], v[2]))
+}
+
+/// A unit-normalised scalar-last quaternion; a zero one is an error.
+pub fn quat(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vector4<f64>> {
+    let v = floats(obj, name, Some(4))?;
+    let q = Vector4::new(v[0], v[1], v[2], v[3]);
+    let n = q.norm();
+    if n < 1e-12 {
+        return Err(value_error(format!("{name}: quaternion must be non-zero")));
+    }
+    Ok(q / n)
+}
+
+/// An optional argument: `None` (or absent) gives `default`.
+pub fn opt<T>(obj: Option<&Bound<'_, PyAny>>, default: T, read: impl FnOnce(&Bound<'_, PyAny>) -> PyResult<T>) -> PyResult<T> {
+    match obj {
+        Some(o) if !o.is_none() => read(o),
+        _ => Ok(default),
+    }
+}
