@@ -1,0 +1,13 @@
+"""heliotrope: fast, validated simulation and GNC for agile small spacecraft
+with articulating solar arrays.
+
+SI units throughout; frames and units are in every public name (``omega_b``
+is rad/s in the bus frame, ``v_i`` m/s inertial, ``q_bi`` the scalar-last
+inertial-to-body quaternion).
+"""
+
+from heliotrope._native import ConfigError, Spacecraft
+from heliotrope import dynamics, model
+
+__all__ = ["ConfigError", "Spacecraft", "dynamics", "model"]
+__version__ = "0.1.0"
