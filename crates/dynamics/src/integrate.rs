@@ -181,30 +181,34 @@ pub fn propagate(mb: &mut Multibody, state: &State, loads: &Loads, duration_s: f
             if !(rtol > 0.0 && atol > 0.0 && rtol.is_finite() && atol.is_finite()) {
                 return Err(IntegrationError::Setting(format!("rtol and atol must be positive, found {rtol}, {atol}")));
             }
-            if duration_s > 0.0 {
-                let dx = if sample_times.len() > 1 { sample_times[1] } else { duration_s };
-                let error = RefCell::new(None);
-                let ode = Ode { scratch: RefCell::new(scratch_for(mb)), mb: RefCell::new(mb), loads, error: &error };
-                let mut solver = Dop853::from_param(ode, 0.0, duration_s, dx, DVector::from_vec(y.clone()), rtol, atol, 0.9, 0.0, 0.333, 6.0, duration_s, 0.0, u32::MAX, 1000, OutputType::Dense);
-                let res = solver.integrate();
-                let (ts, ys) = solver.results().get();
-                let ys: Vec<Vec<f64>> = ys.iter().map(|v| v.as_slice().to_vec()).collect();
-                let ts = ts.clone();
-                drop(solver);
-                if let Some(e) = error.into_inner() {
-                    return Err(e.into());
-                }
-                res.map_err(|e| IntegrationError::Solver(format!("{e:?}")))?;
-                y.copy_from_slice(ys.last().expect("dense output has the end point"));
-                if !sample_times.is_empty() {
-                    for (t, yi) in ts.iter().zip(&ys) {
-                        let mut yi = yi.clone();
-                        normalise_quaternion(&mut yi);
-                        record(*t, &yi);
-                    }
-                }
-            } else if !sample_times.is_empty() {
+            // One solver run per sample interval (the crate's dense output is
+            // not used): each run restarts from the exact end of the previous one.
+            let mut bounds = sample_times.clone();
+            if bounds.is_empty() {
+                bounds = vec![0.0, duration_s];
+            }
+            if !sample_times.is_empty() {
                 record(0.0, &y);
+            }
+            for w in bounds.windows(2) {
+                let (t0, t1) = (w[0], w[1]);
+                if t1 > t0 {
+                    let error = RefCell::new(None);
+                    let ode = Ode { scratch: RefCell::new(scratch_for(mb)), mb: RefCell::new(&mut *mb), loads, error: &error };
+                    let mut solver = Dop853::from_param(ode, t0, t1, t1 - t0, DVector::from_column_slice(&y), rtol, atol, 0.9, 0.0, 0.333, 6.0, t1 - t0, 0.0, u32::MAX, 1000, OutputType::Sparse);
+                    let res = solver.integrate();
+                    let last = solver.results().get().1.last().map(|v| v.as_slice().to_vec());
+                    drop(solver);
+                    if let Some(e) = error.into_inner() {
+                        return Err(e.into());
+                    }
+                    res.map_err(|e| IntegrationError::Solver(format!("{e:?}")))?;
+                    y.copy_from_slice(&last.expect("the solver records the end point"));
+                    normalise_quaternion(&mut y);
+                }
+                if !sample_times.is_empty() {
+                    record(t1, &y);
+                }
             }
             normalise_quaternion(&mut y);
         }
