@@ -108,10 +108,12 @@ impl Spacecraft {
 /// typed with a few significant digits must still load.
 const INERTIA_RTOL: f64 = 1e-9;
 
+/// A joint as read, before parent names are resolved; fields that failed to
+/// parse are `None` so the remaining checks still run.
 struct RawJoint<'a> {
-    parent: &'a str,
+    parent: Option<&'a str>,
     parent_path: String,
-    joint: Joint,
+    joint: Option<Joint>,
 }
 
 fn read_spacecraft(top: &mut Fields<'_>, errs: &mut Problems) -> Option<Spacecraft> {
@@ -121,7 +123,7 @@ fn read_spacecraft(top: &mut Fields<'_>, errs: &mut Problems) -> Option<Spacecra
     } else if body_tables.is_empty() && errs.is_empty() {
         errs.push("body", "at least one [[body]] (the bus) is required");
     }
-    let mut bodies: Vec<Option<(Body, Option<RawJoint>)>> = Vec::new();
+    let mut bodies: Vec<(Option<Body>, Option<RawJoint>)> = Vec::new();
     for (i, mut t) in body_tables.into_iter().enumerate() {
         bodies.push(read_body(&mut t, i, errs));
         t.finish(errs);
@@ -137,22 +139,21 @@ fn read_spacecraft(top: &mut Fields<'_>, errs: &mut Problems) -> Option<Spacecra
         .collect();
 
     check_unique_names(
-        bodies.iter().enumerate().filter_map(|(i, b)| b.as_ref().map(|(b, _)| (format!("body[{i}].name"), b.name.as_str()))),
+        bodies.iter().enumerate().filter_map(|(i, (b, _))| b.as_ref().map(|b| (format!("body[{i}].name"), b.name.as_str()))),
         errs,
     );
     check_unique_names(
         wheels.iter().enumerate().filter_map(|(i, w)| w.as_ref().map(|w| (format!("wheel[{i}].name"), w.name.as_str()))),
         errs,
     );
-    let names: Vec<Option<&str>> = bodies.iter().map(|b| b.as_ref().map(|(b, _)| b.name.as_str())).collect();
+    let names: Vec<Option<&str>> = bodies.iter().map(|(b, _)| b.as_ref().map(|b| b.name.as_str())).collect();
     let mut parents: Vec<Option<usize>> = vec![None; bodies.len()];
-    for (i, b) in bodies.iter().enumerate() {
-        if let Some((_, Some(raw))) = b {
-            match names.iter().position(|n| *n == Some(raw.parent)) {
-                Some(p) if p == i => errs.push(raw.parent_path.clone(), format!("body '{}' cannot be its own parent", raw.parent)),
-                Some(p) => parents[i] = Some(p),
-                None => errs.push(raw.parent_path.clone(), format!("unknown parent '{}'", raw.parent)),
-            }
+    for (i, (_, raw)) in bodies.iter().enumerate() {
+        let Some(RawJoint { parent: Some(parent), parent_path, .. }) = raw else { continue };
+        match names.iter().position(|n| n == &Some(*parent)) {
+            Some(p) if p == i => errs.push(parent_path.clone(), format!("body '{parent}' cannot be its own parent")),
+            Some(p) => parents[i] = Some(p),
+            None => errs.push(parent_path.clone(), format!("unknown parent '{parent}'")),
         }
     }
     check_tree(&bodies, &parents, errs);
@@ -163,9 +164,9 @@ fn read_spacecraft(top: &mut Fields<'_>, errs: &mut Problems) -> Option<Spacecra
     let bodies = bodies
         .into_iter()
         .zip(parents)
-        .map(|(b, parent)| {
-            let (mut body, raw) = b.expect("no problems recorded");
-            body.joint = raw.map(|r| Joint { parent: parent.expect("parent resolved"), ..r.joint });
+        .map(|((body, raw), parent)| {
+            let mut body = body.expect("no problems recorded");
+            body.joint = raw.map(|r| Joint { parent: parent.expect("parent resolved"), ..r.joint.expect("no problems recorded") });
             body
         })
         .collect();
@@ -185,13 +186,11 @@ fn check_unique_names<'a>(names: impl Iterator<Item = (String, &'a str)>, errs: 
 }
 
 /// Parents must form a tree rooted at the bus and be listed before their children.
-fn check_tree(bodies: &[Option<(Body, Option<RawJoint>)>], parents: &[Option<usize>], errs: &mut Problems) {
+fn check_tree(bodies: &[(Option<Body>, Option<RawJoint>)], parents: &[Option<usize>], errs: &mut Problems) {
+    let name = |k: usize| bodies[k].0.as_ref().map_or("?", |b| b.name.as_str()).to_string();
     for i in 1..bodies.len() {
         let Some(p) = parents[i] else { continue };
-        let path = match &bodies[i] {
-            Some((_, Some(raw))) => raw.parent_path.clone(),
-            _ => continue,
-        };
+        let Some(path) = bodies[i].1.as_ref().map(|r| r.parent_path.clone()) else { continue };
         // Walk up the parent chain looking for a cycle through i.
         let mut chain = vec![i];
         let mut cur = p;
@@ -208,17 +207,16 @@ fn check_tree(bodies: &[Option<(Body, Option<RawJoint>)>], parents: &[Option<usi
             cur = next;
         }
         if cycle {
-            let name = |k: usize| bodies[k].as_ref().map_or("?", |(b, _)| b.name.as_str()).to_string();
             let mut names: Vec<String> = chain.iter().map(|&k| name(k)).collect();
             names.push(name(i));
             errs.push(path, format!("joints form a cycle: {}", names.join(" -> ")));
         } else if p > i {
-            errs.push(path, format!("parent '{}' must be listed before its child", bodies[p].as_ref().map_or("?", |(b, _)| b.name.as_str())));
+            errs.push(path, format!("parent '{}' must be listed before its child", name(p)));
         }
     }
 }
 
-fn read_body<'a>(t: &mut Fields<'a>, index: usize, errs: &mut Problems) -> Option<(Body, Option<RawJoint<'a>>)> {
+fn read_body<'a>(t: &mut Fields<'a>, index: usize, errs: &mut Problems) -> (Option<Body>, Option<RawJoint<'a>>) {
     let name = t.str("name", errs);
     let mass = t.f64("mass_kg", errs);
     if let Some(m) = mass {
@@ -238,7 +236,7 @@ fn read_body<'a>(t: &mut Fields<'a>, index: usize, errs: &mut Problems) -> Optio
             if index == 0 {
                 errs.push(joint_path, "the first body is the floating bus and cannot have a joint");
             }
-            j
+            Some(j)
         }
         None => {
             if index > 0 && t.raw("joint").is_none() {
@@ -247,14 +245,14 @@ fn read_body<'a>(t: &mut Fields<'a>, index: usize, errs: &mut Problems) -> Optio
             None
         }
     };
-    let body = Body { name: name?.to_string(), mass_kg: mass?, inertia_kg_m2: inertia?, joint: None };
-    if index > 0 && joint.is_none() {
-        return None;
-    }
-    Some((body, joint))
+    let body = match (name, mass, inertia) {
+        (Some(name), Some(mass_kg), Some(inertia_kg_m2)) => Some(Body { name: name.to_string(), mass_kg, inertia_kg_m2, joint: None }),
+        _ => None,
+    };
+    (body, joint)
 }
 
-fn read_joint<'a>(t: &mut Fields<'a>, errs: &mut Problems) -> Option<RawJoint<'a>> {
+fn read_joint<'a>(t: &mut Fields<'a>, errs: &mut Problems) -> RawJoint<'a> {
     let parent_path = t.key_path("parent");
     let parent = t.str("parent", errs);
     if let Some(kind) = t.str("kind", errs) {
@@ -265,11 +263,11 @@ fn read_joint<'a>(t: &mut Fields<'a>, errs: &mut Problems) -> Option<RawJoint<'a
     let axis = t.vec3("axis", errs).and_then(|a| unit_axis(a, &t.key_path("axis"), errs));
     let position_m = t.vec3("position_m", errs);
     let child_com_m = t.vec3("child_com_m", errs);
-    Some(RawJoint {
-        parent: parent?,
-        parent_path,
-        joint: Joint { parent: usize::MAX, axis: axis?, position_m: position_m?, child_com_m: child_com_m? },
-    })
+    let joint = match (axis, position_m, child_com_m) {
+        (Some(axis), Some(position_m), Some(child_com_m)) => Some(Joint { parent: usize::MAX, axis, position_m, child_com_m }),
+        _ => None,
+    };
+    RawJoint { parent, parent_path, joint }
 }
 
 fn read_wheel(t: &mut Fields<'_>, errs: &mut Problems) -> Option<Wheel> {
