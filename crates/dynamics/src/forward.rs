@@ -18,7 +18,7 @@
 //! Ndot; tests check the two agree.
 
 use heliotrope_model::{attitude::dcm_from_quat, attitude::skew, Poses, Spacecraft};
-use nalgebra::{Cholesky, DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use crate::loads::Loads;
 use crate::state::State;
@@ -52,6 +52,8 @@ pub struct JointWrench {
 #[derive(Debug, Clone)]
 pub struct Multibody {
     sc: Spacecraft,
+    /// Parent index of every body (the bus is its own).
+    parent: Vec<usize>,
     poses: Poses,
     omega: Vec<Vector3<f64>>,
     alpha: Vec<Vector3<f64>>,
@@ -63,6 +65,10 @@ pub struct Multibody {
     sub_m: Vec<f64>,
     u: Vec<Vector3<f64>>,
     w: Vec<Vector3<f64>>,
+    /// Linear part `p_j x e_j` of each joint's motion subspace about the bus CoM.
+    s_lin: Vec<Vector3<f64>>,
+    /// Sum over rotors of `J e e^T` (constant, B).
+    rotor_axial_b: Matrix3<f64>,
     k: DMatrix<f64>,
     rhs: DVector<f64>,
 }
@@ -72,6 +78,7 @@ impl Multibody {
         let nb = sc.bodies.len();
         let n = 3 + sc.n_joints();
         Multibody {
+            parent: (0..nb).map(|k| sc.bodies[k].joint.as_ref().map_or(0, |j| j.parent)).collect(),
             poses: Poses::new(&sc),
             omega: vec![Vector3::zeros(); nb],
             alpha: vec![Vector3::zeros(); nb],
@@ -83,6 +90,8 @@ impl Multibody {
             sub_m: vec![0.0; nb],
             u: vec![Vector3::zeros(); nb],
             w: vec![Vector3::zeros(); nb],
+            s_lin: vec![Vector3::zeros(); nb],
+            rotor_axial_b: sc.wheels.iter().map(|w| w.axis_b.into_inner() * w.axis_b.transpose() * w.spin_inertia_kg_m2).sum(),
             k: DMatrix::zeros(n, n),
             rhs: DVector::zeros(n),
             sc,
@@ -103,7 +112,7 @@ impl Multibody {
         self.poses.update(&self.sc, &state.theta);
         self.omega[0] = state.omega_b;
         for k in 1..self.sc.bodies.len() {
-            let p = self.sc.joint(k).parent;
+            let p = self.parent[k];
             self.omega[k] = self.omega[p] + self.poses.bodies[k].axis_b * state.theta_dot[k - 1];
         }
     }
@@ -115,7 +124,7 @@ impl Multibody {
         self.alpha[0] = omega_dot_b;
         self.acc[0] = a_b;
         for k in 1..self.sc.bodies.len() {
-            let p = self.sc.joint(k).parent;
+            let p = self.parent[k];
             let (pose, ppose) = (&self.poses.bodies[k], &self.poses.bodies[p]);
             let (wp, wk) = (self.omega[p], self.omega[k]);
             let d = pose.joint_b_m - ppose.com_b_m;
@@ -165,7 +174,7 @@ impl Multibody {
             self.sub_n[0] += (e * spin_accel + w0.cross(&e) * state.wheel_speed[iw]) * wheel.spin_inertia_kg_m2;
         }
         for k in (1..nb).rev() {
-            let p = self.sc.joint(k).parent;
+            let p = self.parent[k];
             let (n, f) = (self.sub_n[k], self.sub_f[k]);
             self.sub_n[p] += n;
             self.sub_f[p] += f;
@@ -185,7 +194,7 @@ impl Multibody {
             self.sub_m[k] = m;
         }
         for k in (1..nb).rev() {
-            let p = self.sc.joint(k).parent;
+            let p = self.parent[k];
             let (a, s, m) = (self.sub_a[k], self.sub_s[k], self.sub_m[k]);
             self.sub_a[p] += a;
             self.sub_s[p] += s;
@@ -195,6 +204,7 @@ impl Multibody {
         for k in 1..nb {
             let pose = &self.poses.bodies[k];
             let (e, pe) = (pose.axis_b, pose.joint_b_m.cross(&pose.axis_b));
+            self.s_lin[k] = pe;
             self.u[k] = self.sub_a[k] * e + self.sub_s[k].cross(&pe);
             self.w[k] = pe * self.sub_m[k] - self.sub_s[k].cross(&e);
         }
@@ -202,9 +212,9 @@ impl Multibody {
 
     /// `S_i^T x` for the twist `x = [ang; lin]` about the bus CoM.
     #[inline]
+    /// Valid after [`Self::composite_inertias`].
     fn project(&self, k: usize, ang: &Vector3<f64>, lin: &Vector3<f64>) -> f64 {
-        let pose = &self.poses.bodies[k];
-        pose.axis_b.dot(ang) + pose.joint_b_m.cross(&pose.axis_b).dot(lin)
+        self.poses.bodies[k].axis_b.dot(ang) + self.s_lin[k].dot(lin)
     }
 
     /// Joint-space forward dynamics: solves `H nudot = T - C nu` for `state` under `loads`.
@@ -240,48 +250,41 @@ impl Multibody {
         // Eliminate the bus translation: x_v = (rhs_v - H_vw w_dot - sum w_j thdd_j) / M.
         // With the wheel torque as input the rotors spin freely about their
         // axes, so their axial inertia drops out of the bus block.
-        let mut k_ww = self.sub_a[0] + s_x * s_x / m;
-        for wheel in &self.sc.wheels {
-            let e = wheel.axis_b.into_inner();
-            k_ww -= e * e.transpose() * wheel.spin_inertia_kg_m2;
-        }
-        self.k.fixed_view_mut::<3, 3>(0, 0).copy_from(&k_ww);
-        let r0 = rhs_w - s.cross(&rhs_v) / m;
+        let inv_m = 1.0 / m;
+        let k_ww = self.sub_a[0] + s_x * s_x * inv_m - self.rotor_axial_b;
+        let r0 = rhs_w - s.cross(&rhs_v) * inv_m;
         self.rhs.fixed_rows_mut::<3>(0).copy_from(&r0);
+        // Only the lower triangle is filled: the Cholesky solve reads no more.
+        let n = 3 + nj;
+        let kd = self.k.as_mut_slice();
+        for c in 0..3 {
+            for r in c..3 {
+                kd[c * n + r] = k_ww[(r, c)];
+            }
+        }
         for j in 1..nb {
-            let col = self.u[j] - s.cross(&self.w[j]) / m;
-            self.k.fixed_view_mut::<3, 1>(0, 2 + j).copy_from(&col);
-            self.k.fixed_view_mut::<1, 3>(2 + j, 0).copy_from(&col.transpose());
-            let gen = self.project(j, &self.sub_n[j], &Vector3::zeros()) - self.poses.bodies[j].axis_b.dot(&self.poses.bodies[j].joint_b_m.cross(&self.sub_f[j]));
-            self.rhs[2 + j] = loads.joint_torque[j - 1] - gen - self.w[j].dot(&rhs_v) / m;
+            let col = self.u[j] - s.cross(&self.w[j]) * inv_m;
+            for c in 0..3 {
+                kd[c * n + 2 + j] = col[c];
+            }
+            // e_j . (moment about the joint point) = e.n_O - e.(p x f) = e.n_O + (p x e).f
+            let pose_e = self.poses.bodies[j].axis_b;
+            let gen = pose_e.dot(&self.sub_n[j]) + self.s_lin[j].dot(&self.sub_f[j]);
+            self.rhs[2 + j] = loads.joint_torque[j - 1] - gen - self.w[j].dot(&rhs_v) * inv_m;
             // Translation coupling for every pair, then S_i^T IC_sub(j) S_j
             // for i ancestor-or-self of j (other pairs have no H^B entry).
             for i in 1..=j {
-                let h = -self.w[i].dot(&self.w[j]) / m;
-                self.k[(2 + i, 2 + j)] = h;
-                self.k[(2 + j, 2 + i)] = h;
+                kd[(2 + i) * n + 2 + j] = -self.w[i].dot(&self.w[j]) * inv_m;
             }
             let mut i = j;
-            loop {
-                let h = self.k[(2 + i, 2 + j)] + self.project(i, &self.u[j], &self.w[j]);
-                self.k[(2 + i, 2 + j)] = h;
-                self.k[(2 + j, 2 + i)] = h;
-                match self.sc.joint(i).parent {
-                    0 => break,
-                    p => i = p,
-                }
+            while i != 0 {
+                kd[(2 + i) * n + 2 + j] += self.poses.bodies[i].axis_b.dot(&self.u[j]) + self.s_lin[i].dot(&self.w[j]);
+                i = self.parent[i];
             }
         }
-        let k = std::mem::take(&mut self.k);
-        let chol = match Cholesky::new(k) {
-            Some(c) => c,
-            None => {
-                self.k = DMatrix::zeros(3 + nj, 3 + nj);
-                return Err(DynamicsError::SingularMassMatrix);
-            }
-        };
-        chol.solve_mut(&mut self.rhs);
-        self.k = chol.unpack();
+        if !cholesky_solve_in_place(self.k.as_mut_slice(), self.rhs.as_mut_slice()) {
+            return Err(DynamicsError::SingularMassMatrix);
+        }
 
         let wdot = Vector3::new(self.rhs[0], self.rhs[1], self.rhs[2]);
         let mut x_v = rhs_v + s.cross(&wdot); // H_vw = -s^x
@@ -289,7 +292,7 @@ impl Multibody {
             out.theta_ddot[j - 1] = self.rhs[2 + j];
             x_v -= self.w[j] * self.rhs[2 + j];
         }
-        x_v /= m;
+        x_v *= inv_m;
         let c_ib = dcm_from_quat(&state.q_bi).transpose();
         out.omega_dot_b = wdot;
         out.a_i = c_ib * x_v;
@@ -334,7 +337,7 @@ impl Multibody {
                 let v = self.project(i, &self.u[j], &self.w[j]);
                 h[(5 + i, c)] = v;
                 h[(c, 5 + i)] = v;
-                match self.sc.joint(i).parent {
+                match self.parent[i] {
                     0 => break,
                     p => i = p,
                 }
@@ -389,4 +392,48 @@ impl Multibody {
 pub enum DynamicsError {
     #[error("mass matrix is not positive definite (degenerate spacecraft or non-finite state)")]
     SingularMassMatrix,
+}
+
+/// Solves `K x = b` for a small symmetric positive definite `K` (column-major,
+/// n x n, overwritten by its Cholesky factor), leaving `x` in `b`. Returns
+/// false if `K` is not positive definite. Written out because the system is
+/// tiny (3 + n_joints) and nalgebra's dynamic Cholesky costs more in
+/// bookkeeping than in arithmetic at this size (measured in `make bench`).
+fn cholesky_solve_in_place(k: &mut [f64], b: &mut [f64]) -> bool {
+    let n = b.len();
+    debug_assert_eq!(k.len(), n * n);
+    for j in 0..n {
+        let mut d = k[j * n + j];
+        for p in 0..j {
+            d -= k[p * n + j] * k[p * n + j];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let d = d.sqrt();
+        k[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = k[j * n + i];
+            for p in 0..j {
+                s -= k[p * n + i] * k[p * n + j];
+            }
+            k[j * n + i] = s / d;
+        }
+    }
+    // L y = b, then L^T x = y (L stored in the lower triangle, column-major).
+    for i in 0..n {
+        let mut s = b[i];
+        for p in 0..i {
+            s -= k[p * n + i] * b[p];
+        }
+        b[i] = s / k[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for p in i + 1..n {
+            s -= k[i * n + p] * b[p];
+        }
+        b[i] = s / k[i * n + i];
+    }
+    true
 }
