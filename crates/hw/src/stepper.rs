@@ -1,0 +1,370 @@
+//! Stepper-motor array drive: a hybrid stepper behind a gearbox turning a
+//! revolute joint.
+//!
+//! # Model (all angles at the gearbox output, i.e. the joint angle theta)
+//! * Full step `d_f = motor_step / gear_ratio`, microstep `d_m = d_f / microsteps`.
+//! * The driver holds an integer field position `n` (microsteps); the field
+//!   angle is `theta_e = n d_m`. Moves follow a trapezoidal rate profile
+//!   (`max_rate_deg_s`, `accel_deg_s2`; 0 acceleration starts at full rate)
+//!   and the field advances one microstep each time the profile crosses a
+//!   microstep boundary, so the output moves in discrete steps.
+//! * Powered torque on the joint (the hybrid stepper's sinusoidal
+//!   torque-angle curve, one electrical cycle = 4 full steps):
+//!   `tau = -T_h sin((pi/2)(theta - theta_e)/d_f) - c (theta_dot - omega_p)`
+//!   with `T_h = holding_torque_nm`, holding stiffness
+//!   `k = T_h pi / (2 d_f)`, and damping `c` acting on the slip rate against
+//!   the profile rate `omega_p` (back-EMF/driver damping).
+//! * **Maximum torque and missed steps.** The largest restoring torque is
+//!   `T_h`, reached one full step behind the field. A load above `T_h` (or a
+//!   field that runs away from an inertia it cannot accelerate) pushes the
+//!   rotor past that point; it then falls into the next stable equilibrium
+//!   one electrical cycle away, so steps are lost in multiples of **4 full
+//!   steps**, and the driver does not know (open loop): the joint ends
+//!   `4 k d_f` short of its command. `StepperOutput::slip_full_steps` reports
+//!   that count (truth-side diagnostic); an encoder sees the resulting angle.
+//!   Pull-out torque is taken equal to `T_h` at all step rates (array drives
+//!   step at tens of full steps per second, far below the motor's corner speed).
+//! * Unpowered: detent torque `-T_d sin(2 pi theta / d_f)` (period one full step) plus the same damping.
+//! * Locked (the fixed-array case): powered hold at the angle where the lock
+//!   was engaged; commands are refused.
+//! * Reflected rotor inertia `N^2 J_r` belongs to the joint's inertia;
+//!   [`ArrayDrive::apply_reflected_inertia`] adds it to the appendage's
+//!   inertia about the joint axis in the spacecraft model, which is exact
+//!   for the joint-rate term and overstates the rotor's coupling to bus rates
+//!   (by `(N^2 - N) J_r` on the cross term, `(N^2 - 1) J_r` on the bus axis).
+//!
+//! The torque is held constant between calls (zero-order hold), so the
+//! simulation must call the drive at a rate well above the holding-mode
+//! natural frequency; [`ArrayDrive::recommended_dt_s`] gives `0.1 / omega_n`.
+
+use heliotrope_model::config::{Fields, Problems};
+use heliotrope_model::Spacecraft;
+
+use crate::spec::{self, Range, DEG};
+
+/// Operating mode of the drive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DriveMode {
+    /// Powered, following commands.
+    Stepping,
+    /// Powered hold, commands refused (fixed-array case).
+    Locked,
+    /// Windings off: detent torque only.
+    Unpowered,
+}
+
+/// Array drive parameters. Defaults: a 1.8 deg hybrid stepper behind a 100:1
+/// harmonic gear (0.018 deg output full step), 2 N m output holding torque,
+/// 0.1 N m detent, rotor 2e-6 kg m^2 (NEMA-11/14 class; 0.02 kg m^2 reflected),
+/// 1 deg/s slew with 2 deg/s^2 ramps. Damping 25 N m s/rad gives about 10 %
+/// of critical on the reference 1.6 kg m^2 array.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArrayDriveSpec {
+    /// Body name of the driven appendage.
+    pub joint: String,
+    /// Motor full-step angle [deg] (default 1.8).
+    pub motor_step_deg: f64,
+    /// Gear ratio, motor turns per output turn (default 100).
+    pub gear_ratio: f64,
+    /// Microsteps per full step (default 1).
+    pub microsteps: u64,
+    /// Powered holding (= pull-out) torque at the output [N m] (default 2.0).
+    pub holding_torque_nm: f64,
+    /// Unpowered detent torque at the output [N m] (default 0.1).
+    pub detent_torque_nm: f64,
+    /// Damping on the slip rate [N m s/rad] (default 25).
+    pub damping_nm_s_rad: f64,
+    /// Motor rotor inertia [kg m^2] (default 2e-6).
+    pub rotor_inertia_kg_m2: f64,
+    /// Output slew rate [deg/s] (default 1.0).
+    pub max_rate_deg_s: f64,
+    /// Output ramp acceleration [deg/s^2]; 0 starts and stops at full rate (default 2.0).
+    pub accel_deg_s2: f64,
+    /// Initial mode: "stepping" (default), "locked" or "unpowered".
+    pub mode: DriveMode,
+}
+
+impl Default for ArrayDriveSpec {
+    fn default() -> Self {
+        ArrayDriveSpec {
+            joint: String::new(),
+            motor_step_deg: 1.8,
+            gear_ratio: 100.0,
+            microsteps: 1,
+            holding_torque_nm: 2.0,
+            detent_torque_nm: 0.1,
+            damping_nm_s_rad: 25.0,
+            rotor_inertia_kg_m2: 2e-6,
+            max_rate_deg_s: 1.0,
+            accel_deg_s2: 2.0,
+            mode: DriveMode::Stepping,
+        }
+    }
+}
+
+impl ArrayDriveSpec {
+    pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
+        let d = ArrayDriveSpec::default();
+        let mode = match t.opt_str("mode", errs) {
+            None | Some("stepping") => DriveMode::Stepping,
+            Some("locked") => DriveMode::Locked,
+            Some("unpowered") => DriveMode::Unpowered,
+            Some(other) => {
+                errs.push(t.key_path("mode"), format!("unknown mode '{other}' (expected \"stepping\", \"locked\" or \"unpowered\")"));
+                DriveMode::Stepping
+            }
+        };
+        ArrayDriveSpec {
+            joint: t.str("joint", errs).unwrap_or_default().to_string(),
+            motor_step_deg: spec::num(t, "motor_step_deg", d.motor_step_deg, Range::Within(1e-6, 90.0), errs),
+            gear_ratio: spec::num(t, "gear_ratio", d.gear_ratio, Range::Positive, errs),
+            microsteps: spec::count(t, "microsteps", d.microsteps, 1, errs),
+            holding_torque_nm: spec::num(t, "holding_torque_nm", d.holding_torque_nm, Range::Positive, errs),
+            detent_torque_nm: spec::num(t, "detent_torque_nm", d.detent_torque_nm, Range::NonNegative, errs),
+            damping_nm_s_rad: spec::num(t, "damping_nm_s_rad", d.damping_nm_s_rad, Range::NonNegative, errs),
+            rotor_inertia_kg_m2: spec::num(t, "rotor_inertia_kg_m2", d.rotor_inertia_kg_m2, Range::NonNegative, errs),
+            max_rate_deg_s: spec::num(t, "max_rate_deg_s", d.max_rate_deg_s, Range::Positive, errs),
+            accel_deg_s2: spec::num(t, "accel_deg_s2", d.accel_deg_s2, Range::NonNegative, errs),
+            mode,
+        }
+    }
+
+    /// Output full-step angle [rad].
+    pub fn full_step_rad(&self) -> f64 {
+        self.motor_step_deg * DEG / self.gear_ratio
+    }
+
+    /// Output microstep angle [rad]: the step resolution.
+    pub fn step_rad(&self) -> f64 {
+        self.full_step_rad() / self.microsteps as f64
+    }
+
+    /// Small-angle holding stiffness at the output [N m/rad].
+    pub fn stiffness_nm_rad(&self) -> f64 {
+        self.holding_torque_nm * std::f64::consts::FRAC_PI_2 / self.full_step_rad()
+    }
+
+    /// `N^2 J_r` [kg m^2].
+    pub fn reflected_inertia_kg_m2(&self) -> f64 {
+        self.gear_ratio * self.gear_ratio * self.rotor_inertia_kg_m2
+    }
+
+    /// Duration of a move of `distance_rad` from rest to rest [s].
+    pub fn move_duration_s(&self, distance_rad: f64) -> f64 {
+        Profile::new(distance_rad.abs(), self.max_rate_deg_s * DEG, self.accel_deg_s2 * DEG).duration_s
+    }
+}
+
+/// A rest-to-rest trapezoidal (or triangular, or constant-rate) profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Profile {
+    distance: f64,
+    v: f64,
+    a: f64,
+    t_acc: f64,
+    duration_s: f64,
+}
+
+impl Profile {
+    fn new(distance: f64, vmax: f64, a: f64) -> Self {
+        if a <= 0.0 {
+            return Profile { distance, v: vmax, a: 0.0, t_acc: 0.0, duration_s: distance / vmax };
+        }
+        if distance >= vmax * vmax / a {
+            let t_acc = vmax / a;
+            Profile { distance, v: vmax, a, t_acc, duration_s: distance / vmax + t_acc }
+        } else {
+            let t_acc = (distance / a).sqrt();
+            Profile { distance, v: a * t_acc, a, t_acc, duration_s: 2.0 * t_acc }
+        }
+    }
+
+    /// Distance covered and rate at time `t` into the move.
+    fn at(&self, t: f64) -> (f64, f64) {
+        if t >= self.duration_s {
+            return (self.distance, 0.0);
+        }
+        if t <= 0.0 {
+            return (0.0, 0.0);
+        }
+        if self.a == 0.0 {
+            return (self.v * t, self.v);
+        }
+        let t_dec = self.duration_s - self.t_acc;
+        if t < self.t_acc {
+            (0.5 * self.a * t * t, self.a * t)
+        } else if t <= t_dec {
+            (0.5 * self.a * self.t_acc * self.t_acc + self.v * (t - self.t_acc), self.v)
+        } else {
+            let r = self.duration_s - t;
+            (self.distance - 0.5 * self.a * r * r, self.a * r)
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Move {
+    start_ns: i64,
+    end_ns: i64,
+    n0: i64,
+    steps: i64,
+    dir: i64,
+    profile: Profile,
+}
+
+/// One drive evaluation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepperOutput {
+    /// Joint torque on the appendage about +e_j [N m] (reaction on the bus).
+    pub torque_nm: f64,
+    /// Field (commanded electrical) angle [rad].
+    pub field_angle_rad: f64,
+    /// Profile rate [rad/s].
+    pub profile_rate_rad_s: f64,
+    /// A move is in progress.
+    pub moving: bool,
+    /// Full steps the output is behind the field, in whole electrical cycles
+    /// (a multiple of 4; positive when the joint lags in +theta): steps missed.
+    pub slip_full_steps: i64,
+}
+
+/// The drive: spec, driver state (field position, active and pending move, mode).
+#[derive(Debug, Clone)]
+pub struct ArrayDrive {
+    spec: ArrayDriveSpec,
+    d_f: f64,
+    d_m: f64,
+    mode: DriveMode,
+    n: i64,
+    target_n: i64,
+    active: Option<Move>,
+    pending: Option<i64>,
+}
+
+impl ArrayDrive {
+    /// A drive synchronised (field at the nearest microstep) to the joint angle `theta0_rad`.
+    pub fn new(spec: ArrayDriveSpec, theta0_rad: f64) -> Self {
+        let d_f = spec.full_step_rad();
+        let d_m = spec.step_rad();
+        let n = (theta0_rad / d_m).round() as i64;
+        ArrayDrive { mode: spec.mode, d_f, d_m, n, target_n: n, active: None, pending: None, spec }
+    }
+
+    pub fn spec(&self) -> &ArrayDriveSpec {
+        &self.spec
+    }
+
+    pub fn mode(&self) -> DriveMode {
+        self.mode
+    }
+
+    /// Changes mode; entering `Locked` or `Unpowered` abandons any move (the
+    /// field stays where it is).
+    pub fn set_mode(&mut self, mode: DriveMode) {
+        if mode != DriveMode::Stepping {
+            self.active = None;
+            self.pending = None;
+            self.target_n = self.n;
+        }
+        self.mode = mode;
+    }
+
+    /// The field angle the driver believes the joint is at [rad].
+    pub fn field_angle_rad(&self) -> f64 {
+        self.n as f64 * self.d_m
+    }
+
+    /// The latest commanded target [rad] (quantised).
+    pub fn target_rad(&self) -> f64 {
+        self.target_n as f64 * self.d_m
+    }
+
+    pub fn is_moving(&self) -> bool {
+        self.active.is_some() || self.pending.is_some()
+    }
+
+    /// Holding-mode natural frequency for a joint inertia (appendage about
+    /// its joint axis plus reflected rotor) [rad/s].
+    pub fn natural_frequency_rad_s(&self, joint_inertia_kg_m2: f64) -> f64 {
+        (self.spec.stiffness_nm_rad() / joint_inertia_kg_m2).sqrt()
+    }
+
+    /// Largest advisable interval between drive calls, `0.1 / omega_n` [s].
+    pub fn recommended_dt_s(&self, joint_inertia_kg_m2: f64) -> f64 {
+        0.1 / self.natural_frequency_rad_s(joint_inertia_kg_m2)
+    }
+
+    /// Adds the reflected rotor inertia `N^2 J_r e e^T` to the driven
+    /// appendage of `sc` (see the module notes); errors if the joint is unknown.
+    pub fn apply_reflected_inertia(&self, sc: &mut Spacecraft) -> Result<(), String> {
+        let k = sc.bodies.iter().position(|b| b.name == self.spec.joint && b.joint.is_some()).ok_or_else(|| format!("no appendage named '{}'", self.spec.joint))?;
+        let e = sc.joint(k).axis.into_inner();
+        sc.bodies[k].inertia_kg_m2 += e * e.transpose() * self.spec.reflected_inertia_kg_m2();
+        Ok(())
+    }
+
+    /// Commands a move to `target_rad` (rounded to the step resolution) at
+    /// `t_ns`. If a move is in progress the target is latched and executed
+    /// when it ends (the latest command replaces an earlier pending one).
+    /// Returns false (and does nothing) unless the mode is `Stepping`.
+    pub fn command_angle(&mut self, t_ns: i64, target_rad: f64) -> bool {
+        if self.mode != DriveMode::Stepping {
+            return false;
+        }
+        let target = (target_rad / self.d_m).round() as i64;
+        self.target_n = target;
+        if self.active.is_some() {
+            self.pending = Some(target);
+        } else {
+            self.start_move(t_ns, target);
+        }
+        true
+    }
+
+    /// Commands a move by `delta_rad` relative to the latest target.
+    pub fn command_step(&mut self, t_ns: i64, delta_rad: f64) -> bool {
+        let target = self.target_rad() + delta_rad;
+        self.command_angle(t_ns, target)
+    }
+
+    fn start_move(&mut self, t_ns: i64, target: i64) {
+        let steps = (target - self.n).abs();
+        if steps == 0 {
+            self.active = None;
+            return;
+        }
+        let profile = Profile::new(steps as f64 * self.d_m, self.spec.max_rate_deg_s * DEG, self.spec.accel_deg_s2 * DEG);
+        self.active = Some(Move { start_ns: t_ns, end_ns: t_ns + spec::s_to_ns(profile.duration_s), n0: self.n, steps, dir: (target - self.n).signum(), profile });
+    }
+
+    /// Advances the driver to `t_ns` and returns the joint torque for the
+    /// coming interval, given the true joint angle and rate.
+    pub fn torque(&mut self, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> StepperOutput {
+        let mut rate = 0.0;
+        while let Some(mv) = self.active {
+            if t_ns >= mv.end_ns {
+                self.n = mv.n0 + mv.dir * mv.steps;
+                self.active = None;
+                if let Some(next) = self.pending.take() {
+                    self.start_move(mv.end_ns, next);
+                }
+                continue;
+            }
+            let (p, v) = mv.profile.at(spec::ns_to_s(t_ns - mv.start_ns));
+            let k = ((p / self.d_m) + 1e-9).floor() as i64;
+            self.n = mv.n0 + mv.dir * k.min(mv.steps);
+            rate = mv.dir as f64 * v;
+            break;
+        }
+        let theta_e = self.field_angle_rad();
+        let s = &self.spec;
+        let torque = match self.mode {
+            DriveMode::Stepping | DriveMode::Locked => {
+                -s.holding_torque_nm * (std::f64::consts::FRAC_PI_2 * (theta_rad - theta_e) / self.d_f).sin() - s.damping_nm_s_rad * (theta_dot_rad_s - rate)
+            }
+            DriveMode::Unpowered => -s.detent_torque_nm * (std::f64::consts::TAU * theta_rad / self.d_f).sin() - s.damping_nm_s_rad * theta_dot_rad_s,
+        };
+        let cycles = ((theta_e - theta_rad) / (4.0 * self.d_f)).round() as i64;
+        StepperOutput { torque_nm: torque, field_angle_rad: theta_e, profile_rate_rad_s: rate, moving: self.active.is_some(), slip_full_steps: 4 * cycles }
+    }
+}
