@@ -154,3 +154,7 @@ def test_bad_arguments_raise_value_errors_naming_the_argument(reference):
         dyn.propagate(reference, dyn.State(), 1.0, dt_s=0.0)
     with pytest.raises(ValueError, match="samples"):
         dyn.propagate(reference, dyn.State(), 1.0, samples=1)
+
+
+def test_embedded_reference_is_the_example_file(reference):
+    assert heliotrope.Spacecraft.reference().to_dict() == reference.to_dict()

@@ -10,6 +10,9 @@ use pyo3::types::PyDict;
 use crate::convert::{floats, to_toml};
 use crate::errors::{config_error, guard};
 
+/// The reference spacecraft description, embedded at build time.
+pub const REFERENCE_TOML: &str = include_str!("../../../examples/spacecraft/reference.toml");
+
 /// A validated spacecraft description (immutable).
 #[pyclass(name = "Spacecraft", module = "heliotrope", frozen)]
 pub struct PySpacecraft {
@@ -44,6 +47,15 @@ impl PySpacecraft {
             }
             let value = value.ok_or_else(|| err(vec![(String::new(), "expected a dict".into())]))?;
             let sc = Spacecraft::from_value(&value).map_err(|e| config_error(py, &e))?;
+            Ok(PySpacecraft { inner: Arc::new(sc) })
+        })
+    }
+
+    /// The reference craft of `examples/spacecraft/reference.toml`, embedded in the extension.
+    #[staticmethod]
+    fn reference(py: Python<'_>) -> PyResult<Self> {
+        guard(|| {
+            let sc = Spacecraft::from_toml_str(REFERENCE_TOML).map_err(|e| config_error(py, &e))?;
             Ok(PySpacecraft { inner: Arc::new(sc) })
         })
     }

@@ -1,0 +1,3 @@
+from heliotrope.cli import main
+
+main()

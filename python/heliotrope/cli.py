@@ -1,0 +1,68 @@
+"""The ``heliotrope`` command line."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+import heliotrope
+from heliotrope.dynamics import State
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
+console = Console()
+
+def _reference() -> heliotrope.Spacecraft:
+    return heliotrope.Spacecraft.reference()
+
+
+def _tumbling_state() -> State:
+    """The reference craft tumbling slowly, arrays swinging freely, wheels near 300 rad/s."""
+    return State(q_bi=[0.1, -0.3, 0.2, 0.9], omega_b=[0.02, -0.015, 0.03], theta=[0.3, -0.7],
+                 theta_dot=[0.01, -0.02], wheel_speed=[300.0, -280.0, 310.0, -295.0])
+
+
+def _drift(sc, s0: State, s1: State) -> tuple[float, float]:
+    m0 = heliotrope.dynamics.momentum(sc, s0.q_bi / np.linalg.norm(s0.q_bi), s0.omega_b, s0.v_i, s0.theta,
+                                      s0.theta_dot, s0.wheel_speed)
+    m1 = heliotrope.dynamics.momentum(sc, s1.q_bi, s1.omega_b, s1.v_i, s1.theta, s1.theta_dot, s1.wheel_speed)
+    return (float(np.linalg.norm(m1.h_sys_i - m0.h_sys_i) / np.linalg.norm(m0.h_sys_i)),
+            float(abs(m1.kinetic_energy - m0.kinetic_energy) / m0.kinetic_energy))
+
+
+@app.command()
+def demo(hours: float = typer.Option(1.0, help="Simulated duration [h].")) -> None:
+    """Torque-free motion of the reference craft: momentum and energy drift."""
+    sc = _reference()
+    s0 = _tumbling_state()
+    table = Table(title=f"Torque-free reference craft, {hours:g} h (joints free, wheels ~300 rad/s)")
+    for col in ("integrator", "wall [s]", "|dh|/|h|", "|dT|/T"):
+        table.add_column(col)
+    for label, kwargs in (("RK4, dt = 0.1 s", dict(method="rk4", dt_s=0.1)),
+                          ("DOP853, rtol = atol = 1e-13", dict(method="dop853", rtol=1e-13, atol=1e-13))):
+        t0 = time.perf_counter()
+        s1 = heliotrope.dynamics.propagate(sc, s0, hours * 3600.0, **kwargs)
+        wall = time.perf_counter() - t0
+        dh, de = _drift(sc, s0, s1)
+        table.add_row(label, f"{wall:.3f}", f"{dh:.2e}", f"{de:.2e}")
+    console.print(table)
+
+
+@app.command()
+def bench() -> None:
+    """Wall time of a 24 h torque-free RK4 (0.1 s) propagation from Python (median of 3)."""
+    sc = _reference()
+    walls = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        heliotrope.dynamics.propagate(sc, _tumbling_state(), 86400.0, method="rk4", dt_s=0.1)
+        walls.append(time.perf_counter() - t0)
+    console.print(f"propagate 24 h, RK4 dt=0.1 s (864000 steps), reference craft: "
+                  f"median {np.median(walls):.3f} s wall, {np.median(walls) / 864000 * 1e9:.0f} ns per step")
+
+
+def main() -> None:
+    app()
