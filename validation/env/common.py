@@ -47,3 +47,9 @@ def write(name, head, columns, rows):
         for r in rows:
             f.write(",".join(r) + "\n")
     print("wrote", path, len(rows), "rows")
+
+
+def tles():
+    """The (line1, line2) pairs of tle_inputs.txt."""
+    lines = [l.rstrip("\n") for l in open(HERE / "tle_inputs.txt") if not l.startswith("#") and l.strip()]
+    return list(zip(lines[0::2], lines[1::2]))
