@@ -294,6 +294,12 @@ impl ArrayDrive {
         0.1 / self.natural_frequency_rad_s(joint_inertia_kg_m2)
     }
 
+    /// Settling time after a move for a joint inertia: the ringing envelope
+    /// `exp(-c t / 2J)` falls to `exp(-4)` (1.8 %) in `8 J / c` [s].
+    pub fn settle_time_s(&self, joint_inertia_kg_m2: f64) -> f64 {
+        8.0 * joint_inertia_kg_m2 / self.spec.damping_nm_s_rad
+    }
+
     /// Adds the reflected rotor inertia `N^2 J_r e e^T` to the driven
     /// appendage of `sc` (see the module notes); errors if the joint is unknown.
     pub fn apply_reflected_inertia(&self, sc: &mut Spacecraft) -> Result<(), String> {
