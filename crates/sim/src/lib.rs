@@ -1,0 +1,5 @@
+//! Mission simulation: joins the truth side (dynamics, environment, hardware)
+//! and the flight software into one multi-rate run.
+
+pub mod power;
+pub mod schedule;

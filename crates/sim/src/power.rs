@@ -1,0 +1,200 @@
+//! Electrical power: articulated solar arrays with the Kelly cosine and a battery.
+//!
+//! Generation per array `P = gamma(beta) * P_max * illumination` (paper Eq. 27),
+//! with `gamma` the Kelly cosine tabulated and linearly interpolated.
+
+use heliotrope_model::config::{Fields, Problems};
+
+/// Kelly cosine: incidence angle [deg] -> relative power, the tabulated values
+/// of the mission specification (after Patel, *Spacecraft Power Systems*,
+/// 2004). Zero from 85 deg on.
+const KELLY_DEG: [(f64, f64); 7] = [(0.0, 1.000), (30.0, 0.866), (50.0, 0.635), (60.0, 0.450), (80.0, 0.100), (85.0, 0.0), (180.0, 0.0)];
+
+/// Relative power generated at Sun incidence angle `beta_rad` (angle between
+/// the power-face normal and the Sun direction), in [0, 1].
+pub fn kelly_cosine(beta_rad: f64) -> f64 {
+    let deg = beta_rad.abs().to_degrees().min(180.0);
+    for w in KELLY_DEG.windows(2) {
+        let ((a0, g0), (a1, g1)) = (w[0], w[1]);
+        if deg <= a1 {
+            return g0 + (g1 - g0) * (deg - a0) / (a1 - a0);
+        }
+    }
+    0.0
+}
+
+/// One solar array: strings of identical cells on its +Z power face.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArraySpec {
+    pub strings: u32,
+    pub cells_per_string: u32,
+    /// Active area of one cell [m^2].
+    pub cell_area_m2: f64,
+    /// Cell efficiency at normal incidence (beginning of life, 28 C) [-].
+    pub cell_efficiency: f64,
+    /// Solar irradiance at 1 au [W/m^2].
+    pub solar_flux_w_m2: f64,
+}
+
+impl Default for ArraySpec {
+    /// Five strings of 12 triple-junction cells (30.18 cm^2, 29.5 %: datasheet
+    /// class of Azur Space 3G30C / Spectrolab UTJ), AM0 1361 W/m^2 (TSI, Kopp &
+    /// Lean 2011): 72.7 W at normal incidence.
+    fn default() -> Self {
+        ArraySpec { strings: 5, cells_per_string: 12, cell_area_m2: 30.18e-4, cell_efficiency: 0.295, solar_flux_w_m2: 1361.0 }
+    }
+}
+
+impl ArraySpec {
+    /// Power at normal incidence, full Sun [W].
+    pub fn p_max_w(&self) -> f64 {
+        f64::from(self.strings * self.cells_per_string) * self.cell_area_m2 * self.cell_efficiency * self.solar_flux_w_m2
+    }
+
+    /// Reads `[power.array]`-style keys over the defaults.
+    pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
+        let d = ArraySpec::default();
+        let strings = read_count(t, "strings", d.strings, errs);
+        let cells = read_count(t, "cells_per_string", d.cells_per_string, errs);
+        let area = positive(t, "cell_area_m2", d.cell_area_m2, errs);
+        let eff = fraction(t, "cell_efficiency", d.cell_efficiency, errs);
+        let flux = positive(t, "solar_flux_w_m2", d.solar_flux_w_m2, errs);
+        ArraySpec { strings, cells_per_string: cells, cell_area_m2: area, cell_efficiency: eff, solar_flux_w_m2: flux }
+    }
+}
+
+/// Battery and load.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatterySpec {
+    pub capacity_wh: f64,
+    /// Continuous bus load [W].
+    pub load_w: f64,
+    /// Initial depth of discharge [-] (0.18 = 18 %).
+    pub initial_dod: f64,
+    /// Depth of discharge beyond which the battery is degraded [-].
+    pub dod_limit: f64,
+    /// Charge efficiency (energy stored / energy delivered to the battery) [-].
+    pub charge_efficiency: f64,
+    /// Discharge efficiency (energy delivered / energy drawn from the cells) [-].
+    pub discharge_efficiency: f64,
+}
+
+impl Default for BatterySpec {
+    /// The paper's 200 Wh, 50 W, 18 % initial DoD and 20 % limit; Li-ion
+    /// round-trip efficiency ~0.9 split evenly (0.95 each way).
+    fn default() -> Self {
+        BatterySpec { capacity_wh: 200.0, load_w: 50.0, initial_dod: 0.18, dod_limit: 0.20, charge_efficiency: 0.95, discharge_efficiency: 0.95 }
+    }
+}
+
+impl BatterySpec {
+    pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
+        let d = BatterySpec::default();
+        BatterySpec {
+            capacity_wh: positive(t, "capacity_wh", d.capacity_wh, errs),
+            load_w: nonnegative(t, "load_w", d.load_w, errs),
+            initial_dod: fraction(t, "initial_dod", d.initial_dod, errs),
+            dod_limit: fraction(t, "dod_limit", d.dod_limit, errs),
+            charge_efficiency: fraction(t, "charge_efficiency", d.charge_efficiency, errs),
+            discharge_efficiency: fraction(t, "discharge_efficiency", d.discharge_efficiency, errs),
+        }
+    }
+}
+
+/// Battery state of charge, integrated with the energy balance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Battery {
+    pub spec: BatterySpec,
+    /// Depth of discharge in [0, 1].
+    pub dod: f64,
+}
+
+impl Battery {
+    pub fn new(spec: BatterySpec) -> Self {
+        let dod = spec.initial_dod;
+        Battery { spec, dod }
+    }
+
+    /// Advances by `dt_s` with `generated_w` from the arrays; surplus beyond
+    /// full charge is shunted. Returns the new depth of discharge.
+    pub fn step(&mut self, generated_w: f64, dt_s: f64) -> f64 {
+        let net_w = generated_w - self.spec.load_w;
+        let stored_w = if net_w >= 0.0 { net_w * self.spec.charge_efficiency } else { net_w / self.spec.discharge_efficiency };
+        self.dod = (self.dod - stored_w * dt_s / 3600.0 / self.spec.capacity_wh).clamp(0.0, 1.0);
+        self.dod
+    }
+}
+
+fn read_count(t: &mut Fields<'_>, key: &str, default: u32, errs: &mut Problems) -> u32 {
+    match t.opt_f64(key, errs) {
+        None => default,
+        Some(x) if x >= 1.0 && x.fract() == 0.0 && x <= f64::from(u32::MAX) => x as u32,
+        Some(x) => {
+            errs.push(t.key_path(key), format!("must be a positive whole number, found {x}"));
+            default
+        }
+    }
+}
+
+fn positive(t: &mut Fields<'_>, key: &str, default: f64, errs: &mut Problems) -> f64 {
+    match t.opt_f64(key, errs) {
+        None => default,
+        Some(x) if x > 0.0 => x,
+        Some(x) => {
+            errs.push(t.key_path(key), format!("must be positive, found {x}"));
+            default
+        }
+    }
+}
+
+fn nonnegative(t: &mut Fields<'_>, key: &str, default: f64, errs: &mut Problems) -> f64 {
+    match t.opt_f64(key, errs) {
+        None => default,
+        Some(x) if x >= 0.0 => x,
+        Some(x) => {
+            errs.push(t.key_path(key), format!("must be >= 0, found {x}"));
+            default
+        }
+    }
+}
+
+fn fraction(t: &mut Fields<'_>, key: &str, default: f64, errs: &mut Problems) -> f64 {
+    match t.opt_f64(key, errs) {
+        None => default,
+        Some(x) if (0.0..=1.0).contains(&x) => x,
+        Some(x) => {
+            errs.push(t.key_path(key), format!("must be a fraction in [0, 1], found {x}"));
+            default
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kelly_cosine_matches_the_table_and_interpolates() {
+        for (deg, g) in [(0.0, 1.0), (30.0, 0.866), (50.0, 0.635), (60.0, 0.45), (80.0, 0.1), (85.0, 0.0), (120.0, 0.0)] {
+            assert!((kelly_cosine(f64::to_radians(deg)) - g).abs() < 1e-12, "{deg}");
+        }
+        assert!((kelly_cosine(f64::to_radians(15.0)) - 0.933).abs() < 1e-12);
+        assert!((kelly_cosine(f64::to_radians(-30.0)) - 0.866).abs() < 1e-12);
+    }
+
+    #[test]
+    fn default_array_power() {
+        assert!((ArraySpec::default().p_max_w() - 72.70).abs() < 0.01);
+    }
+
+    #[test]
+    fn battery_energy_balance() {
+        let mut b = Battery::new(BatterySpec::default());
+        // One hour of eclipse at 50 W: 50 / 0.95 Wh drawn out of 200 Wh.
+        b.step(0.0, 3600.0);
+        assert!((b.dod - (0.18 + 50.0 / 0.95 / 200.0)).abs() < 1e-12);
+        // Large surplus saturates at full charge.
+        b.step(1000.0, 3600.0);
+        assert_eq!(b.dod, 0.0);
+    }
+}

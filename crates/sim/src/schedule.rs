@@ -1,0 +1,53 @@
+//! The multi-rate clock: every component runs at its own period, an integer
+//! multiple of the base (dynamics) step, on an integer-nanosecond time line.
+
+use heliotrope_model::config::Problems;
+
+/// Nanoseconds per second.
+pub const NS_PER_S: i64 = 1_000_000_000;
+
+/// Converts a rate [Hz] to a period [ns], recording a problem (with `path`)
+/// unless the period is a whole number of nanoseconds and a positive multiple
+/// of `base_ns`.
+pub fn period_ns(rate_hz: f64, base_ns: i64, path: &str, errs: &mut Problems) -> Option<i64> {
+    if !(rate_hz.is_finite() && rate_hz > 0.0) {
+        errs.push(path, format!("must be a positive rate in Hz, found {rate_hz}"));
+        return None;
+    }
+    let period = NS_PER_S as f64 / rate_hz;
+    let ns = period.round() as i64;
+    if (period - ns as f64).abs() > 1e-6 || ns <= 0 {
+        errs.push(path, format!("{rate_hz} Hz is not a whole number of nanoseconds per sample"));
+        return None;
+    }
+    if ns % base_ns != 0 {
+        errs.push(path, format!("period {} s is not a multiple of the base step {} s", ns as f64 / NS_PER_S as f64, base_ns as f64 / NS_PER_S as f64));
+        return None;
+    }
+    Some(ns)
+}
+
+/// True when a component of period `period_ns` runs at time `t_ns`.
+#[inline]
+pub fn due(t_ns: i64, period_ns: i64) -> bool {
+    t_ns % period_ns == 0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn periods_must_be_multiples_of_the_base() {
+        let mut errs = Problems::default();
+        let base = 100_000_000; // 0.1 s
+        assert_eq!(period_ns(10.0, base, "fsw.rate_hz", &mut errs), Some(base));
+        assert_eq!(period_ns(1.0, base, "x", &mut errs), Some(NS_PER_S));
+        assert!(errs.is_empty());
+        assert_eq!(period_ns(3.0, base, "star_tracker.rate_hz", &mut errs), None);
+        assert_eq!(period_ns(20.0, base, "gyro.rate_hz", &mut errs), None);
+        assert_eq!(period_ns(-1.0, base, "gps.rate_hz", &mut errs), None);
+        let msg = format!("{:?}", errs);
+        assert!(msg.contains("star_tracker.rate_hz") && msg.contains("gyro.rate_hz") && msg.contains("gps.rate_hz"), "{msg}");
+    }
+}
