@@ -30,7 +30,7 @@ fn bench(c: &mut Criterion) {
     let mut loads = Loads::zero(&sc);
     loads.wheel_torque = vec![1e-3, -1e-3, 2e-3, 0.0];
     loads.joint_torque = vec![0.01, -0.01];
-    let mut acc = Accelerations { omega_dot_b: Vector3::zeros(), a_i: Vector3::zeros(), theta_ddot: vec![0.0; 2], wheel_accel: vec![0.0; 4] };
+    let mut acc = Accelerations::zeros(&sc);
     c.bench_function("forward_dynamics/reference_3_bodies_4_wheels", |b| {
         b.iter(|| mb.forward_dynamics_into(black_box(&s), black_box(&loads), &mut acc).unwrap())
     });

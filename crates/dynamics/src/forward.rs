@@ -34,6 +34,22 @@ pub struct Accelerations {
     pub theta_ddot: Vec<f64>,
     /// Rotor spin accelerations relative to the bus [rad/s^2].
     pub wheel_accel: Vec<f64>,
+    /// Joint drive torques [N m]: the applied ones for free joints, the
+    /// torque the drive must deliver for prescribed ones.
+    pub joint_torque: Vec<f64>,
+}
+
+impl Accelerations {
+    /// All zero, sized for `sc`.
+    pub fn zeros(sc: &Spacecraft) -> Self {
+        Accelerations {
+            omega_dot_b: Vector3::zeros(),
+            a_i: Vector3::zeros(),
+            theta_ddot: vec![0.0; sc.n_joints()],
+            wheel_accel: vec![0.0; sc.n_wheels()],
+            joint_torque: vec![0.0; sc.n_joints()],
+        }
+    }
 }
 
 /// The wrench the parent applies to appendage j (and its subtree) through
@@ -71,6 +87,11 @@ pub struct Multibody {
     rotor_axial_b: Matrix3<f64>,
     k: DMatrix<f64>,
     rhs: DVector<f64>,
+    /// Free-joint sub-system when some joints are prescribed.
+    k_free: Vec<f64>,
+    rhs_free: Vec<f64>,
+    free_rows: Vec<usize>,
+    x_full: Vec<f64>,
 }
 
 impl Multibody {
@@ -94,6 +115,10 @@ impl Multibody {
             rotor_axial_b: sc.wheels.iter().map(|w| w.axis_b.into_inner() * w.axis_b.transpose() * w.spin_inertia_kg_m2).sum(),
             k: DMatrix::zeros(n, n),
             rhs: DVector::zeros(n),
+            k_free: Vec::with_capacity(n * n),
+            rhs_free: Vec::with_capacity(n),
+            free_rows: Vec::with_capacity(n),
+            x_full: vec![0.0; n],
             sc,
         }
     }
@@ -219,12 +244,7 @@ impl Multibody {
 
     /// Joint-space forward dynamics: solves `H nudot = T - C nu` for `state` under `loads`.
     pub fn forward_dynamics(&mut self, state: &State, loads: &Loads) -> Result<Accelerations, DynamicsError> {
-        let mut out = Accelerations {
-            omega_dot_b: Vector3::zeros(),
-            a_i: Vector3::zeros(),
-            theta_ddot: vec![0.0; self.sc.n_joints()],
-            wheel_accel: vec![0.0; self.sc.n_wheels()],
-        };
+        let mut out = Accelerations::zeros(&self.sc);
         self.forward_dynamics_into(state, loads, &mut out)?;
         Ok(out)
     }
@@ -282,8 +302,15 @@ impl Multibody {
                 i = self.parent[i];
             }
         }
-        if !cholesky_solve_in_place(self.k.as_mut_slice(), self.rhs.as_mut_slice()) {
-            return Err(DynamicsError::SingularMassMatrix);
+        for j in 0..nj {
+            out.joint_torque[j] = loads.joint_torque[j];
+        }
+        if loads.prescribed_theta_ddot.iter().all(Option::is_none) {
+            if !cholesky_solve_in_place(self.k.as_mut_slice(), self.rhs.as_mut_slice()) {
+                return Err(DynamicsError::SingularMassMatrix);
+            }
+        } else {
+            self.solve_with_prescribed(loads, out)?;
         }
 
         let wdot = Vector3::new(self.rhs[0], self.rhs[1], self.rhs[2]);
@@ -299,6 +326,55 @@ impl Multibody {
         for (iw, wheel) in self.sc.wheels.iter().enumerate() {
             out.wheel_accel[iw] = loads.wheel_torque[iw] / wheel.spin_inertia_kg_m2 - wheel.axis_b.dot(&wdot);
         }
+        Ok(())
+    }
+
+    /// Solves the reduced system when some joint accelerations are given:
+    /// `K_ff x_f = rhs_f - K_fp x_p`, then each prescribed row yields the
+    /// extra drive torque `K_p. x - rhs_p` on top of the applied one. On
+    /// return `self.rhs` holds the full solution `x`.
+    fn solve_with_prescribed(&mut self, loads: &Loads, out: &mut Accelerations) -> Result<(), DynamicsError> {
+        let n = self.rhs.len();
+        let kd = self.k.as_slice();
+        let k_at = |r: usize, c: usize| if r >= c { kd[c * n + r] } else { kd[r * n + c] };
+        let prescribed = |r: usize| if r < 3 { None } else { loads.prescribed_theta_ddot[r - 3] };
+        self.free_rows.clear();
+        self.free_rows.extend((0..n).filter(|&r| prescribed(r).is_none()));
+        let nf = self.free_rows.len();
+        self.k_free.clear();
+        self.k_free.resize(nf * nf, 0.0);
+        self.rhs_free.clear();
+        for (a, &r) in self.free_rows.iter().enumerate() {
+            let mut b = self.rhs[r];
+            for c in 3..n {
+                if let Some(x) = prescribed(c) {
+                    b -= k_at(r, c) * x;
+                }
+            }
+            self.rhs_free.push(b);
+            for (bi, &c) in self.free_rows.iter().enumerate() {
+                self.k_free[bi * nf + a] = k_at(r, c);
+            }
+        }
+        if !cholesky_solve_in_place(&mut self.k_free, &mut self.rhs_free) {
+            return Err(DynamicsError::SingularMassMatrix);
+        }
+        let x = &mut self.x_full;
+        for (a, &r) in self.free_rows.iter().enumerate() {
+            x[r] = self.rhs_free[a];
+        }
+        for r in 3..n {
+            if let Some(xp) = prescribed(r) {
+                x[r] = xp;
+            }
+        }
+        for r in 3..n {
+            if prescribed(r).is_some() {
+                let row: f64 = (0..n).map(|c| k_at(r, c) * x[c]).sum();
+                out.joint_torque[r - 3] = loads.joint_torque[r - 3] + row - self.rhs[r];
+            }
+        }
+        self.rhs.as_mut_slice().copy_from_slice(x);
         Ok(())
     }
 
@@ -392,6 +468,7 @@ impl Multibody {
 pub enum DynamicsError {
     #[error("mass matrix is not positive definite (degenerate spacecraft or non-finite state)")]
     SingularMassMatrix,
+
 }
 
 /// Solves `K x = b` for a small symmetric positive definite `K` (column-major,

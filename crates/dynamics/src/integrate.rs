@@ -5,7 +5,7 @@
 use std::cell::RefCell;
 
 use heliotrope_model::attitude::quat_rate;
-use nalgebra::{Vector3, Vector4};
+use nalgebra::Vector4;
 use ode_solvers::{DVector, Dop853, OutputType, System};
 
 use crate::forward::{Accelerations, DynamicsError, Multibody};
@@ -64,7 +64,7 @@ fn scratch_for(mb: &Multibody) -> (State, Accelerations) {
     let sc = mb.spacecraft();
     (
         State::rest(sc),
-        Accelerations { omega_dot_b: Vector3::zeros(), a_i: Vector3::zeros(), theta_ddot: vec![0.0; sc.n_joints()], wheel_accel: vec![0.0; sc.n_wheels()] },
+        Accelerations::zeros(sc),
     )
 }
 

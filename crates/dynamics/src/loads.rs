@@ -21,6 +21,12 @@ pub struct Loads {
     pub body_torque_b: Vec<Vector3<f64>>,
     /// External force on each appendage at its own CoM, in B [N]. Empty means none.
     pub body_force_b: Vec<Vector3<f64>>,
+    /// Joints whose acceleration is prescribed (a drive stiff enough to
+    /// follow its profile exactly), body order without the bus [rad/s^2];
+    /// `None` leaves the joint free under `joint_torque`. Empty means all
+    /// free. A prescribed joint's `joint_torque` is ignored: the drive torque
+    /// it takes is returned in [`crate::Accelerations::joint_torque`].
+    pub prescribed_theta_ddot: Vec<Option<f64>>,
 }
 
 impl Loads {
@@ -33,6 +39,7 @@ impl Loads {
             wheel_torque: vec![0.0; sc.n_wheels()],
             body_torque_b: Vec::new(),
             body_force_b: Vec::new(),
+            prescribed_theta_ddot: Vec::new(),
         }
     }
 
@@ -45,9 +52,9 @@ impl Loads {
         if self.wheel_torque.len() != w {
             return Err(format!("wheel_torque: expected {w} values, found {}", self.wheel_torque.len()));
         }
-        for (name, len) in [("body_torque_b", self.body_torque_b.len()), ("body_force_b", self.body_force_b.len())] {
+        for (name, len) in [("body_torque_b", self.body_torque_b.len()), ("body_force_b", self.body_force_b.len()), ("prescribed_theta_ddot", self.prescribed_theta_ddot.len())] {
             if len != 0 && len != n {
-                return Err(format!("{name}: expected 0 or {n} vectors, found {len}"));
+                return Err(format!("{name}: expected 0 or {n} entries, found {len}"));
             }
         }
         Ok(())

@@ -65,3 +65,30 @@ fn joint_wrench_axial_moment_is_the_motor_torque() {
         }
     }
 }
+
+#[test]
+fn prescribed_joints_reproduce_the_free_solution() {
+    // Prescribing each joint's free-motion acceleration must return the same
+    // accelerations and, as the required drive torque, the applied one.
+    let sc = load("deep_tree");
+    let mut mb = Multibody::new(sc.clone());
+    let mut rng = Rng(5);
+    for _ in 0..10 {
+        let state = random_state(&sc, &mut rng);
+        let loads = random_loads(&sc, &mut rng);
+        let free = mb.forward_dynamics(&state, &loads).unwrap();
+        let mut pres = loads.clone();
+        pres.prescribed_theta_ddot = free.theta_ddot.iter().enumerate().map(|(j, &a)| (j % 2 == 0).then_some(a)).collect();
+        pres.joint_torque = loads.joint_torque.iter().enumerate().map(|(j, &t)| if j % 2 == 0 { 0.0 } else { t }).collect();
+        let got = mb.forward_dynamics(&state, &pres).unwrap();
+        let scale = free.omega_dot_b.amax().max(1e-12);
+        assert!((got.omega_dot_b - free.omega_dot_b).amax() < 1e-10 * scale);
+        for j in 0..sc.n_joints() {
+            assert!((got.theta_ddot[j] - free.theta_ddot[j]).abs() < 1e-10 * (1.0 + free.theta_ddot[j].abs()));
+            assert!((got.joint_torque[j] - loads.joint_torque[j]).abs() < 1e-10, "joint {j}: {} vs {}", got.joint_torque[j], loads.joint_torque[j]);
+        }
+        for w in 0..sc.n_wheels() {
+            assert!((got.wheel_accel[w] - free.wheel_accel[w]).abs() < 1e-9 * (1.0 + free.wheel_accel[w].abs()));
+        }
+    }
+}

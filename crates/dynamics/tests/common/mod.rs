@@ -52,5 +52,6 @@ pub fn random_loads(sc: &Spacecraft, rng: &mut Rng) -> Loads {
         wheel_torque: rng.vec(sc.n_wheels(), 0.01),
         body_torque_b: (0..n).map(|_| rng.vec3(1e-3)).collect(),
         body_force_b: (0..n).map(|_| rng.vec3(1e-2)).collect(),
+        prescribed_theta_ddot: Vec::new(),
     }
 }
