@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 
 mod convert;
 mod dynamics;
+mod env;
 mod errors;
 mod spacecraft;
 
@@ -26,5 +27,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<spacecraft::PySpacecraft>()?;
     add_submodule(m, "dynamics", dynamics::register)?;
     add_submodule(m, "model", spacecraft::register_model)?;
+    add_submodule(m, "env", env::register_env)?;
+    add_submodule(m, "orbit", env::register_orbit)?;
     Ok(())
 }
