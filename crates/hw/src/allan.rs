@@ -2,7 +2,7 @@
 //! noise terms (IEEE Std 952): `sigma^2(tau) = N^2/tau + (0.664 B)^2 + K^2 tau/3`.
 
 /// `sqrt(2 ln 2 / pi)`: the Allan floor of flicker noise per unit bias instability.
-pub const FLICKER_FLOOR: f64 = 0.664_282_705_301_503_2;
+pub const FLICKER_FLOOR: f64 = 0.664_282_470_267_960_1;
 
 /// Averaging factors `m` (in samples), about `per_decade` per decade, from 1
 /// to `n / 9` (so that every estimate averages at least ~8 clusters).

@@ -18,8 +18,8 @@ fn simulate(spec: &GyroSpec, seed: u64, duration_s: f64) -> [Vec<f64>; 3] {
     let mut out: [Vec<f64>; 3] = std::array::from_fn(|_| Vec::with_capacity(n));
     for k in 0..n {
         let m = g.sample(k as i64 * period, &Vector3::zeros());
-        for a in 0..3 {
-            out[a].push(m.omega_b[a]);
+        for (axis, series) in out.iter_mut().enumerate() {
+            series.push(m.omega_b[axis]);
         }
     }
     out
@@ -58,12 +58,15 @@ fn allan_deviation_recovers_arw_and_bias_instability() {
     // The fitted model describes the data: within 5 % from 0.1 s to 1000 s
     // (beyond, fewer than ~90 clusters make single estimates scatter more).
     let (n2, b2, k2) = (fit.arw.powi(2), (FLICKER_FLOOR * fit.bias_instability).powi(2), fit.rrw.powi(2));
+    let mut worst: f64 = 0.0;
     for (t, a) in taus.iter().zip(&adev) {
         if *t <= 1000.0 {
             let r = a / (n2 / t + b2 + k2 * t / 3.0).sqrt();
-            assert!((r - 1.0).abs() < 0.05, "tau {t}: adev/fit {r}");
+            worst = worst.max((r - 1.0).abs());
         }
     }
+    println!("data vs fitted model, 0.1 s to 1000 s: worst {:.1} %", 100.0 * worst);
+    assert!(worst < 0.05);
 }
 
 #[test]
