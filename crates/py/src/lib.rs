@@ -11,6 +11,7 @@ mod convert;
 mod dynamics;
 mod env;
 mod errors;
+mod hw;
 mod spacecraft;
 
 pub use errors::ConfigError;
@@ -29,5 +30,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     add_submodule(m, "model", spacecraft::register_model)?;
     add_submodule(m, "env", env::register_env)?;
     add_submodule(m, "orbit", env::register_orbit)?;
+    add_submodule(m, "hw", hw::register)?;
     Ok(())
 }
