@@ -1,0 +1,289 @@
+//! Articulation guidance: Sun tracking with the corrected Eq. 24 (ERRATA E4),
+//! step commands at a threshold, fixed and eclipse-hold modes, and the
+//! nominal model of the drive's rate profile (for the coupling feedforward).
+
+use heliotrope_model::attitude::frame_rotation;
+use nalgebra::{Unit, Vector3};
+
+/// Below this `|s_perp|` (Sun component normal to the joint axis, for a unit
+/// Sun vector) the Sun is taken to lie along the joint axis and the command is held.
+pub const SUN_ALONG_AXIS_TOL: f64 = 1e-9;
+
+/// Wraps an angle into (-pi, pi].
+#[inline]
+pub fn wrap_pi(a: f64) -> f64 {
+    let w = a.rem_euclid(std::f64::consts::TAU);
+    if w > std::f64::consts::PI {
+        w - std::f64::consts::TAU
+    } else {
+        w
+    }
+}
+
+/// Corrected Eq. 24 (ERRATA E4) for any joint: the joint angle that brings
+/// the power-face normal closest to the Sun, within pi of `theta_est_rad`.
+///
+/// `axis_b`: joint axis in the parent (bus) frame; `normal0_b`: power-face
+/// normal in the appendage frame, which equals its bus components at
+/// theta = 0 (perpendicular to the axis); `sun_b`: Sun direction in the bus
+/// frame (any length). With `C_AB = R(e, theta)` the normal in B is
+/// `n(theta) = R(e, theta)^T n0`, and the increment is
+/// `delta = atan2(e . (n(theta_est) x s), n(theta_est) . s)` in (-pi, pi].
+/// Returns `None` (hold the last command) when the Sun lies along the joint axis.
+pub fn sun_tracking_angle_axis(axis_b: &Unit<Vector3<f64>>, normal0_b: &Vector3<f64>, sun_b: &Vector3<f64>, theta_est_rad: f64) -> Option<f64> {
+    let s = sun_b.try_normalize(1e-300)?;
+    let e = axis_b.as_ref();
+    if (s - e * e.dot(&s)).norm() < SUN_ALONG_AXIS_TOL {
+        return None;
+    }
+    let n = frame_rotation(axis_b, theta_est_rad).transpose() * normal0_b;
+    let delta = e.dot(&n.cross(&s)).atan2(n.dot(&s));
+    Some(theta_est_rad + delta)
+}
+
+/// Python contract: desired angle of an X-axis joint whose power face is +Z
+/// at theta = 0 (the paper's geometry), corrected Eq. 24 in incremental form:
+/// `delta = atan2(-(cos th s2 + sin th s3), cos th s3 - sin th s2)`,
+/// `theta_d = theta_est + delta`. Returns `theta_est_rad` (hold) when the Sun
+/// lies along the joint axis.
+pub fn sun_tracking_angle(sun_b: &Vector3<f64>, theta_est_rad: f64) -> f64 {
+    sun_tracking_angle_axis(&Vector3::x_axis(), &Vector3::z(), sun_b, theta_est_rad).unwrap_or(theta_est_rad)
+}
+
+/// Eq. 24 exactly as printed (wrong: arccos >= 0 always turns +theta). Kept
+/// only so that a test can show it fails where the corrected form passes.
+pub fn sun_tracking_angle_printed_eq24(sun_b: &Vector3<f64>, theta_est_rad: f64) -> f64 {
+    let (s2, s3) = (sun_b.y, sun_b.z);
+    let (st, ct) = theta_est_rad.sin_cos();
+    let arg = ((ct * s3 - st * s2) / (s2 * s2 + s3 * s3).sqrt()).clamp(-1.0, 1.0);
+    arg.acos() + theta_est_rad
+}
+
+/// Angle between the power-face normal at `theta_rad` and the Sun [rad].
+pub fn array_sun_angle(axis_b: &Unit<Vector3<f64>>, normal0_b: &Vector3<f64>, sun_b: &Vector3<f64>, theta_rad: f64) -> f64 {
+    let n = frame_rotation(axis_b, theta_rad).transpose() * normal0_b;
+    n.normalize().dot(&sun_b.normalize()).clamp(-1.0, 1.0).acos()
+}
+
+/// Rest-to-rest trapezoidal rate profile of the drive (the nominal model of
+/// the stepper driver: constant acceleration ramps, cruise at the rate limit;
+/// triangular for short moves; zero acceleration means full rate at once).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MoveProfile {
+    pub start_s: f64,
+    pub from_rad: f64,
+    pub to_rad: f64,
+    rate: f64,
+    accel: f64,
+    t_ramp: f64,
+    pub duration_s: f64,
+}
+
+impl MoveProfile {
+    pub fn new(start_s: f64, from_rad: f64, to_rad: f64, max_rate_rad_s: f64, accel_rad_s2: f64) -> Self {
+        let d = (to_rad - from_rad).abs();
+        let (rate, t_ramp, duration) = if accel_rad_s2 <= 0.0 {
+            (max_rate_rad_s, 0.0, d / max_rate_rad_s)
+        } else if d >= max_rate_rad_s * max_rate_rad_s / accel_rad_s2 {
+            let tr = max_rate_rad_s / accel_rad_s2;
+            (max_rate_rad_s, tr, d / max_rate_rad_s + tr)
+        } else {
+            let peak = (accel_rad_s2 * d).sqrt();
+            let tr = peak / accel_rad_s2;
+            (peak, tr, 2.0 * tr)
+        };
+        MoveProfile { start_s, from_rad, to_rad, rate, accel: accel_rad_s2, t_ramp, duration_s: duration }
+    }
+
+    pub fn end_s(&self) -> f64 {
+        self.start_s + self.duration_s
+    }
+
+    /// Angle, rate and acceleration at `t_s`.
+    pub fn at(&self, t_s: f64) -> (f64, f64, f64) {
+        let dir = (self.to_rad - self.from_rad).signum();
+        let t = t_s - self.start_s;
+        if t <= 0.0 {
+            return (self.from_rad, 0.0, 0.0);
+        }
+        if t >= self.duration_s {
+            return (self.to_rad, 0.0, 0.0);
+        }
+        let (tr, v, a, dur) = (self.t_ramp, self.rate, self.accel, self.duration_s);
+        let (p, r, acc) = if tr <= 0.0 {
+            (v * t, v, 0.0)
+        } else if t < tr {
+            (0.5 * a * t * t, a * t, a)
+        } else if t <= dur - tr {
+            (0.5 * a * tr * tr + v * (t - tr), v, 0.0)
+        } else {
+            let tau = dur - t;
+            ((self.to_rad - self.from_rad).abs() - 0.5 * a * tau * tau, a * tau, -a)
+        };
+        (self.from_rad + dir * p, dir * r, dir * acc)
+    }
+}
+
+/// Articulation mode of one array.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ArrayMode {
+    /// Held at a fixed angle [rad].
+    Fixed(f64),
+    /// Sun tracking with step commands; holds in eclipse.
+    SunTrack,
+}
+
+/// What the articulation asks of one drive this cycle, and its telemetry.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ArrayCommand {
+    /// Drive target angle [rad] (the latest command).
+    pub target_rad: f64,
+    /// A new command was issued this cycle.
+    pub issued: bool,
+    /// Desired angle from corrected Eq. 24 [rad] (the target when holding).
+    pub desired_rad: f64,
+    /// `desired - theta_est` [rad].
+    pub error_rad: f64,
+    /// Predicted joint angle, rate and acceleration of the nominal drive model.
+    pub theta_pred_rad: f64,
+    pub theta_dot_pred_rad_s: f64,
+    pub theta_ddot_pred_rad_s2: f64,
+    /// Holding (eclipse, Sun along the axis, or no Sun estimate).
+    pub holding: bool,
+}
+
+/// One array's articulation channel: stateful step logic and drive model.
+#[derive(Debug, Clone)]
+pub struct ArrayChannel {
+    pub axis_b: Unit<Vector3<f64>>,
+    pub normal0_b: Vector3<f64>,
+    pub mode: ArrayMode,
+    step_threshold_rad: f64,
+    drive_rate_rad_s: f64,
+    drive_accel_rad_s2: f64,
+    target_rad: f64,
+    active: Option<MoveProfile>,
+    pending: Option<f64>,
+    initialised: bool,
+    pub steps_commanded: u64,
+}
+
+impl ArrayChannel {
+    pub fn new(axis_b: Unit<Vector3<f64>>, normal0_b: Vector3<f64>, mode: ArrayMode, step_threshold_rad: f64, drive_rate_rad_s: f64, drive_accel_rad_s2: f64) -> Self {
+        ArrayChannel { axis_b, normal0_b, mode, step_threshold_rad, drive_rate_rad_s, drive_accel_rad_s2, target_rad: 0.0, active: None, pending: None, initialised: false, steps_commanded: 0 }
+    }
+
+    /// The latest commanded target [rad].
+    pub fn target_rad(&self) -> f64 {
+        self.target_rad
+    }
+
+    fn issue(&mut self, t_s: f64, target: f64) {
+        match self.active {
+            Some(m) if t_s < m.end_s() => self.pending = Some(target),
+            _ => {
+                self.active = Some(MoveProfile::new(t_s, self.target_rad, target, self.drive_rate_rad_s, self.drive_accel_rad_s2));
+                self.pending = None;
+            }
+        }
+        self.target_rad = target;
+        self.steps_commanded += 1;
+    }
+
+    /// Advances the drive model to `t_s` (moves end; a pending target starts).
+    fn advance(&mut self, t_s: f64) -> (f64, f64, f64) {
+        loop {
+            let Some(m) = self.active else { return (self.target_rad, 0.0, 0.0) };
+            if t_s < m.end_s() {
+                return m.at(t_s);
+            }
+            match self.pending.take() {
+                Some(next) => self.active = Some(MoveProfile::new(m.end_s(), m.to_rad, next, self.drive_rate_rad_s, self.drive_accel_rad_s2)),
+                None => {
+                    self.active = None;
+                    return (m.to_rad, 0.0, 0.0);
+                }
+            }
+        }
+    }
+
+    /// One cycle. `sun_b`: estimated Sun direction in B (None if unknown);
+    /// `sunlit`: false in eclipse; `theta_est_rad`: encoder angle.
+    pub fn update(&mut self, t_s: f64, sun_b: Option<&Vector3<f64>>, sunlit: bool, theta_est_rad: f64) -> ArrayCommand {
+        if !self.initialised {
+            // The driver starts synchronised to the joint.
+            self.target_rad = theta_est_rad;
+            self.initialised = true;
+        }
+        let mut issued = false;
+        let mut holding = false;
+        let desired = match self.mode {
+            ArrayMode::Fixed(angle) => {
+                if (angle - self.target_rad).abs() > 1e-12 {
+                    self.issue(t_s, angle);
+                    issued = true;
+                }
+                angle
+            }
+            ArrayMode::SunTrack => {
+                let d = if sunlit { sun_b.and_then(|s| sun_tracking_angle_axis(&self.axis_b, &self.normal0_b, s, theta_est_rad)) } else { None };
+                match d {
+                    Some(d) => {
+                        // Compare with the latest command, not the encoder, so one error gives one command.
+                        let from_cmd = self.target_rad + wrap_pi(d - self.target_rad);
+                        if (from_cmd - self.target_rad).abs() >= self.step_threshold_rad {
+                            self.issue(t_s, from_cmd);
+                            issued = true;
+                        }
+                        d
+                    }
+                    None => {
+                        holding = true;
+                        self.target_rad
+                    }
+                }
+            }
+        };
+        let (p, v, a) = self.advance(t_s);
+        ArrayCommand {
+            target_rad: self.target_rad,
+            issued,
+            desired_rad: desired,
+            error_rad: desired - theta_est_rad,
+            theta_pred_rad: p,
+            theta_dot_pred_rad_s: v,
+            theta_ddot_pred_rad_s2: a,
+            holding,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn profile_is_continuous_and_reaches_target() {
+        for &(d, a) in &[(0.07, 0.035), (0.002, 0.035), (0.07, 0.0)] {
+            let m = MoveProfile::new(1.0, 0.3, 0.3 - d, 0.0175, a);
+            let (p, v, _) = m.at(m.end_s());
+            assert!((p - (0.3 - d)).abs() < 1e-15 && v == 0.0);
+            let mut prev = m.at(1.0).0;
+            let n = 1000;
+            for i in 1..=n {
+                let t = 1.0 + m.duration_s * i as f64 / n as f64;
+                let (p, v, _) = m.at(t);
+                assert!((p - prev).abs() <= 0.0175 * m.duration_s / n as f64 * 1.0001);
+                assert!(v <= 0.0);
+                prev = p;
+            }
+        }
+    }
+
+    #[test]
+    fn wrap_range() {
+        assert_eq!(wrap_pi(std::f64::consts::PI), std::f64::consts::PI);
+        assert!((wrap_pi(-std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-15);
+        assert!((wrap_pi(7.0) - (7.0 - std::f64::consts::TAU)).abs() < 1e-15);
+    }
+}
