@@ -18,7 +18,6 @@ pub mod gps;
 pub mod gyro;
 pub mod magnetometer;
 pub mod magnetorquer;
-pub mod quat;
 pub mod rng;
 pub mod spec;
 pub mod star_tracker;

@@ -20,7 +20,7 @@
 use heliotrope_model::config::{Fields, Problems};
 use nalgebra::{Matrix3, Vector3, Vector4};
 
-use crate::quat;
+use heliotrope_model::attitude as quat;
 use crate::rng::Stream;
 use crate::spec::{self, angle_between, Range, ARCSEC, DEG};
 

@@ -2,7 +2,7 @@
 //! the spec within 5 % (cross- vs about-boresight), and outputs are invalid
 //! exactly inside the Sun / Earth-limb / Moon keep-outs.
 
-use heliotrope_hw::quat::attitude_error;
+use heliotrope_model::attitude::error_rotation_vector as attitude_error;
 use heliotrope_hw::spec::{ARCSEC, DEG};
 use heliotrope_hw::{StarTracker, StarTrackerSpec, StarTrackerStatus, StarTrackerTruth, Stream};
 use nalgebra::{Vector3, Vector4};
