@@ -7,7 +7,8 @@ inertial-to-body quaternion).
 """
 
 from heliotrope._native import ConfigError, Spacecraft
-from heliotrope import dynamics, model
+from heliotrope import dynamics, env, hw, model, orbit
+from heliotrope.env import Epoch
 
-__all__ = ["ConfigError", "Spacecraft", "dynamics", "model"]
+__all__ = ["ConfigError", "Epoch", "Spacecraft", "dynamics", "env", "hw", "model", "orbit"]
 __version__ = "0.1.0"
