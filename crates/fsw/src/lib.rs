@@ -14,7 +14,9 @@
 
 pub mod align;
 pub mod articulation;
+pub mod control;
 pub mod jet;
+pub mod nominal;
 pub mod quat;
 
 pub use align::{align_constrain, AlignConstrain, AlignError, AttitudeReference};
