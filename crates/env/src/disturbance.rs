@@ -38,7 +38,7 @@ pub struct Plate {
 impl Plate {
     /// A validated plate; the normal is normalised, errors name the field.
     pub fn new(area_m2: f64, normal_b: Vector3<f64>, center_m: Vector3<f64>, specular: f64, diffuse: f64, absorption: f64) -> Result<Plate, EnvError> {
-        if !(finite("area_m2", area_m2)? > 0.0) {
+        if finite("area_m2", area_m2)? <= 0.0 {
             return Err(EnvError::input("area_m2", format!("must be positive, found {area_m2}")));
         }
         finite3("normal_b", &normal_b)?;

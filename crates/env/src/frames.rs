@@ -105,8 +105,11 @@ pub fn c_gcrf_j2000() -> Matrix3<f64> {
 /// True-of-date equator and equinox from GCRF (bias, precession, nutation).
 pub fn c_tod_gcrf(epoch: Epoch) -> Matrix3<f64> {
     let t = tt_centuries(epoch);
+    c_tod_gcrf_with(t, nutation_rad(t))
+}
+
+fn c_tod_gcrf_with(t: f64, (dpsi, deps): (f64, f64)) -> Matrix3<f64> {
     let [g, p, s, e] = fw_angles(t);
-    let (dpsi, deps) = nutation_rad(t);
     rot1(-(e + deps)) * rot3(-(s + dpsi)) * rot1(p) * rot3(g)
 }
 
@@ -120,12 +123,22 @@ pub fn earth_rotation_angle_rad(ut1_days: f64) -> f64 {
 /// the equinoxes (with its two largest complementary terms).
 pub fn gast_rad(epoch: Epoch, eop: &EarthOrientation) -> f64 {
     let t = tt_centuries(epoch);
+    gast_with(epoch, eop, t, nutation_rad(t).0)
+}
+
+fn gast_with(epoch: Epoch, eop: &EarthOrientation, t: f64, dpsi: f64) -> f64 {
     let era = earth_rotation_angle_rad(ut1_days(epoch, eop.ut1_minus_utc_s));
     let gmst = era + poly(t, &[0.014506, 4612.156534, 1.3915817, -0.00000044, -0.000029956, -0.0000000368]) * ARCSEC_RAD;
-    let (dpsi, _) = nutation_rad(t);
     let om = ((450160.398036 - 6962890.5431 * t) % 1_296_000.0) * ARCSEC_RAD;
     let ee = dpsi * mean_obliquity_rad(t).cos() + (2640.96e-6 * om.sin() + 63.52e-6 * (2.0 * om).sin()) * ARCSEC_RAD;
     (gmst + ee).rem_euclid(TAU)
+}
+
+/// The true-of-date rotation and GAST together (one nutation evaluation).
+fn tod_and_gast(epoch: Epoch, eop: &EarthOrientation) -> (Matrix3<f64>, f64) {
+    let t = tt_centuries(epoch);
+    let nut = nutation_rad(t);
+    (c_tod_gcrf_with(t, nut), gast_with(epoch, eop, t, nut.0))
 }
 
 /// IAU-82 Greenwich mean sidereal time [rad] (the angle SGP4's TEME is defined with).
@@ -141,21 +154,23 @@ fn c_itrf_tirs(eop: &EarthOrientation) -> Matrix3<f64> {
 
 /// ITRF (Earth-fixed) from GCRF.
 pub fn c_itrf_gcrf(epoch: Epoch, eop: &EarthOrientation) -> Matrix3<f64> {
-    c_itrf_tirs(eop) * rot3(gast_rad(epoch, eop)) * c_tod_gcrf(epoch)
+    let (tod, gast) = tod_and_gast(epoch, eop);
+    c_itrf_tirs(eop) * rot3(gast) * tod
 }
 
 /// GCRF from TEME of `epoch` (the SGP4 output frame).
 pub fn c_gcrf_teme(epoch: Epoch, eop: &EarthOrientation) -> Matrix3<f64> {
     // TEME -> pseudo Earth-fixed by GMST82, then back to GCRF by GAST and N P B.
-    let c_tod_teme = rot3(gmst82_rad(epoch, eop) - gast_rad(epoch, eop));
-    c_tod_gcrf(epoch).transpose() * c_tod_teme
+    let (tod, gast) = tod_and_gast(epoch, eop);
+    tod.transpose() * rot3(gmst82_rad(epoch, eop) - gast)
 }
 
 /// Position and velocity from GCRF to ITRF [m, m/s]; the velocity is relative
 /// to the rotating Earth.
 pub fn gcrf_to_itrf(epoch: Epoch, eop: &EarthOrientation, r_gcrf_m: &Vector3<f64>, v_gcrf_m_s: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     let w = c_itrf_tirs(eop);
-    let c_tirs_gcrf = rot3(gast_rad(epoch, eop)) * c_tod_gcrf(epoch);
+    let (tod, gast) = tod_and_gast(epoch, eop);
+    let c_tirs_gcrf = rot3(gast) * tod;
     let r_tirs = c_tirs_gcrf * r_gcrf_m;
     let omega = Vector3::new(0.0, 0.0, EARTH_ROTATION_RAD_S);
     let v_tirs = c_tirs_gcrf * v_gcrf_m_s - omega.cross(&r_tirs);
@@ -165,7 +180,8 @@ pub fn gcrf_to_itrf(epoch: Epoch, eop: &EarthOrientation, r_gcrf_m: &Vector3<f64
 /// Position and velocity from ITRF (velocity relative to the Earth) to GCRF [m, m/s].
 pub fn itrf_to_gcrf(epoch: Epoch, eop: &EarthOrientation, r_itrf_m: &Vector3<f64>, v_itrf_m_s: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     let w = c_itrf_tirs(eop);
-    let c_gcrf_tirs = (rot3(gast_rad(epoch, eop)) * c_tod_gcrf(epoch)).transpose();
+    let (tod, gast) = tod_and_gast(epoch, eop);
+    let c_gcrf_tirs = (rot3(gast) * tod).transpose();
     let r_tirs = w.transpose() * r_itrf_m;
     let omega = Vector3::new(0.0, 0.0, EARTH_ROTATION_RAD_S);
     let v_tirs = w.transpose() * v_itrf_m_s + omega.cross(&r_tirs);
@@ -216,7 +232,7 @@ mod tests {
     fn era_at_j2000_and_rate() {
         // ERA(J2000) = 0.7790572732640 turns; a sidereal day later it has turned once more.
         assert!((earth_rotation_angle_rad(0.0) - TAU * 0.779_057_273_264).abs() < 1e-12);
-        let sidereal_day = 1.0 / 1.002_737_811_911_354_48;
+        let sidereal_day = 1.0 / 1.002_737_811_911_354_5;
         assert!((earth_rotation_angle_rad(sidereal_day) - earth_rotation_angle_rad(0.0)).abs() < 1e-9);
     }
 

@@ -127,25 +127,31 @@ impl IgrfField {
             }
         }
         let (mut br, mut bt, mut bp) = (0.0, 0.0, 0.0);
+        // cos(m phi), sin(m phi) by the angle-addition recurrence.
+        let (s1, c1) = phi.sin_cos();
+        let (mut cm, mut sm) = ([1.0; N], [0.0; N]);
+        for m in 1..N {
+            cm[m] = cm[m - 1] * c1 - sm[m - 1] * s1;
+            sm[m] = sm[m - 1] * c1 + cm[m - 1] * s1;
+        }
         let ratio = IGRF_RADIUS_M / r;
         let mut rn = ratio * ratio;
         for n in 1..N {
             rn *= ratio;
             let (mut sr, mut st_, mut sp) = (0.0, 0.0, 0.0);
             for m in 0..=n {
-                let (sm, cm) = (m as f64 * phi).sin_cos();
                 let (g, h) = (self.g[n][m], self.h[n][m]);
-                let gh = g * cm + h * sm;
+                let gh = g * cm[m] + h * sm[m];
                 sr += gh * p[n][m];
                 st_ += gh * dp[n][m];
-                sp += m as f64 * (g * sm - h * cm) * p[n][m];
+                sp += m as f64 * (g * sm[m] - h * cm[m]) * p[n][m];
             }
             br += (n + 1) as f64 * rn * sr;
             bt -= rn * st_;
             bp += rn * sp;
         }
         bp /= st.max(1e-12);
-        let (sp_, cp) = phi.sin_cos();
+        let (sp_, cp) = (s1, c1);
         let e_r = Vector3::new(st * cp, st * sp_, ct);
         let e_t = Vector3::new(ct * cp, ct * sp_, -st);
         let e_p = Vector3::new(-sp_, cp, 0.0);

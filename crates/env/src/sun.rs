@@ -25,8 +25,8 @@ pub const SUN_RADIUS_M: f64 = 696_000e3;
 pub fn sun_position_gcrf_m(epoch: Epoch) -> Vector3<f64> {
     let t = tt_centuries(epoch);
     let deg = std::f64::consts::PI / 180.0;
-    let l0 = (280.46646 + 36_000.76983 * t + 0.000_303_2 * t * t) * deg;
-    let m = (357.52911 + 35_999.05029 * t - 0.000_153_7 * t * t) * deg;
+    let l0 = (280.46646 + 36_000.769_83 * t + 0.000_303_2 * t * t) * deg;
+    let m = (357.52911 + 35_999.050_29 * t - 0.000_153_7 * t * t) * deg;
     let e = 0.016_708_634 - 0.000_042_037 * t - 0.000_000_126_7 * t * t;
     let c = ((1.914_602 - 0.004_817 * t - 0.000_014 * t * t) * m.sin() + (0.019_993 - 0.000_101 * t) * (2.0 * m).sin() + 0.000_289 * (3.0 * m).sin()) * deg;
     let lambda = l0 + c;

@@ -7,7 +7,7 @@ use hifitime::Epoch;
 use nalgebra::Vector3;
 use ode_solvers::{Dop853, OutputType, System, Vector6};
 
-use super::{EARTH_J2, EARTH_MU_M3_S2, EARTH_RADIUS_M};
+use super::{PosVel, EARTH_J2, EARTH_MU_M3_S2, EARTH_RADIUS_M};
 use crate::error::{finite, finite3, EnvError};
 use crate::frames::c_tod_gcrf;
 
@@ -83,13 +83,13 @@ impl J2Orbit {
     }
 
     /// GCRF position [m] and velocity [m/s] `dt_s` seconds after the epoch (either sign).
-    pub fn state_gcrf_m(&self, dt_s: f64) -> Result<(Vector3<f64>, Vector3<f64>), EnvError> {
+    pub fn state_gcrf_m(&self, dt_s: f64) -> Result<PosVel, EnvError> {
         finite("dt_s", dt_s)?;
         Ok(split(&self.step(0.0, self.y0(), dt_s)?))
     }
 
     /// States at many offsets [s] (any order), integrating once outward from the epoch.
-    pub fn states_gcrf_m(&self, dt_s: &[f64]) -> Result<Vec<(Vector3<f64>, Vector3<f64>)>, EnvError> {
+    pub fn states_gcrf_m(&self, dt_s: &[f64]) -> Result<Vec<PosVel>, EnvError> {
         for (i, &t) in dt_s.iter().enumerate() {
             finite(&format!("dt_s[{i}]"), t)?;
         }
@@ -109,7 +109,7 @@ impl J2Orbit {
     }
 }
 
-fn split(y: &Vector6<f64>) -> (Vector3<f64>, Vector3<f64>) {
+fn split(y: &Vector6<f64>) -> PosVel {
     (Vector3::new(y[0], y[1], y[2]), Vector3::new(y[3], y[4], y[5]))
 }
 

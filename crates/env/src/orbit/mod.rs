@@ -5,6 +5,11 @@ pub mod j2;
 pub mod sso;
 pub mod tle;
 
+use nalgebra::Vector3;
+
+/// Position [m] and velocity [m/s] in one frame.
+pub type PosVel = (Vector3<f64>, Vector3<f64>);
+
 /// Earth's gravitational parameter [m^3/s^2] (EGM2008 / WGS-84).
 pub const EARTH_MU_M3_S2: f64 = 3.986_004_418e14;
 /// Earth's second zonal harmonic J2 (EGM2008, unnormalised).

@@ -4,6 +4,7 @@
 use hifitime::{Epoch, Unit};
 use nalgebra::Vector3;
 
+use super::PosVel;
 use crate::error::{finite, EnvError};
 use crate::frames::c_gcrf_teme;
 use crate::time::EarthOrientation;
@@ -32,7 +33,7 @@ impl Tle {
     }
 
     /// TEME position [m] and velocity [m/s] `minutes` after the TLE epoch.
-    pub fn state_teme_m(&self, minutes: f64) -> Result<(Vector3<f64>, Vector3<f64>), EnvError> {
+    pub fn state_teme_m(&self, minutes: f64) -> Result<PosVel, EnvError> {
         finite("minutes", minutes)?;
         let p = self
             .constants
@@ -43,7 +44,7 @@ impl Tle {
 
     /// GCRF position [m] and velocity [m/s] `minutes` after the TLE epoch. The
     /// TEME-to-GCRF rotation is applied to both (its rate, ~1e-11 rad/s, is neglected).
-    pub fn state_gcrf_m(&self, minutes: f64, eop: &EarthOrientation) -> Result<(Vector3<f64>, Vector3<f64>), EnvError> {
+    pub fn state_gcrf_m(&self, minutes: f64, eop: &EarthOrientation) -> Result<PosVel, EnvError> {
         let (r, v) = self.state_teme_m(minutes)?;
         let c = c_gcrf_teme(self.epoch + Unit::Minute * minutes, eop);
         Ok((c * r, c * v))
