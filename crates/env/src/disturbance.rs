@@ -137,6 +137,45 @@ pub fn magnetic_torque(m_b_a_m2: &Vector3<f64>, b_b_t: &Vector3<f64>) -> Vector3
     m_b_a_m2.cross(b_b_t)
 }
 
+/// The environment at the spacecraft, shared by its bodies (inertial frame, GCRF).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ambient {
+    /// Geocentric Sun position [m].
+    pub sun_gcrf_m: Vector3<f64>,
+    /// Visible fraction of the solar disk, in [0, 1].
+    pub illumination: f64,
+    pub density_kg_m3: f64,
+    pub drag_coefficient: f64,
+    /// Gravitational parameter of the Earth [m^3/s^2].
+    pub mu_m3_s2: f64,
+}
+
+/// One rigid body at one instant: attitude, CoM state, mass properties, surface.
+#[derive(Debug, Clone, Copy)]
+pub struct BodyState<'a> {
+    /// Maps GCRF components to this body's frame.
+    pub c_b_gcrf: Matrix3<f64>,
+    /// Geocentric position and velocity of the body's CoM, GCRF [m, m/s].
+    pub r_gcrf_m: Vector3<f64>,
+    pub v_gcrf_m_s: Vector3<f64>,
+    /// CoM in the body frame, from its origin [m] (the point torques are about).
+    pub com_m: Vector3<f64>,
+    /// Inertia about the CoM, body frame [kg m^2].
+    pub inertia_kg_m2: &'a Matrix3<f64>,
+    pub plates: &'a [Plate],
+}
+
+/// Gravity gradient + drag + SRP on one body: force and torque about its CoM, in its frame.
+pub fn body_wrench(body: &BodyState<'_>, ambient: &Ambient) -> Wrench {
+    let c = &body.c_b_gcrf;
+    let gg = gravity_gradient_torque(ambient.mu_m3_s2, &(c * body.r_gcrf_m), body.inertia_kg_m2);
+    let v_air_b = c * air_relative_velocity(&body.r_gcrf_m, &body.v_gcrf_m_s);
+    let drag = drag_wrench(body.plates, &body.com_m, &v_air_b, ambient.density_kg_m3, ambient.drag_coefficient);
+    let to_sun = ambient.sun_gcrf_m - body.r_gcrf_m;
+    let srp = srp_wrench(body.plates, &body.com_m, &(c * to_sun.normalize()), solar_pressure_pa(&body.r_gcrf_m, &ambient.sun_gcrf_m, ambient.illumination));
+    Wrench { force_n: Vector3::zeros(), torque_nm: gg } + drag + srp
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -210,6 +249,24 @@ mod tests {
             }
         }
         assert!((total - tau).norm() < 1e-5 * tau.norm(), "{total} {tau}");
+    }
+
+    #[test]
+    fn body_wrench_sums_the_three_loads() {
+        let (plates, com) = craft();
+        let inertia = Matrix3::from_diagonal(&Vector3::new(3.0, 2.0, 1.0));
+        let c = crate::frames::rot3(0.3) * crate::frames::rot1(-0.2);
+        let body = BodyState { c_b_gcrf: c, r_gcrf_m: Vector3::new(6.9e6, 1.0e5, -2.0e5), v_gcrf_m_s: Vector3::new(100.0, 7.5e3, 500.0), com_m: com, inertia_kg_m2: &inertia, plates: &plates };
+        let ambient = Ambient { sun_gcrf_m: Vector3::new(AU_M, 1e9, 0.0), illumination: 0.5, density_kg_m3: 4.7e-13, drag_coefficient: 2.2, mu_m3_s2: EARTH_MU_M3_S2 };
+        let w = body_wrench(&body, &ambient);
+        let gg = gravity_gradient_torque(EARTH_MU_M3_S2, &(c * body.r_gcrf_m), &inertia);
+        let drag = drag_wrench(&plates, &com, &(c * air_relative_velocity(&body.r_gcrf_m, &body.v_gcrf_m_s)), 4.7e-13, 2.2);
+        let p = solar_pressure_pa(&body.r_gcrf_m, &ambient.sun_gcrf_m, 0.5);
+        assert!((p - 0.5 * 1361.0 / SPEED_OF_LIGHT_M_S * (AU_M / (ambient.sun_gcrf_m - body.r_gcrf_m).norm()).powi(2)).abs() < 1e-18);
+        let srp = srp_wrench(&plates, &com, &(c * (ambient.sun_gcrf_m - body.r_gcrf_m).normalize()), p);
+        assert!((w.torque_nm - (gg + drag.torque_nm + srp.torque_nm)).norm() < 1e-20);
+        assert!((w.force_n - (drag.force_n + srp.force_n)).norm() < 1e-20);
+        assert!(w.force_n.norm() > 0.0 && gg.norm() > 0.0);
     }
 
     #[test]
