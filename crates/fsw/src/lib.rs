@@ -15,7 +15,10 @@
 pub mod align;
 pub mod articulation;
 pub mod control;
+pub mod earth;
 pub mod jet;
+pub mod models;
+pub mod nav;
 pub mod nominal;
 pub mod quat;
 

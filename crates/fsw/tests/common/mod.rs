@@ -7,3 +7,30 @@ pub fn reference_craft() -> Spacecraft {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/spacecraft/reference.toml");
     Spacecraft::from_toml_str(&std::fs::read_to_string(path).expect("reference craft")).expect("valid reference craft")
 }
+
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// A seeded Gaussian stream.
+pub struct Noise(Xoshiro256PlusPlus);
+
+impl Noise {
+    pub fn new(seed: u64) -> Self {
+        Noise(Xoshiro256PlusPlus::seed_from_u64(seed))
+    }
+    pub fn n(&mut self) -> f64 {
+        StandardNormal.sample(&mut self.0)
+    }
+    pub fn n3(&mut self) -> Vector3<f64> {
+        Vector3::new(self.n(), self.n(), self.n())
+    }
+}
+
+/// `p`-quantile of a sample (sorts a copy).
+pub fn quantile(x: &[f64], p: f64) -> f64 {
+    let mut v = x.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}

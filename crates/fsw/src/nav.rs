@@ -1,0 +1,490 @@
+//! Navigation: a multiplicative EKF for attitude error and gyro bias (star
+//! tracker + gyro; Sun sensors + magnetometer fallback), orbit knowledge
+//! from GPS with an onboard propagator and the TLE fallback, joint angles
+//! and rates from the encoders, and the coarse-Sun-sensor solution.
+
+use heliotrope_model::attitude::{dcm_from_quat, frame_rotation, skew};
+use nalgebra::{Matrix3, Matrix6, SMatrix, Unit, Vector3, Vector4, Vector6};
+
+use crate::earth;
+use crate::models::{OnboardEphemeris, OnboardOrbitModel};
+use crate::quat;
+
+/// Noise model and tuning of the MEKF.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MekfSettings {
+    /// Gyro angle random walk [rad/sqrt(s)].
+    pub arw_rad_rt_s: f64,
+    /// Gyro rate random walk [rad/s/sqrt(s)].
+    pub rrw_rad_s_rt_s: f64,
+    /// Star-tracker noise (1 sigma) across and about the boresight [rad].
+    pub st_cross_rad: f64,
+    pub st_about_rad: f64,
+    /// Star-tracker boresight in B (sensor +Z).
+    pub st_boresight_b: Vector3<f64>,
+    /// Direction noise of a Sun-sensor vector and of the magnetometer
+    /// direction against the onboard field model (1 sigma) [rad].
+    pub sun_sigma_rad: f64,
+    pub mag_sigma_rad: f64,
+    /// Initial 1-sigma attitude and bias uncertainty [rad], [rad/s].
+    pub init_att_sigma_rad: f64,
+    pub init_bias_sigma_rad_s: f64,
+    /// Reject a measurement whose squared Mahalanobis distance exceeds this.
+    pub gate_chi2: f64,
+}
+
+impl Default for MekfSettings {
+    fn default() -> Self {
+        MekfSettings {
+            arw_rad_rt_s: 0.15_f64.to_radians() / 60.0,
+            rrw_rad_s_rt_s: (0.3_f64 / 3600.0 / 60.0).to_radians(),
+            st_cross_rad: (6.0_f64 / 3600.0).to_radians(),
+            st_about_rad: (40.0_f64 / 3600.0).to_radians(),
+            st_boresight_b: Vector3::new(0.0, 0.0, -1.0),
+            sun_sigma_rad: 0.5_f64.to_radians(),
+            mag_sigma_rad: 2.0_f64.to_radians(),
+            init_att_sigma_rad: 2.0_f64.to_radians(),
+            init_bias_sigma_rad_s: (20.0_f64 / 3600.0).to_radians(),
+            gate_chi2: 50.0,
+        }
+    }
+}
+
+const HISTORY: usize = 64;
+
+/// MEKF state: `q_bi`, gyro bias, covariance of `[dtheta (B), dbias]`.
+#[derive(Debug, Clone)]
+pub struct Mekf {
+    pub settings: MekfSettings,
+    q_bi: Vector4<f64>,
+    bias_b: Vector3<f64>,
+    p: Matrix6<f64>,
+    omega_b: Vector3<f64>,
+    t_ns: i64,
+    initialised: bool,
+    r_st_b: Matrix3<f64>,
+    hist: [(i64, Vector4<f64>, Vector3<f64>); HISTORY],
+    hist_len: usize,
+    hist_head: usize,
+    /// Measurements accepted and rejected since start.
+    pub accepted: u64,
+    pub rejected: u64,
+}
+
+impl Mekf {
+    pub fn new(settings: MekfSettings) -> Self {
+        let c_bs = sensor_frame_b(&settings.st_boresight_b);
+        let r_s = Matrix3::from_diagonal(&Vector3::new(settings.st_cross_rad.powi(2), settings.st_cross_rad.powi(2), settings.st_about_rad.powi(2)));
+        let mut m = Mekf {
+            settings,
+            q_bi: Vector4::new(0.0, 0.0, 0.0, 1.0),
+            bias_b: Vector3::zeros(),
+            p: Matrix6::zeros(),
+            omega_b: Vector3::zeros(),
+            t_ns: 0,
+            initialised: false,
+            r_st_b: c_bs * r_s * c_bs.transpose(),
+            hist: [(0, Vector4::new(0.0, 0.0, 0.0, 1.0), Vector3::zeros()); HISTORY],
+            hist_len: 0,
+            hist_head: 0,
+            accepted: 0,
+            rejected: 0,
+        };
+        m.reset_covariance();
+        m
+    }
+
+    fn reset_covariance(&mut self) {
+        let (a, b) = (self.settings.init_att_sigma_rad.powi(2), self.settings.init_bias_sigma_rad_s.powi(2));
+        self.p = Matrix6::from_diagonal(&Vector6::new(a, a, a, b, b, b));
+    }
+
+    /// Starts the filter at `q_bi` (keeps the bias estimate, resets the attitude covariance).
+    pub fn initialise(&mut self, t_ns: i64, q_bi: &Vector4<f64>) {
+        self.q_bi = q_bi / q_bi.norm();
+        self.t_ns = t_ns;
+        self.initialised = true;
+        let a = self.settings.init_att_sigma_rad.powi(2);
+        let pb = self.p.fixed_view::<3, 3>(3, 3).into_owned();
+        self.p = Matrix6::zeros();
+        self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * a));
+        self.p.fixed_view_mut::<3, 3>(3, 3).copy_from(&pb);
+        self.hist_len = 0;
+        self.push_history();
+    }
+
+    pub fn is_initialised(&self) -> bool {
+        self.initialised
+    }
+
+    pub fn q_bi(&self) -> Vector4<f64> {
+        self.q_bi
+    }
+
+    pub fn bias_b_rad_s(&self) -> Vector3<f64> {
+        self.bias_b
+    }
+
+    /// Bias-corrected body rate of the last propagation [rad/s].
+    pub fn omega_b_rad_s(&self) -> Vector3<f64> {
+        self.omega_b
+    }
+
+    pub fn covariance(&self) -> &Matrix6<f64> {
+        &self.p
+    }
+
+    /// 3-sigma attitude bounds per body axis [rad].
+    pub fn attitude_3sigma_rad(&self) -> Vector3<f64> {
+        Vector3::new(self.p[(0, 0)].sqrt(), self.p[(1, 1)].sqrt(), self.p[(2, 2)].sqrt()) * 3.0
+    }
+
+    pub fn bias_3sigma_rad_s(&self) -> Vector3<f64> {
+        Vector3::new(self.p[(3, 3)].sqrt(), self.p[(4, 4)].sqrt(), self.p[(5, 5)].sqrt()) * 3.0
+    }
+
+    pub fn time_ns(&self) -> i64 {
+        self.t_ns
+    }
+
+    fn push_history(&mut self) {
+        self.hist[self.hist_head] = (self.t_ns, self.q_bi, self.omega_b);
+        self.hist_head = (self.hist_head + 1) % HISTORY;
+        self.hist_len = (self.hist_len + 1).min(HISTORY);
+    }
+
+    /// The estimate at an earlier time `t_ns` (from the history, propagated
+    /// forward from the latest entry not after it); `None` if too old.
+    fn estimate_at(&self, t_ns: i64) -> Option<Vector4<f64>> {
+        for k in 0..self.hist_len {
+            let idx = (self.hist_head + HISTORY - 1 - k) % HISTORY;
+            let (t, q, w) = self.hist[idx];
+            if t <= t_ns {
+                return Some(quat::propagate(&q, &w, (t_ns - t) as f64 * 1e-9));
+            }
+        }
+        None
+    }
+
+    /// Propagates to `t_ns` with the measured gyro rate (body, rad/s).
+    pub fn propagate_gyro(&mut self, t_ns: i64, omega_meas_b: &Vector3<f64>) {
+        let w = omega_meas_b - self.bias_b;
+        self.propagate_with(t_ns, &w, true);
+    }
+
+    /// Propagates with a rate from the dynamics model (no gyro): the bias is
+    /// not observable through it; the attitude covariance grows with `rate_sigma_rad_s`.
+    pub fn propagate_model(&mut self, t_ns: i64, omega_b: &Vector3<f64>, rate_sigma_rad_s: f64) {
+        let dt = (t_ns - self.t_ns) as f64 * 1e-9;
+        self.propagate_with(t_ns, omega_b, false);
+        let g = rate_sigma_rad_s * rate_sigma_rad_s * dt * dt;
+        for i in 0..3 {
+            self.p[(i, i)] += g;
+        }
+    }
+
+    fn propagate_with(&mut self, t_ns: i64, w: &Vector3<f64>, gyro: bool) {
+        let dt = (t_ns - self.t_ns) as f64 * 1e-9;
+        self.omega_b = *w;
+        if dt <= 0.0 {
+            return;
+        }
+        let wn = w.norm();
+        let wx = skew(w);
+        let (phi11, phi12) = if wn * dt > 1e-8 {
+            let (s, c) = (wn * dt).sin_cos();
+            let p11 = frame_rotation(&Unit::new_unchecked(w / wn), wn * dt);
+            let p12 = -Matrix3::identity() * dt + wx * ((1.0 - c) / (wn * wn)) - wx * wx * ((wn * dt - s) / (wn * wn * wn));
+            (p11, p12)
+        } else {
+            (Matrix3::identity() - wx * dt, -Matrix3::identity() * dt + wx * (0.5 * dt * dt))
+        };
+        let mut phi = Matrix6::identity();
+        phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&phi11);
+        if gyro {
+            phi.fixed_view_mut::<3, 3>(0, 3).copy_from(&phi12);
+        }
+        let (sv2, su2) = (self.settings.arw_rad_rt_s.powi(2), self.settings.rrw_rad_s_rt_s.powi(2));
+        let q11 = if gyro { sv2 * dt + su2 * dt * dt * dt / 3.0 } else { 0.0 };
+        let q12 = if gyro { -su2 * dt * dt / 2.0 } else { 0.0 };
+        let q22 = su2 * dt;
+        let mut q = Matrix6::zeros();
+        for i in 0..3 {
+            q[(i, i)] = q11;
+            q[(i, i + 3)] = q12;
+            q[(i + 3, i)] = q12;
+            q[(i + 3, i + 3)] = q22;
+        }
+        self.p = phi * self.p * phi.transpose() + q;
+        self.q_bi = quat::propagate(&self.q_bi, w, dt);
+        self.t_ns = t_ns;
+        self.push_history();
+    }
+
+    /// A 3-component update `y = H x + v` with `H = [h_att, 0]` (or the full
+    /// `[h_att, h_bias]`), noise covariance `r`. Returns false if gated out.
+    fn update3(&mut self, y: &Vector3<f64>, h_att: &Matrix3<f64>, r: &Matrix3<f64>) -> bool {
+        let mut h = SMatrix::<f64, 3, 6>::zeros();
+        h.fixed_view_mut::<3, 3>(0, 0).copy_from(h_att);
+        let ph = self.p * h.transpose();
+        let s = h * ph + r;
+        let Some(s_inv) = s.try_inverse() else {
+            self.rejected += 1;
+            return false;
+        };
+        if (y.transpose() * s_inv * y)[0] > self.settings.gate_chi2 {
+            self.rejected += 1;
+            return false;
+        }
+        let k = ph * s_inv;
+        let dx = k * y;
+        let ikh = Matrix6::identity() - k * h;
+        self.p = ikh * self.p * ikh.transpose() + k * r * k.transpose();
+        self.p = (self.p + self.p.transpose()) * 0.5;
+        self.q_bi = quat::mul(&quat::from_rotation_vector(&Vector3::new(dx[0], dx[1], dx[2])), &self.q_bi);
+        self.q_bi /= self.q_bi.norm();
+        self.bias_b += Vector3::new(dx[3], dx[4], dx[5]);
+        self.accepted += 1;
+        true
+    }
+
+    /// Star-tracker update with the measured `q_bi` taken at `t_meas_ns`
+    /// (at or before the filter time; latency handled through the history).
+    pub fn update_star_tracker(&mut self, t_meas_ns: i64, q_meas_bi: &Vector4<f64>) -> bool {
+        if !self.initialised {
+            self.initialise(t_meas_ns.max(self.t_ns), q_meas_bi);
+            return true;
+        }
+        let Some(q_then) = (if t_meas_ns >= self.t_ns { Some(self.q_bi) } else { self.estimate_at(t_meas_ns) }) else {
+            self.rejected += 1;
+            return false;
+        };
+        let y_then = quat::error_rotation_vector(q_meas_bi, &q_then);
+        // Express the residual in today's body axes.
+        let c_now_then = dcm_from_quat(&self.q_bi) * dcm_from_quat(&q_then).transpose();
+        let y = c_now_then * y_then;
+        let r = self.r_st_b;
+        self.update3(&y, &Matrix3::identity(), &r)
+    }
+
+    /// Unit-vector update: `meas_b` measured in B, `ref_i` the same direction
+    /// from an onboard model in ECI, `sigma_rad` the direction noise.
+    pub fn update_vector(&mut self, meas_b: &Vector3<f64>, ref_i: &Vector3<f64>, sigma_rad: f64) -> bool {
+        if !self.initialised {
+            return false;
+        }
+        let (Some(m), Some(r)) = (meas_b.try_normalize(1e-300), ref_i.try_normalize(1e-300)) else { return false };
+        let pred = dcm_from_quat(&self.q_bi) * r;
+        let y = m - pred;
+        let rcov = Matrix3::identity() * (sigma_rad * sigma_rad);
+        self.update3(&y, &skew(&pred), &rcov)
+    }
+}
+
+/// DCM from sensor to body components for a sensor with +Z along `boresight_b`
+/// (sensor X completed from the body axis least aligned with the boresight).
+pub fn sensor_frame_b(boresight_b: &Vector3<f64>) -> Matrix3<f64> {
+    let z = boresight_b.normalize();
+    let a = z.abs();
+    let helper = if a.x <= a.y && a.x <= a.z { Vector3::x() } else if a.y <= a.z { Vector3::y() } else { Vector3::z() };
+    let x = (helper - z * z.dot(&helper)).normalize();
+    Matrix3::from_columns(&[x, z.cross(&x), z])
+}
+
+/// TRIAD attitude from two vector pairs (first trusted most). `None` if degenerate.
+pub fn triad(b1: &Vector3<f64>, r1: &Vector3<f64>, b2: &Vector3<f64>, r2: &Vector3<f64>) -> Option<Vector4<f64>> {
+    crate::align::align_constrain(b1, r1, b2, r2).ok().filter(|_| b1.cross(b2).norm() > 1e-3 * b1.norm() * b2.norm() && r1.cross(r2).norm() > 1e-3 * r1.norm() * r2.norm())
+}
+
+/// Sun direction in B from coarse-Sun-sensor currents (cosine detectors with
+/// unit normals): least squares over the lit sensors when they span 3 axes,
+/// otherwise the current-weighted sum of lit normals. `None` if no sensor is lit.
+pub fn css_sun_vector_b(normals_b: &[Vector3<f64>], currents: &[f64], threshold: f64) -> Option<Vector3<f64>> {
+    let mut ntn = Matrix3::zeros();
+    let mut ntc = Vector3::zeros();
+    let mut lit = 0;
+    for (n, &c) in normals_b.iter().zip(currents) {
+        if c > threshold {
+            ntn += n * n.transpose();
+            ntc += n * c;
+            lit += 1;
+        }
+    }
+    if lit == 0 {
+        return None;
+    }
+    let s = if lit >= 3 && ntn.determinant().abs() > 1e-6 { ntn.try_inverse().map(|m| m * ntc).unwrap_or(ntc) } else { ntc };
+    s.try_normalize(1e-300)
+}
+
+/// Where the orbit estimate comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OrbitSource {
+    None,
+    Gps,
+    Propagated,
+    Tle,
+}
+
+/// A GPS fix in Earth-fixed coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GpsFix {
+    /// Time of validity.
+    pub t_ns: i64,
+    pub r_ecef_m: Vector3<f64>,
+    pub v_ecef_m_s: Vector3<f64>,
+}
+
+/// Orbit knowledge: the latest GPS fix propagated with two-body + J2; after
+/// `gps_timeout_s` without a fix, the onboard TLE model.
+#[derive(Debug, Clone, Copy)]
+pub struct OrbitEstimator {
+    pub r_eci_m: Vector3<f64>,
+    pub v_eci_m_s: Vector3<f64>,
+    pub t_ns: i64,
+    pub source: OrbitSource,
+    last_fix_ns: Option<i64>,
+    pub gps_timeout_s: f64,
+    pub max_step_s: f64,
+}
+
+impl OrbitEstimator {
+    pub fn new(gps_timeout_s: f64) -> Self {
+        OrbitEstimator { r_eci_m: Vector3::zeros(), v_eci_m_s: Vector3::zeros(), t_ns: 0, source: OrbitSource::None, last_fix_ns: None, gps_timeout_s, max_step_s: 10.0 }
+    }
+
+    pub fn is_valid(&self) -> bool {
+        self.source != OrbitSource::None
+    }
+
+    /// One cycle at `t_ns`.
+    pub fn update(&mut self, t_ns: i64, fix: Option<&GpsFix>, eph: &dyn OnboardEphemeris, tle: Option<&dyn OnboardOrbitModel>) {
+        if let Some(f) = fix {
+            let c = eph.c_ecef_eci(f.t_ns).transpose();
+            let we = eph.earth_rate_ecef_rad_s(f.t_ns);
+            let (mut r, mut v) = (c * f.r_ecef_m, c * (f.v_ecef_m_s + we.cross(&f.r_ecef_m)));
+            earth::propagate(&mut r, &mut v, (t_ns - f.t_ns) as f64 * 1e-9, self.max_step_s);
+            self.r_eci_m = r;
+            self.v_eci_m_s = v;
+            self.t_ns = t_ns;
+            self.source = OrbitSource::Gps;
+            self.last_fix_ns = Some(f.t_ns);
+            return;
+        }
+        let stale = self.last_fix_ns.is_none_or(|t| (t_ns - t) as f64 * 1e-9 > self.gps_timeout_s);
+        if stale {
+            if let Some((r, v)) = tle.and_then(|m| m.rv_eci(t_ns)) {
+                self.r_eci_m = r;
+                self.v_eci_m_s = v;
+                self.t_ns = t_ns;
+                self.source = OrbitSource::Tle;
+                return;
+            }
+        }
+        if self.source != OrbitSource::None {
+            earth::propagate(&mut self.r_eci_m, &mut self.v_eci_m_s, (t_ns - self.t_ns) as f64 * 1e-9, self.max_step_s);
+            self.t_ns = t_ns;
+            self.source = OrbitSource::Propagated;
+        }
+    }
+
+    /// Position, velocity and acceleration at a nearby time (second-order Taylor from the estimate).
+    pub fn rva_near(&self, t_ns: i64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let dt = (t_ns - self.t_ns) as f64 * 1e-9;
+        let a = earth::gravity_j2_m_s2(&self.r_eci_m);
+        let r = self.r_eci_m + self.v_eci_m_s * dt + a * (0.5 * dt * dt);
+        let v = self.v_eci_m_s + a * dt;
+        (r, v, earth::gravity_j2_m_s2(&r))
+    }
+
+    /// A predictor for times ahead (slew planning).
+    pub fn predictor(&self) -> OrbitPredictor {
+        OrbitPredictor { t0_ns: self.t_ns, r0: self.r_eci_m, v0: self.v_eci_m_s, t_ns: self.t_ns, r: self.r_eci_m, v: self.v_eci_m_s, max_step_s: self.max_step_s }
+    }
+}
+
+/// Propagates an orbit state forward, keeping a cursor so that increasing
+/// query times cost one short integration each.
+#[derive(Debug, Clone, Copy)]
+pub struct OrbitPredictor {
+    t0_ns: i64,
+    r0: Vector3<f64>,
+    v0: Vector3<f64>,
+    t_ns: i64,
+    r: Vector3<f64>,
+    v: Vector3<f64>,
+    max_step_s: f64,
+}
+
+impl OrbitPredictor {
+    /// `(r, v, a)` at `t_ns`.
+    pub fn at(&mut self, t_ns: i64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        if t_ns < self.t_ns {
+            self.t_ns = self.t0_ns;
+            self.r = self.r0;
+            self.v = self.v0;
+        }
+        earth::propagate(&mut self.r, &mut self.v, (t_ns - self.t_ns) as f64 * 1e-9, self.max_step_s);
+        self.t_ns = t_ns;
+        (self.r, self.v, earth::gravity_j2_m_s2(&self.r))
+    }
+}
+
+/// Alpha-beta tracker of one joint from encoder angles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointEstimator {
+    pub theta_rad: f64,
+    pub theta_dot_rad_s: f64,
+    pub alpha: f64,
+    pub beta: f64,
+    t_ns: Option<i64>,
+}
+
+impl JointEstimator {
+    pub fn new(alpha: f64, beta: f64) -> Self {
+        JointEstimator { theta_rad: 0.0, theta_dot_rad_s: 0.0, alpha, beta, t_ns: None }
+    }
+
+    pub fn is_initialised(&self) -> bool {
+        self.t_ns.is_some()
+    }
+
+    pub fn update(&mut self, t_ns: i64, angle_rad: f64) {
+        match self.t_ns {
+            None => {
+                self.theta_rad = angle_rad;
+                self.theta_dot_rad_s = 0.0;
+            }
+            Some(t0) => {
+                let dt = (t_ns - t0) as f64 * 1e-9;
+                if dt <= 0.0 {
+                    return;
+                }
+                let pred = self.theta_rad + self.theta_dot_rad_s * dt;
+                let r = angle_rad - pred;
+                self.theta_rad = pred + self.alpha * r;
+                self.theta_dot_rad_s += self.beta * r / dt;
+            }
+        }
+        self.t_ns = Some(t_ns);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn css_recovers_the_sun() {
+        let normals: Vec<Vector3<f64>> = [Vector3::x(), -Vector3::x(), Vector3::y(), -Vector3::y(), Vector3::z(), -Vector3::z()].to_vec();
+        let s = Vector3::new(0.3, -0.5, 0.8).normalize();
+        let cur: Vec<f64> = normals.iter().map(|n| n.dot(&s).max(0.0) * 2.0).collect();
+        assert!((css_sun_vector_b(&normals, &cur, 1e-3).unwrap() - s).norm() < 1e-12);
+    }
+
+    #[test]
+    fn sensor_frame_is_a_rotation() {
+        let c = sensor_frame_b(&Vector3::new(0.2, -0.3, -0.9));
+        assert!((c * c.transpose() - Matrix3::identity()).abs().max() < 1e-14 && (c.determinant() - 1.0).abs() < 1e-14);
+    }
+}
