@@ -3,3 +3,4 @@
 
 pub mod power;
 pub mod schedule;
+pub mod targets;
