@@ -33,7 +33,7 @@ pub use magnetometer::{Magnetometer, MagnetometerMeasurement, MagnetometerSpec};
 pub use magnetorquer::{MagnetorquerSpec, Magnetorquers};
 pub use rng::Stream;
 pub use star_tracker::{StarTracker, StarTrackerMeasurement, StarTrackerSpec, StarTrackerStatus, StarTrackerTruth};
-pub use stepper::{ArrayDrive, ArrayDriveSpec, DriveMode, StepperOutput};
+pub use stepper::{ArrayDrive, ArrayDriveSpec, DriveMode, RigidMotion, StepperOutput};
 pub use suite::{Hw, HwSpec};
 pub use sun_sensor::{CoarseSunMeasurement, CoarseSunSensors, CoarseSunSpec, FineSunMeasurement, FineSunSensor, FineSunSpec};
 pub use wheel::{ReactionWheel, WheelSpec, WheelTorque};

@@ -179,6 +179,19 @@ impl Profile {
         }
     }
 
+    /// Acceleration at time `t` into the move (positive while speeding up).
+    fn accel_at(&self, t: f64) -> f64 {
+        if self.a == 0.0 || t <= 0.0 || t >= self.duration_s {
+            0.0
+        } else if t < self.t_acc {
+            self.a
+        } else if t <= self.duration_s - self.t_acc {
+            0.0
+        } else {
+            -self.a
+        }
+    }
+
     /// Distance covered and rate at time `t` into the move.
     fn at(&self, t: f64) -> (f64, f64) {
         if t >= self.duration_s {
@@ -226,6 +239,16 @@ pub struct StepperOutput {
     /// Full steps the output is behind the field, in whole electrical cycles
     /// (a multiple of 4; positive when the joint lags in +theta): steps missed.
     pub slip_full_steps: i64,
+}
+
+/// The smooth motion of a drive treated as rigid ([`ArrayDrive::rigid_motion`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigidMotion {
+    /// Joint angle on the rate profile [rad].
+    pub theta_rad: f64,
+    pub theta_dot_rad_s: f64,
+    pub theta_ddot_rad_s2: f64,
+    pub moving: bool,
 }
 
 /// The drive: spec, driver state (field position, active and pending move, mode).
@@ -343,10 +366,27 @@ impl ArrayDrive {
         self.active = Some(Move { start_ns: t_ns, end_ns: t_ns + spec::s_to_ns(profile.duration_s), n0: self.n, steps, dir: (target - self.n).signum(), profile });
     }
 
-    /// Advances the driver to `t_ns` and returns the joint torque for the
-    /// coming interval, given the true joint angle and rate.
-    pub fn torque(&mut self, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> StepperOutput {
-        let mut rate = 0.0;
+    /// Advances the driver to `t_ns` and returns the motion of a perfectly
+    /// stiff drive: the joint on the smooth trapezoidal profile, without the
+    /// microstep staircase and the holding compliance of [`Self::torque`].
+    /// For long runs, where resolving the ~80 rad/s holding mode would need
+    /// millisecond steps, the simulation prescribes this motion and checks
+    /// the torque it takes against the holding torque.
+    pub fn rigid_motion(&mut self, t_ns: i64) -> RigidMotion {
+        match self.advance(t_ns) {
+            Some((mv, t)) => {
+                let (p, v) = mv.profile.at(t);
+                let dir = mv.dir as f64;
+                RigidMotion { theta_rad: mv.n0 as f64 * self.d_m + dir * p, theta_dot_rad_s: dir * v, theta_ddot_rad_s2: dir * mv.profile.accel_at(t), moving: true }
+            }
+            None => RigidMotion { theta_rad: self.n as f64 * self.d_m, theta_dot_rad_s: 0.0, theta_ddot_rad_s2: 0.0, moving: false },
+        }
+    }
+
+    /// Moves the driver's field position to `t_ns`, finishing moves (and
+    /// starting a pending one) on the way; returns the move in progress and
+    /// the time into it [s].
+    fn advance(&mut self, t_ns: i64) -> Option<(Move, f64)> {
         while let Some(mv) = self.active {
             if t_ns >= mv.end_ns {
                 self.n = mv.n0 + mv.dir * mv.steps;
@@ -356,12 +396,19 @@ impl ArrayDrive {
                 }
                 continue;
             }
-            let (p, v) = mv.profile.at(spec::ns_to_s(t_ns - mv.start_ns));
+            let t = spec::ns_to_s(t_ns - mv.start_ns);
+            let (p, _) = mv.profile.at(t);
             let k = ((p / self.d_m) + 1e-9).floor() as i64;
             self.n = mv.n0 + mv.dir * k.min(mv.steps);
-            rate = mv.dir as f64 * v;
-            break;
+            return Some((mv, t));
         }
+        None
+    }
+
+    /// Advances the driver to `t_ns` and returns the joint torque for the
+    /// coming interval, given the true joint angle and rate.
+    pub fn torque(&mut self, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> StepperOutput {
+        let rate = self.advance(t_ns).map_or(0.0, |(mv, t)| mv.dir as f64 * mv.profile.at(t).1);
         let theta_e = self.field_angle_rad();
         let s = &self.spec;
         let torque = match self.mode {

@@ -177,3 +177,29 @@ fn unpowered_drive_rests_on_a_detent() {
     let expect = 0.5f64.asin() / std::f64::consts::TAU;
     assert!((x - expect).abs() < 1e-2, "{x} vs {expect}");
 }
+
+#[test]
+fn rigid_motion_follows_the_profile_the_compliant_drive_tracks() {
+    // The stiff-drive motion ends exactly on the commanded (rounded) target,
+    // its rate integrates to its angle, and its acceleration to its rate.
+    let spec = heliotrope_hw::ArrayDriveSpec::default();
+    let mut drive = heliotrope_hw::ArrayDrive::new(spec.clone(), 0.0);
+    assert!(drive.command_angle(0, 4f64.to_radians()));
+    let dt_ns = 1_000_000;
+    let (mut theta, mut rate) = (0.0, 0.0);
+    let mut prev = drive.rigid_motion(0);
+    let end_ns = heliotrope_hw::spec::s_to_ns(spec.move_duration_s(4f64.to_radians())) + 10 * dt_ns;
+    let mut t = 0;
+    while t < end_ns {
+        t += dt_ns;
+        let m = drive.rigid_motion(t);
+        rate += 0.5 * (prev.theta_ddot_rad_s2 + m.theta_ddot_rad_s2) * 1e-3;
+        theta += 0.5 * (prev.theta_dot_rad_s + m.theta_dot_rad_s) * 1e-3;
+        assert!((rate - m.theta_dot_rad_s).abs() < 1e-3 * spec.accel_deg_s2.to_radians() + 1e-12);
+        assert!((theta - m.theta_rad).abs() < 1e-5);
+        prev = m;
+    }
+    assert!(!prev.moving);
+    assert!((prev.theta_rad - drive.target_rad()).abs() < 1e-12);
+    assert!((prev.theta_rad - 4f64.to_radians()).abs() <= spec.step_rad());
+}
