@@ -91,7 +91,7 @@ def problems_of(d):
         (lambda d: d["body"][1].update(inertia_kg_m2=[[1, 0, 0], [0, 1, 0], [0, 0, -1]]), "body[1].inertia_kg_m2: not positive definite"),
         (lambda d: d["body"][1].update(inertia_kg_m2=[[0.1, 0, 0], [0, 0.2, 0], [0, 0, 0.5]]),
          "body[1].inertia_kg_m2: principal moments (0.1, 0.2, 0.5) violate the triangle inequality"),
-        (lambda d: d["body"][1]["joint"].update(axis=[0, 0, 0]), "body[1].joint.axis: axis must be a non-zero vector"),
+        (lambda d: d["body"][1]["joint"].update(axis=[0, 0, 0]), "body[1].joint.axis: must be a non-zero vector"),
         (lambda d: d["body"][1]["joint"].update(axis=[float("nan"), 0, 0]), "body[1].joint.axis[0]: must be finite"),
         (lambda d: d["body"][1]["joint"].update(parent="nobody"), "body[1].joint.parent: unknown parent 'nobody'"),
         (lambda d: (d["body"][1]["joint"].update(parent="array_my"), d["body"][2]["joint"].update(parent="array_py")),

@@ -15,4 +15,4 @@ pub mod spacecraft;
 pub use config::{ConfigError, Problem};
 pub use kinematics::{BodyPose, Poses};
 pub use mass::{lumped_inertia, LumpedInertia};
-pub use spacecraft::{Body, Joint, Spacecraft, Wheel};
+pub use spacecraft::{Body, Joint, Plate, Spacecraft, Wheel};

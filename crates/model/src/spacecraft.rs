@@ -22,6 +22,21 @@ pub struct Joint {
     pub child_com_m: Vector3<f64>,
 }
 
+/// A flat surface element of a body for disturbance torques (drag, solar
+/// radiation pressure), in the body's own frame; one-sided.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plate {
+    pub area_m2: f64,
+    /// Outward unit normal, body frame.
+    pub normal: Unit<Vector3<f64>>,
+    /// Plate centre from the body frame's origin, body frame [m].
+    pub center_m: Vector3<f64>,
+    /// Fractions of incident light reflected specularly, diffusely, and absorbed (sum 1).
+    pub specular: f64,
+    pub diffuse: f64,
+    pub absorption: f64,
+}
+
 /// A rigid body. The bus (index 0) has no joint; every other body has one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Body {
@@ -30,6 +45,8 @@ pub struct Body {
     /// Inertia tensor about the body's own centre of mass, in its own frame [kg m^2].
     pub inertia_kg_m2: Matrix3<f64>,
     pub joint: Option<Joint>,
+    /// Surfaces for disturbance torques (`[[body.plate]]`); may be empty.
+    pub plates: Vec<Plate>,
 }
 
 /// A balanced axisymmetric reaction-wheel rotor mounted on the bus. Its mass
@@ -245,11 +262,55 @@ fn read_body<'a>(t: &mut Fields<'a>, index: usize, errs: &mut Problems) -> (Opti
             None
         }
     };
-    let body = match (name, mass, inertia) {
-        (Some(name), Some(mass_kg), Some(inertia_kg_m2)) => Some(Body { name: name.to_string(), mass_kg, inertia_kg_m2, joint: None }),
+    let plates: Vec<Option<Plate>> = t
+        .tables("plate", errs)
+        .into_iter()
+        .map(|mut pt| {
+            let p = read_plate(&mut pt, errs);
+            pt.finish(errs);
+            p
+        })
+        .collect();
+    let body = match (name, mass, inertia, plates.iter().all(Option::is_some)) {
+        (Some(name), Some(mass_kg), Some(inertia_kg_m2), true) => {
+            Some(Body { name: name.to_string(), mass_kg, inertia_kg_m2, joint: None, plates: plates.into_iter().flatten().collect() })
+        }
         _ => None,
     };
     (body, joint)
+}
+
+fn read_plate(t: &mut Fields<'_>, errs: &mut Problems) -> Option<Plate> {
+    let area = t.f64("area_m2", errs);
+    if let Some(a) = area {
+        if a <= 0.0 {
+            errs.push(t.key_path("area_m2"), format!("must be positive, found {a}"));
+        }
+    }
+    let normal = t.vec3("normal", errs).and_then(|n| unit_axis(n, &t.key_path("normal"), errs));
+    let center = t.vec3("center_m", errs);
+    let mut fractions = [0.0; 3];
+    let mut ok = true;
+    for (i, key) in ["specular", "diffuse", "absorption"].into_iter().enumerate() {
+        match t.f64(key, errs) {
+            Some(x) if (0.0..=1.0).contains(&x) => fractions[i] = x,
+            Some(x) => {
+                errs.push(t.key_path(key), format!("must be in [0, 1], found {x}"));
+                ok = false;
+            }
+            None => ok = false,
+        }
+    }
+    let sum: f64 = fractions.iter().sum();
+    if ok && (sum - 1.0).abs() > 1e-6 {
+        errs.push(t.path().to_string(), format!("specular + diffuse + absorption must be 1, found {sum}"));
+        ok = false;
+    }
+    let [specular, diffuse, absorption] = fractions;
+    match (area, normal, center, ok) {
+        (Some(area_m2), Some(normal), Some(center_m), true) if area_m2 > 0.0 => Some(Plate { area_m2, normal, center_m, specular, diffuse, absorption }),
+        _ => None,
+    }
 }
 
 fn read_joint<'a>(t: &mut Fields<'a>, errs: &mut Problems) -> RawJoint<'a> {
@@ -287,7 +348,7 @@ fn unit_axis(a: Vector3<f64>, path: &str, errs: &mut Problems) -> Option<Unit<Ve
     if n > 1e-12 {
         Some(Unit::new_normalize(a))
     } else {
-        errs.push(path, "axis must be a non-zero vector");
+        errs.push(path, "must be a non-zero vector");
         None
     }
 }

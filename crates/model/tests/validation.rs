@@ -67,7 +67,7 @@ fn mass_and_inertia_problems() {
 #[test]
 fn joint_problems() {
     let zero_axis = format!("{BUS}{}", array("a", "bus", "").replace("axis = [1.0, 0.0, 0.0]", "axis = [0.0, 0.0, 0.0]"));
-    assert_has(&zero_axis, "body[1].joint.axis: axis must be a non-zero vector");
+    assert_has(&zero_axis, "body[1].joint.axis: must be a non-zero vector");
     let nan_axis = format!("{BUS}{}", array("a", "bus", "").replace("axis = [1.0, 0.0, 0.0]", "axis = [nan, 0.0, 0.0]"));
     assert_has(&nan_axis, "body[1].joint.axis[0]: must be finite");
     assert_has(&format!("{BUS}{}", array("a", "nobody", "")), "body[1].joint.parent: unknown parent 'nobody'");
@@ -88,7 +88,7 @@ fn names_keys_types_and_missing_fields() {
     assert_has(&BUS.replace("mass_kg = 60.0", "mass_kg = \"heavy\""), "body[0].mass_kg: expected a number, found a string");
     assert_has(&BUS.replace("mass_kg = 60.0\n", ""), "body[0].mass_kg: missing field");
     assert_has("", "body: missing field");
-    assert_has(&format!("{BUS}[[wheel]]\nname = \"rw1\"\naxis = [0, 0, 0]\nspin_inertia_kg_m2 = -1.0\n"), "wheel[0].axis: axis must be a non-zero vector");
+    assert_has(&format!("{BUS}[[wheel]]\nname = \"rw1\"\naxis = [0, 0, 0]\nspin_inertia_kg_m2 = -1.0\n"), "wheel[0].axis: must be a non-zero vector");
     assert_has(&format!("{BUS}[[wheel]]\nname = \"rw1\"\naxis = [0, 0, 1]\nspin_inertia_kg_m2 = -1.0\n"), "wheel[0].spin_inertia_kg_m2: must be positive");
     assert_has("this is = not toml [", "invalid TOML");
 }
@@ -135,4 +135,17 @@ mod properties {
             }
         }
     }
+}
+
+#[test]
+fn plates_are_read_and_validated() {
+    let plate = "[[body.plate]]\narea_m2 = 0.5\nnormal = [0.0, 0.0, 2.0]\ncenter_m = [0.0, 0.1, 0.0]\nspecular = 0.1\ndiffuse = 0.2\nabsorption = 0.7\n";
+    let sc = Spacecraft::from_toml_str(&format!("{BUS}{plate}")).unwrap();
+    assert_eq!(sc.bodies[0].plates.len(), 1);
+    assert!((sc.bodies[0].plates[0].normal.z - 1.0).abs() < 1e-15);
+    assert_has(&format!("{BUS}{}", plate.replace("area_m2 = 0.5", "area_m2 = -0.5")), "body[0].plate[0].area_m2: must be positive");
+    assert_has(&format!("{BUS}{}", plate.replace("absorption = 0.7", "absorption = 0.5")), "body[0].plate[0]: specular + diffuse + absorption must be 1");
+    assert_has(&format!("{BUS}{}", plate.replace("[0.0, 0.0, 2.0]", "[0.0, 0.0, 0.0]")), "body[0].plate[0].normal: must be a non-zero vector");
+    assert_has(&format!("{BUS}{}", plate.replace("specular = 0.1", "specular = 1.5")), "body[0].plate[0].specular: must be in [0, 1]");
+    assert_has(&format!("{BUS}{}", plate.replace("specular", "mirror")), "body[0].plate[0].mirror: unknown field");
 }

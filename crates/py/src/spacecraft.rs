@@ -118,6 +118,20 @@ impl PySpacecraft {
                 jd.set_item("child_com_m", j.child_com_m.iter().copied().collect::<Vec<f64>>())?;
                 bd.set_item("joint", jd)?;
             }
+            if !b.plates.is_empty() {
+                let plates = pyo3::types::PyList::empty(py);
+                for p in &b.plates {
+                    let pd = PyDict::new(py);
+                    pd.set_item("area_m2", p.area_m2)?;
+                    pd.set_item("normal", p.normal.iter().copied().collect::<Vec<f64>>())?;
+                    pd.set_item("center_m", p.center_m.iter().copied().collect::<Vec<f64>>())?;
+                    pd.set_item("specular", p.specular)?;
+                    pd.set_item("diffuse", p.diffuse)?;
+                    pd.set_item("absorption", p.absorption)?;
+                    plates.append(pd)?;
+                }
+                bd.set_item("plate", plates)?;
+            }
             bodies.append(bd)?;
         }
         d.set_item("body", bodies)?;
