@@ -4,3 +4,4 @@
 pub mod power;
 pub mod schedule;
 pub mod targets;
+pub mod scenario;
