@@ -14,7 +14,7 @@ pub mod state;
 
 mod forward;
 
-pub use forward::{Accelerations, JointWrench, Multibody};
+pub use forward::{Accelerations, DynamicsError, JointWrench, Multibody};
 pub use integrate::{propagate, IntegrationError, Method, PropagateOptions};
 pub use loads::Loads;
 pub use momentum::{momentum, Momentum};

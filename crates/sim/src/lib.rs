@@ -5,3 +5,5 @@ pub mod power;
 pub mod schedule;
 pub mod targets;
 pub mod scenario;
+pub mod truth;
+pub mod telemetry;

@@ -1,0 +1,222 @@
+//! The truth side of a mission run: orbit (SGP4), environment, disturbance
+//! loads, actuators and the multibody attitude/joint dynamics.
+//!
+//! The orbit is SGP4 truth; the NOC multibody carries attitude, joint and
+//! wheel motion (its own translation is not used). Environment quantities
+//! (Sun, Moon, field, density, frame rotations, disturbance wrenches) are
+//! refreshed at the environment rate and held in between; the array drives
+//! are treated as perfectly stiff ([`heliotrope_hw::ArrayDrive::rigid_motion`]),
+//! so their joints are prescribed and the drive torque is an output.
+
+use heliotrope_dynamics::integrate::Rk4;
+use heliotrope_dynamics::{Accelerations, Loads, Multibody, State};
+use heliotrope_env::disturbance::{body_wrench, Ambient, BodyState, Plate};
+use heliotrope_env::eclipse::illumination;
+use heliotrope_env::frames::{c_gcrf_teme, c_itrf_gcrf};
+use heliotrope_env::igrf::{Igrf, IgrfField};
+use heliotrope_env::moon::moon_position_gcrf_m;
+use heliotrope_env::orbit::tle::Tle;
+use heliotrope_env::orbit::{EARTH_MU_M3_S2, EARTH_RADIUS_M};
+use heliotrope_env::sun::sun_position_gcrf_m;
+use heliotrope_env::time::{add_seconds, EarthOrientation};
+use heliotrope_env::{atmosphere, EnvError, Epoch};
+use heliotrope_hw::Hw;
+use heliotrope_model::attitude::dcm_from_quat;
+use heliotrope_model::{Poses, Spacecraft};
+use nalgebra::{Matrix3, Vector3};
+
+/// Environment at one refresh, GCRF unless named otherwise.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Environment {
+    pub sun_gcrf_m: Vector3<f64>,
+    pub moon_gcrf_m: Vector3<f64>,
+    pub illumination: f64,
+    /// Geomagnetic field at the spacecraft [T].
+    pub b_gcrf_t: Vector3<f64>,
+    pub density_kg_m3: f64,
+    pub c_gcrf_teme: Matrix3<f64>,
+    pub c_itrf_gcrf: Matrix3<f64>,
+}
+
+/// Drag coefficient of every plate (free-molecular flat plate, typical 2.2).
+const DRAG_COEFFICIENT: f64 = 2.2;
+
+/// Truth state and models.
+pub struct Truth {
+    pub sc: Spacecraft,
+    pub mb: Multibody,
+    rk: Rk4,
+    /// Packed multibody state (see [`State::pack`]).
+    y: Vec<f64>,
+    /// Unpacked view of `y`, refreshed after each step.
+    pub state: State,
+    pub loads: Loads,
+    pub accel: Accelerations,
+    plates: Vec<Vec<Plate>>,
+    tle: Tle,
+    eop: EarthOrientation,
+    pub epoch0: Epoch,
+    igrf: IgrfField,
+    pub env: Environment,
+    /// Spacecraft position and velocity, GCRF [m, m/s].
+    pub r_gcrf_m: Vector3<f64>,
+    pub v_gcrf_m_s: Vector3<f64>,
+    pub hw: Hw,
+    /// Disturbance torque on the bus about its CoM and on each appendage (B) [N m].
+    pub disturbance_b_nm: Vector3<f64>,
+}
+
+impl Truth {
+    pub fn new(sc: Spacecraft, state: State, tle: Tle, epoch0: Epoch, hw: Hw) -> Result<Self, EnvError> {
+        let plates = sc
+            .bodies
+            .iter()
+            .map(|b| {
+                b.plates
+                    .iter()
+                    .map(|p| Plate::new(p.area_m2, p.normal.into_inner(), p.center_m, p.specular, p.diffuse, p.absorption))
+                    .collect::<Result<Vec<_>, _>>()
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let mb = Multibody::new(sc.clone());
+        let rk = Rk4::new(&mb);
+        let mut y = vec![0.0; State::packed_len(&sc)];
+        state.pack(&mut y);
+        let eop = EarthOrientation::default();
+        let igrf = Igrf::igrf14().at(epoch0)?;
+        let mut t = Truth {
+            loads: Loads::zero(&sc),
+            accel: Accelerations::zeros(&sc),
+            plates,
+            env: Environment {
+                sun_gcrf_m: Vector3::zeros(),
+                moon_gcrf_m: Vector3::zeros(),
+                illumination: 1.0,
+                b_gcrf_t: Vector3::zeros(),
+                density_kg_m3: 0.0,
+                c_gcrf_teme: Matrix3::identity(),
+                c_itrf_gcrf: Matrix3::identity(),
+            },
+            r_gcrf_m: Vector3::zeros(),
+            v_gcrf_m_s: Vector3::zeros(),
+            disturbance_b_nm: Vector3::zeros(),
+            sc,
+            mb,
+            rk,
+            y,
+            state,
+            tle,
+            eop,
+            epoch0,
+            igrf,
+            hw,
+        };
+        t.loads.prescribed_theta_ddot = vec![None; t.sc.n_joints()];
+        t.refresh_environment(0)?;
+        Ok(t)
+    }
+
+    pub fn epoch(&self, t_ns: i64) -> Epoch {
+        add_seconds(self.epoch0, t_ns as f64 * 1e-9)
+    }
+
+    /// Spacecraft position and velocity at `t_ns` from SGP4, with the held TEME->GCRF rotation.
+    pub fn update_orbit(&mut self, t_ns: i64) -> Result<(), EnvError> {
+        let minutes = ((self.epoch(t_ns) - self.tle.epoch()).to_seconds()) / 60.0;
+        let (r, v) = self.tle.state_teme_m(minutes)?;
+        self.r_gcrf_m = self.env.c_gcrf_teme * r;
+        self.v_gcrf_m_s = self.env.c_gcrf_teme * v;
+        Ok(())
+    }
+
+    /// Recomputes the environment and the disturbance wrenches at `t_ns`.
+    pub fn refresh_environment(&mut self, t_ns: i64) -> Result<(), EnvError> {
+        let epoch = self.epoch(t_ns);
+        self.env.c_gcrf_teme = c_gcrf_teme(epoch, &self.eop);
+        self.env.c_itrf_gcrf = c_itrf_gcrf(epoch, &self.eop);
+        self.update_orbit(t_ns)?;
+        let r = self.r_gcrf_m;
+        self.env.sun_gcrf_m = sun_position_gcrf_m(epoch);
+        self.env.moon_gcrf_m = moon_position_gcrf_m(epoch);
+        self.env.illumination = illumination(&r, &self.env.sun_gcrf_m);
+        let r_itrf = self.env.c_itrf_gcrf * r;
+        self.env.b_gcrf_t = self.env.c_itrf_gcrf.transpose() * self.igrf.b_itrf_t(&r_itrf);
+        self.env.density_kg_m3 = atmosphere::density_kg_m3(r.norm() - EARTH_RADIUS_M)?;
+        self.disturbances();
+        Ok(())
+    }
+
+    /// Gravity gradient, drag and SRP on every body, into the held loads.
+    fn disturbances(&mut self) {
+        let c_bi = dcm_from_quat(&self.state.q_bi);
+        let poses = Poses::at(&self.sc, &self.state.theta);
+        let ambient = Ambient {
+            sun_gcrf_m: self.env.sun_gcrf_m,
+            illumination: self.env.illumination,
+            density_kg_m3: self.env.density_kg_m3,
+            drag_coefficient: DRAG_COEFFICIENT,
+            mu_m3_s2: EARTH_MU_M3_S2,
+        };
+        let nj = self.sc.n_joints();
+        if self.loads.body_torque_b.len() != nj {
+            self.loads.body_torque_b = vec![Vector3::zeros(); nj];
+            self.loads.body_force_b = vec![Vector3::zeros(); nj];
+        }
+        for (k, pose) in poses.bodies.iter().enumerate() {
+            let c_kb = pose.c_bk.transpose();
+            // Each body's frame origin is its joint point (the bus: its CoM).
+            let com_k = c_kb * (pose.com_b_m - pose.joint_b_m);
+            let inertia_k = self.sc.bodies[k].inertia_kg_m2;
+            let w = body_wrench(
+                &BodyState {
+                    c_b_gcrf: c_kb * c_bi,
+                    r_gcrf_m: self.r_gcrf_m + c_bi.transpose() * pose.com_b_m,
+                    v_gcrf_m_s: self.v_gcrf_m_s,
+                    com_m: com_k,
+                    inertia_kg_m2: &inertia_k,
+                    plates: &self.plates[k],
+                },
+                &ambient,
+            );
+            let (tau_b, f_b) = (pose.c_bk * w.torque_nm, pose.c_bk * w.force_n);
+            if k == 0 {
+                self.disturbance_b_nm = tau_b;
+                self.loads.force_b = f_b;
+            } else {
+                self.loads.body_torque_b[k - 1] = tau_b;
+                self.loads.body_force_b[k - 1] = f_b;
+            }
+        }
+    }
+
+    /// Sun and Earth directions and the Earth's angular radius, in B.
+    pub fn geometry_b(&self) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>, f64) {
+        let c_bi = dcm_from_quat(&self.state.q_bi);
+        let sun_b = c_bi * (self.env.sun_gcrf_m - self.r_gcrf_m).normalize();
+        let moon_b = c_bi * (self.env.moon_gcrf_m - self.r_gcrf_m).normalize();
+        let nadir_b = c_bi * (-self.r_gcrf_m.normalize());
+        (sun_b, moon_b, nadir_b, (EARTH_RADIUS_M / self.r_gcrf_m.norm()).asin())
+    }
+
+    /// Field at the spacecraft in B [T].
+    pub fn b_field_b_t(&self) -> Vector3<f64> {
+        dcm_from_quat(&self.state.q_bi) * self.env.b_gcrf_t
+    }
+
+    /// Advances the multibody by `dt_s` with the loads set by the caller
+    /// (wheel torques, magnetorquer torque in `loads.torque_b`, prescribed joints).
+    pub fn step_dynamics(&mut self, dt_s: f64) -> Result<(), heliotrope_dynamics::DynamicsError> {
+        self.rk.step(&mut self.mb, &self.loads, &mut self.y, dt_s)?;
+        self.state.unpack_from(&self.y);
+        Ok(())
+    }
+
+    /// Overwrites joint `j`'s angle and rate (a stiff drive's kinematic snap to its profile).
+    pub fn set_joint(&mut self, j: usize, theta_rad: f64, theta_dot_rad_s: f64) {
+        let n = self.sc.n_joints();
+        self.y[13 + j] = theta_rad;
+        self.y[13 + n + j] = theta_dot_rad_s;
+        self.state.theta[j] = theta_rad;
+        self.state.theta_dot[j] = theta_dot_rad_s;
+    }
+}
