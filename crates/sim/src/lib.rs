@@ -7,3 +7,4 @@ pub mod targets;
 pub mod scenario;
 pub mod truth;
 pub mod telemetry;
+pub mod onboard;

@@ -1,0 +1,85 @@
+//! The flight software's onboard models, implemented with the environment
+//! crate: Sun ephemeris, IGRF-14, Earth orientation and SGP4 from the TLE the
+//! spacecraft carries. They are models *on board*: the FSW reaches them only
+//! through the traits of `heliotrope_fsw::models`.
+
+use std::cell::Cell;
+
+use heliotrope_env::frames::c_itrf_gcrf;
+use heliotrope_env::igrf::{Igrf, IgrfField};
+use heliotrope_env::orbit::tle::Tle;
+use heliotrope_env::sun::sun_position_gcrf_m;
+use heliotrope_env::time::{add_seconds, EarthOrientation};
+use heliotrope_env::{EnvError, Epoch};
+use heliotrope_fsw::models::{OnboardEphemeris, OnboardOrbitModel};
+use nalgebra::{Matrix3, Vector3};
+
+/// Slowly varying quantities are re-evaluated at most this often [ns]; the
+/// Earth rotation over the hold is applied exactly.
+const HOLD_NS: i64 = 1_000_000_000;
+
+/// Sun, field and Earth orientation from the env crate's models.
+pub struct EnvEphemeris {
+    epoch0: Epoch,
+    eop: EarthOrientation,
+    igrf: IgrfField,
+    cache: Cell<Option<(i64, Vector3<f64>, Matrix3<f64>)>>,
+}
+
+impl EnvEphemeris {
+    pub fn new(epoch0: Epoch) -> Result<Self, EnvError> {
+        Ok(EnvEphemeris { epoch0, eop: EarthOrientation::default(), igrf: Igrf::igrf14().at(epoch0)?, cache: Cell::new(None) })
+    }
+
+    /// Sun direction and ECEF<-ECI at the last hold point at or before `t_ns`, then the time since it [s].
+    fn held(&self, t_ns: i64) -> (Vector3<f64>, Matrix3<f64>, f64) {
+        let entry = match self.cache.get() {
+            Some(c) if t_ns >= c.0 && t_ns - c.0 < HOLD_NS => c,
+            _ => {
+                let t0 = t_ns - t_ns.rem_euclid(HOLD_NS);
+                let e = add_seconds(self.epoch0, t0 as f64 * 1e-9);
+                let c = (t0, sun_position_gcrf_m(e).normalize(), c_itrf_gcrf(e, &self.eop));
+                self.cache.set(Some(c));
+                c
+            }
+        };
+        (entry.1, entry.2, (t_ns - entry.0) as f64 * 1e-9)
+    }
+}
+
+impl OnboardEphemeris for EnvEphemeris {
+    fn sun_dir_eci(&self, t_ns: i64) -> Vector3<f64> {
+        self.held(t_ns).0
+    }
+
+    fn b_field_eci_t(&self, t_ns: i64, r_eci_m: &Vector3<f64>) -> Vector3<f64> {
+        let c = self.c_ecef_eci(t_ns);
+        c.transpose() * self.igrf.b_itrf_t(&(c * r_eci_m))
+    }
+
+    fn c_ecef_eci(&self, t_ns: i64) -> Matrix3<f64> {
+        let (_, c0, dt) = self.held(t_ns);
+        heliotrope_env::frames::rot3(heliotrope_fsw::earth::OMEGA_EARTH_RAD_S * dt) * c0
+    }
+}
+
+/// SGP4 from the onboard TLE, rotated from TEME with a held rotation.
+pub struct TleOrbit {
+    tle: Tle,
+    epoch0: Epoch,
+    c_gcrf_teme: Matrix3<f64>,
+}
+
+impl TleOrbit {
+    pub fn new(tle: Tle, epoch0: Epoch) -> Self {
+        let c = heliotrope_env::frames::c_gcrf_teme(epoch0, &EarthOrientation::default());
+        TleOrbit { tle, epoch0, c_gcrf_teme: c }
+    }
+}
+
+impl OnboardOrbitModel for TleOrbit {
+    fn rv_eci(&self, t_ns: i64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let minutes = (add_seconds(self.epoch0, t_ns as f64 * 1e-9) - self.tle.epoch()).to_seconds() / 60.0;
+        self.tle.state_teme_m(minutes).ok().map(|(r, v)| (self.c_gcrf_teme * r, self.c_gcrf_teme * v))
+    }
+}
