@@ -14,8 +14,11 @@
 
 pub mod align;
 pub mod articulation;
+pub mod config;
 pub mod control;
 pub mod earth;
+pub mod flight;
+pub mod guidance;
 pub mod jet;
 pub mod models;
 pub mod nav;
@@ -24,3 +27,5 @@ pub mod quat;
 
 pub use align::{align_constrain, AlignConstrain, AlignError, AttitudeReference};
 pub use articulation::{sun_tracking_angle, sun_tracking_angle_axis, sun_tracking_angle_printed_eq24};
+pub use config::FswConfig;
+pub use flight::{BuildError, Fsw, FswOutput, Measurements, NavMode, Telemetry};

@@ -1,0 +1,424 @@
+//! The `[fsw]` table of a scenario: every setting with its unit in the key,
+//! defaults documented here, all problems collected with their paths.
+//!
+//! ```toml
+//! [fsw]
+//! cycle_hz = 10.0                  # FSW cycle rate
+//! initial_mode = "schedule"        # "schedule" | "detumble" | "safe"
+//!
+//! [fsw.nav]
+//! gyro_arw_deg_rt_h = 0.15         # angle random walk
+//! gyro_rrw_deg_h_rt_h = 0.3        # rate random walk
+//! star_tracker_cross_arcsec = 6.0  # 1 sigma across the boresight
+//! star_tracker_about_arcsec = 40.0 # 1 sigma about the boresight
+//! star_tracker_boresight_b = [0.0, 0.0, -1.0]
+//! sun_sensor_sigma_deg = 0.5       # fine Sun sensor direction noise
+//! css_sigma_deg = 5.0              # coarse Sun sensor solution noise
+//! css_normals_b = [[1,0,0], ...]   # coarse Sun sensor normals (optional)
+//! css_threshold = 0.05             # lit when current > threshold x peak
+//! magnetometer_sigma_deg = 2.0     # direction noise incl. onboard field model error
+//! initial_attitude_sigma_deg = 2.0
+//! initial_bias_sigma_deg_h = 20.0
+//! gate_chi2 = 50.0                 # innovation gate (squared Mahalanobis)
+//! fallback_after_s = 2.0           # Sun+mag updates after this long without a star tracker
+//! gps_timeout_s = 60.0             # then the onboard TLE model
+//! encoder_alpha = 0.5              # joint alpha-beta tracker
+//! encoder_beta = 0.1
+//!
+//! [fsw.control]
+//! natural_frequency_hz = 0.08      # closed-loop bandwidth per axis
+//! damping = 0.9
+//! integral_frequency_hz = 0.0      # integral pole (0: PD)
+//! feedforward = true               # rate + trajectory acceleration feedforward
+//! gyroscopic = true                # w x (I_sys w + h_wheels)
+//! coupling_compensation = true     # articulation coupling feedforward
+//! coupling_rates = "profile"       # joint rates from the drive model or "encoder"
+//! wheel_max_torque_nm = 0.02
+//! wheel_max_speed_rpm = 6000.0
+//! null_gain_per_s = 0.01           # null-space wheel momentum management
+//! null_bias_nms = 0.0              # spin bias along the null direction
+//! momentum_gain_per_s = 0.002      # magnetorquer cross-product law
+//! momentum_set_point_b_nms = [0.0, 0.0, 0.0]
+//! mtq_max_dipole_am2 = [1.0, 1.0, 1.0]
+//! bdot_gain_nms = 0.0              # 0: 4 n I_min (orbit rate n)
+//! field_model_period_s = 1.0       # onboard field model refresh
+//!
+//! [fsw.guidance]
+//! payload_axis_b = [0, 0, 1]
+//! sun_axis_b = [0, 1, 0]
+//! elevation_mask_deg = 0.0
+//! slew_rate_max_deg_s = 1.5
+//! slew_accel_max_deg_s2 = 0.1
+//! slew_margin = 0.9
+//! sun_aware_slew = false
+//! degenerate_angle_deg = 5.0
+//! roll_rate_fraction = 0.6
+//! lookahead_s = 30.0
+//! settle_error_deg = 0.05
+//! settle_rate_deg_s = 0.01
+//! settle_hold_s = 10.0
+//! safe_sun_axis_b = [0, 1, 0]
+//! safe_secondary_b = [1, 0, 0]
+//! detumble_exit_rate_deg_s = 0.3
+//! detumble_exit_hold_s = 30.0
+//! detumble_entry_rate_deg_s = 5.0  # 0 disables
+//! target_wait_max_s = 0.0          # 0: wait for a target however long
+//! [[fsw.guidance.target]]
+//! name = "t0"
+//! lat_deg = 43.7
+//! lon_deg = -79.4
+//! alt_m = 0.0
+//!
+//! [fsw.articulation]
+//! mode = "sun_track"               # or "fixed"
+//! fixed_angle_deg = 0.0
+//! step_threshold_deg = 4.0
+//! drive_rate_deg_s = 1.0           # nominal drive profile (as the drive's spec)
+//! drive_accel_deg_s2 = 2.0
+//! power_normal_a = [0, 0, 1]       # power-face normal in the array frame
+//! ```
+
+use heliotrope_model::config::{parse_toml, read_vec3, ConfigError, Fields, Problems};
+use nalgebra::Vector3;
+use toml::Value;
+
+use crate::control::{ControlFlags, Gains};
+use crate::guidance::{GuidanceSettings, Target};
+use crate::nav::MekfSettings;
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+const ARCSEC: f64 = DEG / 3600.0;
+
+/// Joint rates used by the coupling feedforward.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CouplingRates {
+    Profile,
+    Encoder,
+}
+
+/// How the FSW starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InitialMode {
+    Schedule,
+    Detumble,
+    Safe,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NavConfig {
+    pub mekf: MekfSettings,
+    pub css_sigma_rad: f64,
+    pub css_threshold: f64,
+    pub fallback_after_s: f64,
+    pub gps_timeout_s: f64,
+    pub encoder_alpha: f64,
+    pub encoder_beta: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControlConfig {
+    pub gains: Gains,
+    pub flags: ControlFlags,
+    pub coupling_rates: CouplingRates,
+    pub wheel_max_torque_nm: f64,
+    pub wheel_max_speed_rad_s: f64,
+    pub null_gain_per_s: f64,
+    pub null_bias_nms: f64,
+    pub momentum_gain_per_s: f64,
+    pub momentum_set_point_b_nms: Vector3<f64>,
+    pub mtq_max_dipole_am2: Vector3<f64>,
+    /// 0: automatic (4 n I_min).
+    pub bdot_gain_nms: f64,
+    pub field_model_period_s: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArticulationConfig {
+    pub sun_track: bool,
+    pub fixed_angle_rad: f64,
+    pub step_threshold_rad: f64,
+    pub drive_rate_rad_s: f64,
+    pub drive_accel_rad_s2: f64,
+    pub power_normal_a: Vector3<f64>,
+}
+
+/// The whole flight-software configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FswConfig {
+    pub cycle_hz: f64,
+    pub initial_mode: InitialMode,
+    pub nav: NavConfig,
+    pub css_normals_b: Vec<Vector3<f64>>,
+    pub control: ControlConfig,
+    pub guidance: GuidanceSettings,
+    pub targets: Vec<Target>,
+    pub articulation: ArticulationConfig,
+}
+
+impl Default for FswConfig {
+    fn default() -> Self {
+        FswConfig {
+            cycle_hz: 10.0,
+            initial_mode: InitialMode::Schedule,
+            nav: NavConfig { mekf: MekfSettings::default(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, fallback_after_s: 2.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1 },
+            css_normals_b: Vec::new(),
+            control: ControlConfig {
+                gains: Gains { natural_frequency_rad_s: 0.08 * std::f64::consts::TAU, damping: 0.9, integral_rad_s: 0.0 },
+                flags: ControlFlags::default(),
+                coupling_rates: CouplingRates::Profile,
+                wheel_max_torque_nm: 0.02,
+                wheel_max_speed_rad_s: 6000.0 * std::f64::consts::TAU / 60.0,
+                null_gain_per_s: 0.01,
+                null_bias_nms: 0.0,
+                momentum_gain_per_s: 0.002,
+                momentum_set_point_b_nms: Vector3::zeros(),
+                mtq_max_dipole_am2: Vector3::repeat(1.0),
+                bdot_gain_nms: 0.0,
+                field_model_period_s: 1.0,
+            },
+            guidance: GuidanceSettings::default(),
+            targets: Vec::new(),
+            articulation: ArticulationConfig {
+                sun_track: true,
+                fixed_angle_rad: 0.0,
+                step_threshold_rad: 4.0 * DEG,
+                drive_rate_rad_s: 1.0 * DEG,
+                drive_accel_rad_s2: 2.0 * DEG,
+                power_normal_a: Vector3::z(),
+            },
+        }
+    }
+}
+
+/// Value checks.
+#[derive(Clone, Copy)]
+enum Check {
+    Positive,
+    NonNegative,
+    Fraction,
+    Any,
+}
+
+fn num(t: &mut Fields<'_>, key: &str, default: f64, scale: f64, check: Check, errs: &mut Problems) -> f64 {
+    let Some(x) = t.opt_f64(key, errs) else { return default };
+    let bad = match check {
+        Check::Positive => (x <= 0.0).then_some("must be positive"),
+        Check::NonNegative => (x < 0.0).then_some("must be >= 0"),
+        Check::Fraction => (x <= 0.0 || x > 1.0).then_some("must be in (0, 1]"),
+        Check::Any => None,
+    };
+    match bad {
+        Some(msg) => {
+            errs.push(t.key_path(key), format!("{msg}, found {x}"));
+            default
+        }
+        None => x * scale,
+    }
+}
+
+fn flag(t: &mut Fields<'_>, key: &str, default: bool, errs: &mut Problems) -> bool {
+    t.opt_bool(key, errs).unwrap_or(default)
+}
+
+fn axis(t: &mut Fields<'_>, key: &str, default: Vector3<f64>, errs: &mut Problems) -> Vector3<f64> {
+    match t.opt_vec3(key, errs) {
+        Some(v) if v.norm() > 1e-12 => v.normalize(),
+        Some(_) => {
+            errs.push(t.key_path(key), "must be a non-zero vector");
+            default
+        }
+        None => default,
+    }
+}
+
+fn vec3_nonneg(t: &mut Fields<'_>, key: &str, default: Vector3<f64>, errs: &mut Problems) -> Vector3<f64> {
+    match t.opt_vec3(key, errs) {
+        Some(v) if v.iter().all(|x| *x >= 0.0) => v,
+        Some(v) => {
+            errs.push(t.key_path(key), format!("components must be >= 0, found {v:?}"));
+            default
+        }
+        None => default,
+    }
+}
+
+fn sub<'a>(t: &mut Fields<'a>, key: &str, errs: &mut Problems) -> Option<Fields<'a>> {
+    t.opt_table(key, errs)
+}
+
+impl FswConfig {
+    /// Parses a document whose top level is the contents of `[fsw]`.
+    pub fn from_toml_str(text: &str) -> Result<Self, ConfigError> {
+        let v = parse_toml(text)?;
+        Self::from_value(&v, "fsw")
+    }
+
+    /// Reads an `[fsw]` table already parsed (`path` names it in messages).
+    pub fn from_value(value: &Value, path: &str) -> Result<Self, ConfigError> {
+        let mut errs = Problems::default();
+        let cfg = match Fields::new(value, path, &mut errs) {
+            Some(mut t) => {
+                let c = Self::read(&mut t, &mut errs);
+                t.finish(&mut errs);
+                c
+            }
+            None => FswConfig::default(),
+        };
+        errs.into_result(|| cfg)
+    }
+
+    /// Reads the fields of an `[fsw]` table, recording every problem in `errs`.
+    pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
+        let d = FswConfig::default();
+        let mut c = FswConfig { cycle_hz: num(t, "cycle_hz", d.cycle_hz, 1.0, Check::Positive, errs), ..d.clone() };
+        c.initial_mode = match t.opt_str("initial_mode", errs) {
+            None | Some("schedule") => InitialMode::Schedule,
+            Some("detumble") => InitialMode::Detumble,
+            Some("safe") => InitialMode::Safe,
+            Some(o) => {
+                errs.push(t.key_path("initial_mode"), format!("unknown mode '{o}' (expected \"schedule\", \"detumble\" or \"safe\")"));
+                InitialMode::Schedule
+            }
+        };
+        if let Some(mut n) = sub(t, "nav", errs) {
+            let (dn, dm) = (d.nav, d.nav.mekf);
+            let m = MekfSettings {
+                arw_rad_rt_s: num(&mut n, "gyro_arw_deg_rt_h", dm.arw_rad_rt_s / (DEG / 60.0), DEG / 60.0, Check::NonNegative, errs),
+                rrw_rad_s_rt_s: num(&mut n, "gyro_rrw_deg_h_rt_h", dm.rrw_rad_s_rt_s / (DEG / 3600.0 / 60.0), DEG / 3600.0 / 60.0, Check::NonNegative, errs),
+                st_cross_rad: num(&mut n, "star_tracker_cross_arcsec", dm.st_cross_rad / ARCSEC, ARCSEC, Check::Positive, errs),
+                st_about_rad: num(&mut n, "star_tracker_about_arcsec", dm.st_about_rad / ARCSEC, ARCSEC, Check::Positive, errs),
+                st_boresight_b: axis(&mut n, "star_tracker_boresight_b", dm.st_boresight_b, errs),
+                sun_sigma_rad: num(&mut n, "sun_sensor_sigma_deg", dm.sun_sigma_rad / DEG, DEG, Check::Positive, errs),
+                mag_sigma_rad: num(&mut n, "magnetometer_sigma_deg", dm.mag_sigma_rad / DEG, DEG, Check::Positive, errs),
+                init_att_sigma_rad: num(&mut n, "initial_attitude_sigma_deg", dm.init_att_sigma_rad / DEG, DEG, Check::Positive, errs),
+                init_bias_sigma_rad_s: num(&mut n, "initial_bias_sigma_deg_h", dm.init_bias_sigma_rad_s / (DEG / 3600.0), DEG / 3600.0, Check::Positive, errs),
+                gate_chi2: num(&mut n, "gate_chi2", dm.gate_chi2, 1.0, Check::Positive, errs),
+            };
+            c.nav = NavConfig {
+                mekf: m,
+                css_sigma_rad: num(&mut n, "css_sigma_deg", dn.css_sigma_rad / DEG, DEG, Check::Positive, errs),
+                css_threshold: num(&mut n, "css_threshold", dn.css_threshold, 1.0, Check::NonNegative, errs),
+                fallback_after_s: num(&mut n, "fallback_after_s", dn.fallback_after_s, 1.0, Check::NonNegative, errs),
+                gps_timeout_s: num(&mut n, "gps_timeout_s", dn.gps_timeout_s, 1.0, Check::NonNegative, errs),
+                encoder_alpha: num(&mut n, "encoder_alpha", dn.encoder_alpha, 1.0, Check::Fraction, errs),
+                encoder_beta: num(&mut n, "encoder_beta", dn.encoder_beta, 1.0, Check::NonNegative, errs),
+            };
+            if let Some(v) = n.raw("css_normals_b") {
+                let path = n.key_path("css_normals_b");
+                match v.as_array() {
+                    Some(items) => {
+                        for (i, item) in items.iter().enumerate() {
+                            if let Some(x) = read_vec3(item, &format!("{path}[{i}]"), errs) {
+                                if x.norm() < 1e-12 {
+                                    errs.push(format!("{path}[{i}]"), "must be a non-zero vector");
+                                } else {
+                                    c.css_normals_b.push(x.normalize());
+                                }
+                            }
+                        }
+                    }
+                    None => errs.push(path, "expected an array of 3-vectors"),
+                }
+            }
+            n.finish(errs);
+        }
+        if let Some(mut k) = sub(t, "control", errs) {
+            let dc = d.control;
+            let tau = std::f64::consts::TAU;
+            c.control = ControlConfig {
+                gains: Gains {
+                    natural_frequency_rad_s: num(&mut k, "natural_frequency_hz", dc.gains.natural_frequency_rad_s / tau, tau, Check::Positive, errs),
+                    damping: num(&mut k, "damping", dc.gains.damping, 1.0, Check::Positive, errs),
+                    integral_rad_s: num(&mut k, "integral_frequency_hz", 0.0, tau, Check::NonNegative, errs),
+                },
+                flags: ControlFlags {
+                    feedforward: flag(&mut k, "feedforward", true, errs),
+                    gyroscopic: flag(&mut k, "gyroscopic", true, errs),
+                    coupling_compensation: flag(&mut k, "coupling_compensation", true, errs),
+                },
+                coupling_rates: match k.opt_str("coupling_rates", errs) {
+                    None | Some("profile") => CouplingRates::Profile,
+                    Some("encoder") => CouplingRates::Encoder,
+                    Some(o) => {
+                        errs.push(k.key_path("coupling_rates"), format!("unknown source '{o}' (expected \"profile\" or \"encoder\")"));
+                        CouplingRates::Profile
+                    }
+                },
+                wheel_max_torque_nm: num(&mut k, "wheel_max_torque_nm", dc.wheel_max_torque_nm, 1.0, Check::Positive, errs),
+                wheel_max_speed_rad_s: num(&mut k, "wheel_max_speed_rpm", 6000.0, tau / 60.0, Check::Positive, errs),
+                null_gain_per_s: num(&mut k, "null_gain_per_s", dc.null_gain_per_s, 1.0, Check::NonNegative, errs),
+                null_bias_nms: num(&mut k, "null_bias_nms", dc.null_bias_nms, 1.0, Check::Any, errs),
+                momentum_gain_per_s: num(&mut k, "momentum_gain_per_s", dc.momentum_gain_per_s, 1.0, Check::NonNegative, errs),
+                momentum_set_point_b_nms: k.opt_vec3("momentum_set_point_b_nms", errs).unwrap_or(dc.momentum_set_point_b_nms),
+                mtq_max_dipole_am2: vec3_nonneg(&mut k, "mtq_max_dipole_am2", dc.mtq_max_dipole_am2, errs),
+                bdot_gain_nms: num(&mut k, "bdot_gain_nms", 0.0, 1.0, Check::NonNegative, errs),
+                field_model_period_s: num(&mut k, "field_model_period_s", dc.field_model_period_s, 1.0, Check::NonNegative, errs),
+            };
+            k.finish(errs);
+        }
+        if let Some(mut g) = sub(t, "guidance", errs) {
+            let dg = d.guidance;
+            c.guidance = GuidanceSettings {
+                payload_axis_b: axis(&mut g, "payload_axis_b", dg.payload_axis_b, errs),
+                sun_axis_b: axis(&mut g, "sun_axis_b", dg.sun_axis_b, errs),
+                elevation_mask_rad: num(&mut g, "elevation_mask_deg", 0.0, DEG, Check::Any, errs),
+                slew_rate_max_rad_s: num(&mut g, "slew_rate_max_deg_s", 1.5, DEG, Check::Positive, errs),
+                slew_accel_max_rad_s2: num(&mut g, "slew_accel_max_deg_s2", dg.slew_accel_max_rad_s2 / DEG, DEG, Check::Positive, errs),
+                slew_margin: num(&mut g, "slew_margin", dg.slew_margin, 1.0, Check::Fraction, errs),
+                sun_aware_slew: flag(&mut g, "sun_aware_slew", false, errs),
+                degenerate_angle_rad: num(&mut g, "degenerate_angle_deg", 5.0, DEG, Check::Positive, errs),
+                roll_rate_fraction: num(&mut g, "roll_rate_fraction", dg.roll_rate_fraction, 1.0, Check::Fraction, errs),
+                lookahead_s: num(&mut g, "lookahead_s", dg.lookahead_s, 1.0, Check::NonNegative, errs),
+                settle_error_rad: num(&mut g, "settle_error_deg", 0.05, DEG, Check::Positive, errs),
+                settle_rate_rad_s: num(&mut g, "settle_rate_deg_s", 0.05, DEG, Check::Positive, errs),
+                settle_hold_s: num(&mut g, "settle_hold_s", dg.settle_hold_s, 1.0, Check::NonNegative, errs),
+                safe_sun_axis_b: axis(&mut g, "safe_sun_axis_b", dg.safe_sun_axis_b, errs),
+                safe_secondary_b: axis(&mut g, "safe_secondary_b", dg.safe_secondary_b, errs),
+                detumble_exit_rate_rad_s: num(&mut g, "detumble_exit_rate_deg_s", 0.3, DEG, Check::Positive, errs),
+                detumble_exit_hold_s: num(&mut g, "detumble_exit_hold_s", dg.detumble_exit_hold_s, 1.0, Check::NonNegative, errs),
+                detumble_entry_rate_rad_s: num(&mut g, "detumble_entry_rate_deg_s", 5.0, DEG, Check::NonNegative, errs),
+                target_wait_max_s: num(&mut g, "target_wait_max_s", 0.0, 1.0, Check::NonNegative, errs),
+                ..dg
+            };
+            for (path, a, b) in [("payload_axis_b", c.guidance.payload_axis_b, c.guidance.sun_axis_b), ("safe_sun_axis_b", c.guidance.safe_sun_axis_b, c.guidance.safe_secondary_b)] {
+                if a.cross(&b).norm() < 1e-6 {
+                    errs.push(g.key_path(path), "is parallel to its secondary axis: the roll would be undefined");
+                }
+            }
+            for mut tt in g.tables("target", errs) {
+                let name = tt.opt_str("name", errs).map(str::to_string).unwrap_or_else(|| format!("target[{}]", c.targets.len()));
+                let lat = tt.f64("lat_deg", errs);
+                let lon = tt.f64("lon_deg", errs);
+                let alt = tt.opt_f64("alt_m", errs).unwrap_or(0.0);
+                if let Some(l) = lat.filter(|l| l.abs() > 90.0) {
+                    errs.push(tt.key_path("lat_deg"), format!("must be within [-90, 90], found {l}"));
+                }
+                if let (Some(lat), Some(lon)) = (lat, lon) {
+                    c.targets.push(Target::from_geodetic(name, lat * DEG, lon * DEG, alt));
+                }
+                tt.finish(errs);
+            }
+            g.finish(errs);
+        }
+        if let Some(mut a) = sub(t, "articulation", errs) {
+            let da = d.articulation;
+            c.articulation = ArticulationConfig {
+                sun_track: match a.opt_str("mode", errs) {
+                    None | Some("sun_track") => true,
+                    Some("fixed") => false,
+                    Some(o) => {
+                        errs.push(a.key_path("mode"), format!("unknown mode '{o}' (expected \"sun_track\" or \"fixed\")"));
+                        true
+                    }
+                },
+                fixed_angle_rad: num(&mut a, "fixed_angle_deg", 0.0, DEG, Check::Any, errs),
+                step_threshold_rad: num(&mut a, "step_threshold_deg", 4.0, DEG, Check::Positive, errs),
+                drive_rate_rad_s: num(&mut a, "drive_rate_deg_s", 1.0, DEG, Check::Positive, errs),
+                drive_accel_rad_s2: num(&mut a, "drive_accel_deg_s2", 2.0, DEG, Check::NonNegative, errs),
+                power_normal_a: axis(&mut a, "power_normal_a", da.power_normal_a, errs),
+            };
+            a.finish(errs);
+        }
+        c
+    }
+}

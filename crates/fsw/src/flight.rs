@@ -1,0 +1,521 @@
+//! The flight-software cycle: measurements in, actuator commands and
+//! telemetry out. Built once from the nominal spacecraft, the `[fsw]`
+//! configuration and the onboard models; `step` allocates nothing.
+
+use heliotrope_model::attitude::dcm_from_quat;
+use heliotrope_model::Spacecraft;
+use nalgebra::{Matrix3, Unit, Vector3, Vector4};
+
+use crate::align::AttitudeReference;
+use crate::articulation::{ArrayChannel, ArrayCommand, ArrayMode};
+use crate::config::{CouplingRates, FswConfig, InitialMode};
+use crate::control::{AttitudeController, Bdot, MomentumManager, WheelAllocator};
+use crate::earth;
+use crate::guidance::{Guidance, GuidanceInput, Mode, References, Rva, Sky};
+use crate::models::{OnboardEphemeris, OnboardOrbitModel};
+use crate::nav::{css_sun_vector_b, triad, GpsFix, JointEstimator, Mekf, OrbitEstimator, OrbitSource};
+use crate::nominal::Nominal;
+use crate::quat;
+
+/// A gyro sample: body rate [rad/s] (the mean over the interval ending at `t_ns`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GyroSample {
+    pub t_ns: i64,
+    pub omega_b_rad_s: Vector3<f64>,
+}
+
+/// A star-tracker attitude taken at `t_ns` (may be before the cycle time).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StarTrackerSample {
+    pub t_ns: i64,
+    pub q_bi: Vector4<f64>,
+}
+
+/// A magnetometer sample [T], body frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MagnetometerSample {
+    pub t_ns: i64,
+    pub b_b_t: Vector3<f64>,
+}
+
+/// Everything the sensors delivered this cycle (`None`: nothing new or invalid).
+/// Preallocate with [`Measurements::new`] and reuse.
+#[derive(Debug, Clone)]
+pub struct Measurements {
+    pub gyro: Option<GyroSample>,
+    pub star_tracker: Option<StarTrackerSample>,
+    /// Fine Sun sensor direction in B (unit).
+    pub fine_sun_b: Option<Vector3<f64>>,
+    /// Coarse Sun sensor currents (same order as `css_normals_b`); `css_valid` says whether they are new.
+    pub css_currents: Vec<f64>,
+    pub css_valid: bool,
+    pub magnetometer: Option<MagnetometerSample>,
+    pub gps: Option<GpsFix>,
+    /// Encoder angle of each appendage joint [rad] (body order without the bus).
+    pub encoder_rad: Vec<Option<f64>>,
+    /// Wheel speeds relative to the bus [rad/s] (tachometers).
+    pub wheel_speed_rad_s: Vec<f64>,
+}
+
+impl Measurements {
+    pub fn new(fsw: &Fsw) -> Self {
+        Measurements {
+            gyro: None,
+            star_tracker: None,
+            fine_sun_b: None,
+            css_currents: vec![0.0; fsw.cfg.css_normals_b.len()],
+            css_valid: false,
+            magnetometer: None,
+            gps: None,
+            encoder_rad: vec![None; fsw.nominal.n_joints()],
+            wheel_speed_rad_s: vec![0.0; fsw.alloc.n()],
+        }
+    }
+
+    /// Marks every sample as not new (keeps the buffers).
+    pub fn clear(&mut self) {
+        self.gyro = None;
+        self.star_tracker = None;
+        self.fine_sun_b = None;
+        self.css_valid = false;
+        self.magnetometer = None;
+        self.gps = None;
+        self.encoder_rad.iter_mut().for_each(|e| *e = None);
+    }
+}
+
+/// Which measurements the attitude filter used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NavMode {
+    /// Not initialised yet.
+    Uninitialised,
+    StarTracker,
+    /// Sun sensors + magnetometer.
+    Fallback,
+    /// Gyro propagation only.
+    Propagating,
+}
+
+/// Flight-software telemetry of one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Telemetry {
+    pub t_ns: i64,
+    pub mode: Mode,
+    pub nav_mode: NavMode,
+    pub q_bi_est: Vector4<f64>,
+    pub omega_b_est_rad_s: Vector3<f64>,
+    pub gyro_bias_b_rad_s: Vector3<f64>,
+    pub attitude_3sigma_b_rad: Vector3<f64>,
+    pub reference: AttitudeReference,
+    pub attitude_error_b_rad: Vector3<f64>,
+    pub rate_error_b_rad_s: Vector3<f64>,
+    /// Angle between the estimated and the reference payload axis [rad].
+    pub pointing_error_est_rad: f64,
+    pub target: Option<usize>,
+    pub target_visible: bool,
+    pub payload_operation: bool,
+    pub roll_frozen: bool,
+    /// A slew or roll switch is in progress.
+    pub blending: bool,
+    pub slew_count: u64,
+    pub last_slew_duration_s: f64,
+    pub last_settle_s: f64,
+    pub torque_cmd_b_nm: Vector3<f64>,
+    pub coupling_torque_b_nm: Vector3<f64>,
+    pub mtq_torque_b_nm: Vector3<f64>,
+    pub wheel_scale: f64,
+    pub wheel_speed_saturated: bool,
+    pub wheel_momentum_b_nms: Vector3<f64>,
+    pub orbit_source: OrbitSource,
+    pub r_eci_est_m: Vector3<f64>,
+    pub v_eci_est_m_s: Vector3<f64>,
+    pub sunlit_est: bool,
+    pub sun_b_est: Vector3<f64>,
+    pub i_sys_b_kg_m2: Matrix3<f64>,
+}
+
+/// Actuator commands and telemetry.
+#[derive(Debug, Clone)]
+pub struct FswOutput {
+    /// Rotor torques, wheel order [N m].
+    pub wheel_torque_nm: Vec<f64>,
+    /// Magnetorquer dipole, B [A m^2].
+    pub mtq_dipole_b_am2: Vector3<f64>,
+    /// Array drive commands, appendage order.
+    pub array: Vec<ArrayCommand>,
+    /// Estimated joint angles and rates, appendage order.
+    pub theta_est_rad: Vec<f64>,
+    pub theta_dot_est_rad_s: Vec<f64>,
+    pub telemetry: Telemetry,
+}
+
+/// Problems building the flight software from its configuration.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BuildError {
+    #[error("{0}")]
+    Invalid(String),
+}
+
+/// The flight software.
+pub struct Fsw {
+    pub cfg: FswConfig,
+    nominal: Nominal,
+    mekf: Mekf,
+    orbit: OrbitEstimator,
+    joints: Vec<JointEstimator>,
+    guidance: Guidance,
+    ctrl: AttitudeController,
+    alloc: WheelAllocator,
+    momentum: MomentumManager,
+    bdot: Bdot,
+    arrays: Vec<ArrayChannel>,
+    ephem: Box<dyn OnboardEphemeris>,
+    tle: Option<Box<dyn OnboardOrbitModel>>,
+    theta: Vec<f64>,
+    theta_dot: Vec<f64>,
+    theta_ddot: Vec<f64>,
+    out: FswOutput,
+    last_t_ns: Option<i64>,
+    last_st_ns: Option<i64>,
+    field_cache: Option<(i64, Vector3<f64>)>,
+    last_omega_dot_cmd: Vector3<f64>,
+}
+
+impl Fsw {
+    /// Builds the flight software for the nominal spacecraft `sc`.
+    pub fn new(sc: Spacecraft, cfg: FswConfig, ephem: Box<dyn OnboardEphemeris>, tle: Option<Box<dyn OnboardOrbitModel>>) -> Result<Self, BuildError> {
+        let c = &cfg.control;
+        let alloc = WheelAllocator::new(&sc, c.wheel_max_torque_nm, c.wheel_max_speed_rad_s, c.null_gain_per_s, c.null_bias_nms).map_err(BuildError::Invalid)?;
+        let mut gs = cfg.guidance;
+        gs.torque_limit_nm = alloc.torque_envelope_nm;
+        gs.momentum_limit_nms = alloc.momentum_envelope_nms;
+        let refs = References::new(cfg.targets.clone(), gs).map_err(|e| BuildError::Invalid(e.to_string()))?;
+        let nominal = Nominal::new(sc);
+        let n = nominal.n_joints();
+        let a = &cfg.articulation;
+        let arrays = (1..=n)
+            .map(|k| {
+                let pose = &nominal.poses().bodies[k];
+                let mode = if a.sun_track { ArrayMode::SunTrack } else { ArrayMode::Fixed(a.fixed_angle_rad) };
+                ArrayChannel::new(Unit::new_normalize(pose.axis_b), a.power_normal_a, mode, a.step_threshold_rad, a.drive_rate_rad_s, a.drive_accel_rad_s2)
+            })
+            .collect();
+        let i_min = nominal.i_sys_b_kg_m2().symmetric_eigenvalues().min();
+        let bdot_gain = if c.bdot_gain_nms > 0.0 { c.bdot_gain_nms } else { 4.0 * 1.1e-3 * i_min };
+        let mut guidance = Guidance::new(refs, cfg.initial_mode == InitialMode::Detumble);
+        if cfg.initial_mode == InitialMode::Safe {
+            guidance.refs.targets.clear();
+        }
+        let nw = alloc.n();
+        Ok(Fsw {
+            mekf: Mekf::new(cfg.nav.mekf),
+            orbit: OrbitEstimator::new(cfg.nav.gps_timeout_s),
+            joints: vec![JointEstimator::new(cfg.nav.encoder_alpha, cfg.nav.encoder_beta); n],
+            guidance,
+            ctrl: AttitudeController::new(c.gains, c.flags),
+            momentum: MomentumManager { gain_per_s: c.momentum_gain_per_s, set_point_b_nms: c.momentum_set_point_b_nms, max_dipole_am2: c.mtq_max_dipole_am2 },
+            bdot: Bdot::new(bdot_gain, c.mtq_max_dipole_am2, 2.0),
+            arrays,
+            ephem,
+            tle,
+            theta: vec![0.0; n],
+            theta_dot: vec![0.0; n],
+            theta_ddot: vec![0.0; n],
+            out: FswOutput {
+                wheel_torque_nm: vec![0.0; nw],
+                mtq_dipole_b_am2: Vector3::zeros(),
+                array: vec![ArrayCommand::default(); n],
+                theta_est_rad: vec![0.0; n],
+                theta_dot_est_rad_s: vec![0.0; n],
+                telemetry: Telemetry {
+                    t_ns: 0,
+                    mode: Mode::SunSafe,
+                    nav_mode: NavMode::Uninitialised,
+                    q_bi_est: Vector4::new(0.0, 0.0, 0.0, 1.0),
+                    omega_b_est_rad_s: Vector3::zeros(),
+                    gyro_bias_b_rad_s: Vector3::zeros(),
+                    attitude_3sigma_b_rad: Vector3::zeros(),
+                    reference: AttitudeReference::fixed(Vector4::new(0.0, 0.0, 0.0, 1.0)),
+                    attitude_error_b_rad: Vector3::zeros(),
+                    rate_error_b_rad_s: Vector3::zeros(),
+                    pointing_error_est_rad: 0.0,
+                    target: None,
+                    target_visible: false,
+                    payload_operation: false,
+                    roll_frozen: false,
+                    blending: false,
+                    slew_count: 0,
+                    last_slew_duration_s: f64::NAN,
+                    last_settle_s: f64::NAN,
+                    torque_cmd_b_nm: Vector3::zeros(),
+                    coupling_torque_b_nm: Vector3::zeros(),
+                    mtq_torque_b_nm: Vector3::zeros(),
+                    wheel_scale: 1.0,
+                    wheel_speed_saturated: false,
+                    wheel_momentum_b_nms: Vector3::zeros(),
+                    orbit_source: OrbitSource::None,
+                    r_eci_est_m: Vector3::zeros(),
+                    v_eci_est_m_s: Vector3::zeros(),
+                    sunlit_est: true,
+                    sun_b_est: Vector3::zeros(),
+                    i_sys_b_kg_m2: nominal.i_sys_b_kg_m2(),
+                },
+            },
+            nominal,
+            alloc,
+            cfg,
+            last_t_ns: None,
+            last_st_ns: None,
+            field_cache: None,
+            last_omega_dot_cmd: Vector3::zeros(),
+        })
+    }
+
+    pub fn cycle_ns(&self) -> i64 {
+        (1e9 / self.cfg.cycle_hz).round() as i64
+    }
+
+    pub fn mekf(&self) -> &Mekf {
+        &self.mekf
+    }
+
+    pub fn mekf_mut(&mut self) -> &mut Mekf {
+        &mut self.mekf
+    }
+
+    pub fn guidance(&self) -> &Guidance {
+        &self.guidance
+    }
+
+    pub fn guidance_mut(&mut self) -> &mut Guidance {
+        &mut self.guidance
+    }
+
+    pub fn nominal(&self) -> &Nominal {
+        &self.nominal
+    }
+
+    pub fn output(&self) -> &FswOutput {
+        &self.out
+    }
+
+    pub fn allocator(&self) -> &WheelAllocator {
+        &self.alloc
+    }
+
+    /// Switches control-law terms on or off (for comparisons).
+    pub fn set_control_flags(&mut self, flags: crate::control::ControlFlags) {
+        self.ctrl.flags = flags;
+    }
+
+    /// Onboard geomagnetic field in ECI at the estimated position, refreshed every `field_model_period_s`.
+    fn field_eci(&mut self, t_ns: i64) -> Option<Vector3<f64>> {
+        if !self.orbit.is_valid() {
+            return None;
+        }
+        let period = (self.cfg.control.field_model_period_s * 1e9) as i64;
+        match self.field_cache {
+            Some((t0, b)) if t_ns - t0 < period && t_ns >= t0 => Some(b),
+            _ => {
+                let b = self.ephem.b_field_eci_t(t_ns, &self.orbit.r_eci_m);
+                self.field_cache = Some((t_ns, b));
+                Some(b)
+            }
+        }
+    }
+
+    /// One flight-software cycle at `t_ns`.
+    pub fn step(&mut self, t_ns: i64, m: &Measurements) -> &FswOutput {
+        let dt = self.last_t_ns.map_or(0.0, |t0| (t_ns - t0) as f64 * 1e-9);
+        self.last_t_ns = Some(t_ns);
+
+        // --- Orbit and joints.
+        self.orbit.update(t_ns, m.gps.as_ref(), self.ephem.as_ref(), self.tle.as_deref());
+        for (j, est) in self.joints.iter_mut().enumerate() {
+            if let Some(a) = m.encoder_rad[j] {
+                est.update(t_ns, a);
+            }
+            self.theta[j] = est.theta_rad;
+        }
+        self.nominal.set_angles(&self.theta);
+        let i_sys = self.nominal.i_sys_b_kg_m2();
+
+        // --- Attitude determination.
+        if self.mekf.is_initialised() {
+            match m.gyro {
+                Some(g) => self.mekf.propagate_gyro(t_ns, &g.omega_b_rad_s),
+                None => {
+                    let w = self.mekf.omega_b_rad_s() + self.last_omega_dot_cmd * dt;
+                    self.mekf.propagate_model(t_ns, &w, 1e-4);
+                }
+            }
+        }
+        let sun_eci = self.ephem.sun_dir_eci(t_ns);
+        let field_eci = self.field_eci(t_ns);
+        let mut nav_mode = if self.mekf.is_initialised() { NavMode::Propagating } else { NavMode::Uninitialised };
+        if let Some(st) = m.star_tracker {
+            if self.mekf.update_star_tracker(st.t_ns.min(t_ns), &st.q_bi) {
+                self.last_st_ns = Some(t_ns);
+                nav_mode = NavMode::StarTracker;
+                if m.gyro.is_none() {
+                    // Without a gyro sample this cycle the filter starts its clock here.
+                }
+            }
+        }
+        let sun_meas_b = m.fine_sun_b.map(|s| (s, self.mekf.settings.sun_sigma_rad)).or_else(|| {
+            if m.css_valid && !self.cfg.css_normals_b.is_empty() {
+                let peak = m.css_currents.iter().fold(0.0_f64, |a, b| a.max(*b));
+                css_sun_vector_b(&self.cfg.css_normals_b, &m.css_currents, self.cfg.nav.css_threshold * peak).map(|s| (s, self.cfg.nav.css_sigma_rad))
+            } else {
+                None
+            }
+        });
+        let st_stale = self.last_st_ns.is_none_or(|t| (t_ns - t) as f64 * 1e-9 > self.cfg.nav.fallback_after_s);
+        if st_stale {
+            if !self.mekf.is_initialised() {
+                if let (Some((s, _)), Some(mag), Some(b_i)) = (sun_meas_b, m.magnetometer, field_eci) {
+                    if let Some(q) = triad(&s, &sun_eci, &mag.b_b_t, &b_i) {
+                        self.mekf.initialise(t_ns, &q);
+                        nav_mode = NavMode::Fallback;
+                    }
+                }
+            } else {
+                let mut used = false;
+                if let Some((s, sigma)) = sun_meas_b {
+                    used |= self.mekf.update_vector(&s, &sun_eci, sigma);
+                }
+                if let (Some(mag), Some(b_i)) = (m.magnetometer, field_eci) {
+                    used |= self.mekf.update_vector(&mag.b_b_t, &b_i, self.mekf.settings.mag_sigma_rad);
+                }
+                if used {
+                    nav_mode = NavMode::Fallback;
+                }
+            }
+        }
+        let q_est = self.mekf.q_bi();
+        let omega_est = match (self.mekf.is_initialised(), m.gyro) {
+            (true, _) => self.mekf.omega_b_rad_s(),
+            (false, Some(g)) => g.omega_b_rad_s,
+            (false, None) => Vector3::zeros(),
+        };
+        let c_bi = dcm_from_quat(&q_est);
+        let sun_b = if self.mekf.is_initialised() { Some(c_bi * sun_eci) } else { sun_meas_b.map(|s| s.0) };
+        let sunlit = if self.orbit.is_valid() { !earth::in_shadow(&self.orbit.r_eci_m, &sun_eci) } else { sun_meas_b.is_some() };
+        let h_w = self.alloc.momentum_b_nms(&m.wheel_speed_rad_s);
+
+        // --- Guidance.
+        let (reference, gout) = if self.mekf.is_initialised() && self.orbit.is_valid() {
+            let sky = Sky::new(t_ns, self.ephem.as_ref());
+            let pred = self.orbit.predictor();
+            let (r, v, a) = self.orbit.rva_near(t_ns);
+            let inp = GuidanceInput { t_ns, sky: &sky, orbit_now: Rva { r, v, a }, orbit: &pred, q_bi_est: q_est, omega_b_est: omega_est, i_sys, h_wheels_b: h_w };
+            let g = self.guidance.update(&inp);
+            (g.reference, Some(g))
+        } else {
+            // No attitude or no orbit yet: hold the estimated attitude.
+            (AttitudeReference::fixed(q_est), None)
+        };
+        let mode = gout.map_or(if self.guidance.is_detumbling() { Mode::Detumble } else { Mode::SunSafe }, |g| g.mode);
+
+        // --- Articulation.
+        for (j, ch) in self.arrays.iter_mut().enumerate() {
+            let pose = &self.nominal.poses().bodies[j + 1];
+            ch.axis_b = Unit::new_normalize(pose.axis_b);
+            let parent = self.nominal.spacecraft().joint(j + 1).parent;
+            ch.normal0_b = self.nominal.poses().bodies[parent].c_bk * self.cfg.articulation.power_normal_a;
+            let cmd = ch.update(t_ns as f64 * 1e-9, sun_b.as_ref(), sunlit, self.theta[j]);
+            self.out.array[j] = cmd;
+            self.theta_dot[j] = match self.cfg.control.coupling_rates {
+                CouplingRates::Profile => cmd.theta_dot_pred_rad_s,
+                CouplingRates::Encoder => self.joints[j].theta_dot_rad_s,
+            };
+            self.theta_ddot[j] = cmd.theta_ddot_pred_rad_s2;
+            self.out.theta_est_rad[j] = self.theta[j];
+            self.out.theta_dot_est_rad_s[j] = self.joints[j].theta_dot_rad_s;
+        }
+
+        // --- Control.
+        let b_b = field_eci.map(|b| c_bi * b).or(m.magnetometer.map(|s| s.b_b_t));
+        let mut torque_cmd = Vector3::zeros();
+        let mut coupling = Vector3::zeros();
+        let mut mtq_torque = Vector3::zeros();
+        let (mut att_err, mut rate_err) = (Vector3::zeros(), Vector3::zeros());
+        let mut wheel_scale = 1.0;
+        let mut speed_sat = false;
+        if mode == Mode::Detumble {
+            if let Some(mag) = m.magnetometer {
+                self.out.mtq_dipole_b_am2 = self.bdot.update(mag.t_ns, &mag.b_b_t);
+            }
+            self.out.wheel_torque_nm.iter_mut().for_each(|t| *t = 0.0);
+            self.ctrl.reset_integral();
+            self.last_omega_dot_cmd = Vector3::zeros();
+        } else {
+            self.bdot.reset();
+            let c = self.ctrl.update(dt, &q_est, &omega_est, &reference);
+            att_err = c.error_b_rad;
+            rate_err = c.rate_error_b_rad_s;
+            let i_eff = self.nominal.i_eff_b_kg_m2();
+            torque_cmd = i_eff * c.omega_dot_cmd_b;
+            if self.ctrl.flags.gyroscopic {
+                torque_cmd += omega_est.cross(&(i_sys * omega_est + h_w));
+            }
+            if self.ctrl.flags.coupling_compensation {
+                coupling = self.nominal.coupling_torque_b(&omega_est, &c.omega_dot_cmd_b, &self.theta_dot, &self.theta_ddot);
+                torque_cmd += coupling;
+            }
+            self.last_omega_dot_cmd = c.omega_dot_cmd_b;
+            let dipole = match b_b {
+                Some(b) if self.mekf.is_initialised() => {
+                    let mdip = self.momentum.dipole_b_am2(&h_w, &b);
+                    mtq_torque = mdip.cross(&b);
+                    mdip
+                }
+                _ => Vector3::zeros(),
+            };
+            self.out.mtq_dipole_b_am2 = dipole;
+            let a = self.alloc.allocate(&(torque_cmd - mtq_torque), &m.wheel_speed_rad_s, &self.momentum.set_point_b_nms, &mut self.out.wheel_torque_nm);
+            wheel_scale = a.scale;
+            speed_sat = a.speed_saturated;
+        }
+        let pb = self.guidance.refs.settings.payload_axis_b;
+        let q_br = quat::mul(&q_est, &quat::conj(&reference.q_ri));
+        let pointing = (dcm_from_quat(&q_br).transpose() * pb).dot(&pb).clamp(-1.0, 1.0).acos();
+        self.guidance.report_errors(t_ns, pointing, rate_err.norm());
+
+        let rep = self.guidance.report;
+        self.out.telemetry = Telemetry {
+            t_ns,
+            mode,
+            nav_mode,
+            q_bi_est: q_est,
+            omega_b_est_rad_s: omega_est,
+            gyro_bias_b_rad_s: self.mekf.bias_b_rad_s(),
+            attitude_3sigma_b_rad: self.mekf.attitude_3sigma_rad(),
+            reference,
+            attitude_error_b_rad: att_err,
+            rate_error_b_rad_s: rate_err,
+            pointing_error_est_rad: pointing,
+            target: gout.and_then(|g| g.target),
+            target_visible: gout.is_some_and(|g| g.target_visible),
+            payload_operation: gout.is_some_and(|g| g.payload_operation),
+            roll_frozen: gout.is_some_and(|g| g.roll_frozen),
+            blending: gout.is_some_and(|g| g.blending),
+            slew_count: rep.count,
+            last_slew_duration_s: rep.last_duration_s,
+            last_settle_s: rep.last_settle_s,
+            torque_cmd_b_nm: torque_cmd,
+            coupling_torque_b_nm: coupling,
+            mtq_torque_b_nm: mtq_torque,
+            wheel_scale,
+            wheel_speed_saturated: speed_sat,
+            wheel_momentum_b_nms: h_w,
+            orbit_source: self.orbit.source,
+            r_eci_est_m: self.orbit.r_eci_m,
+            v_eci_est_m_s: self.orbit.v_eci_m_s,
+            sunlit_est: sunlit,
+            sun_b_est: sun_b.unwrap_or_else(Vector3::zeros),
+            i_sys_b_kg_m2: i_sys,
+        };
+        &self.out
+    }
+}

@@ -1,0 +1,790 @@
+//! Attitude guidance: Earth-target tracking with the align-constrain
+//! attitude, rate-limited slews between moving references (optionally
+//! Sun-aware), Sun-pointing safe mode, B-dot detumble, and slew / settle
+//! reporting.
+//!
+//! # References
+//! Every pointing objective is a [`Source`] that gives a reference attitude
+//! with its exact rate and acceleration at any time (jets through the
+//! align-constrain construction). A [`Transition`] blends two sources,
+//! `q(t) = exp(sigma(t) phi(t)) (x) q_from(t)` with `phi(t)` the rotation
+//! from the `from` to the `to` reference at the same instant and `sigma` a
+//! C^2 profile (cosine-ramped trapezoid in rate: zero rate and acceleration of
+//! `sigma` at both ends), so the reference attitude, rate and acceleration
+//! are continuous across the start and the end of every slew. Its rate and
+//! acceleration are central differences of that smooth construction.
+//!
+//! # Slew planning
+//! At the start of a transition the profile is sized from the angle between
+//! the two references, the rate limit (default 1.5 deg/s, times a margin)
+//! and the acceleration limit; then the planned reference is sampled over
+//! the whole slew (with the orbit predicted ahead) and the rate,
+//! acceleration, wheel torque `|I w' + w x (I w + h)|` and wheel momentum
+//! are checked against their limits. Violations scale the profile down and
+//! the check repeats.
+//!
+//! # Line of sight near the Sun
+//! With the Sun close to the line of sight the Sun-constrained roll about the
+//! payload axis turns fast (about `LOS rate / tan(angle)`) and is undefined at
+//! the parallel case. The guidance watches the Sun-constrained reference now
+//! and `lookahead_s` ahead; when the angle falls below `degenerate_angle_deg`
+//! or its rate would exceed `roll_rate_fraction` of the rate limit, it
+//! blends to the same target with the roll *frozen* inertially (the body +Y
+//! direction at the switch, which the two references share at that instant),
+//! and blends back with a planned roll about the line of sight once the
+//! Sun-constrained reference is flyable again. The payload axis stays on the
+//! target through both blends.
+
+use heliotrope_model::attitude::dcm_from_quat;
+use nalgebra::{Matrix3, Vector3, Vector4};
+
+use crate::align::{AlignConstrain, AttitudeReference};
+use crate::earth;
+use crate::jet::Jet3;
+use crate::models::OnboardEphemeris;
+use crate::nav::OrbitPredictor;
+use crate::quat;
+
+/// An Earth-fixed target.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Target {
+    pub name: String,
+    pub r_ecef_m: Vector3<f64>,
+    /// Geodetic up, Earth-fixed.
+    pub up_ecef: Vector3<f64>,
+}
+
+impl Target {
+    pub fn from_geodetic(name: impl Into<String>, lat_rad: f64, lon_rad: f64, alt_m: f64) -> Self {
+        Target { name: name.into(), r_ecef_m: earth::geodetic_to_ecef_m(lat_rad, lon_rad, alt_m), up_ecef: earth::geodetic_up_ecef(lat_rad, lon_rad) }
+    }
+}
+
+/// Guidance settings (SI; the TOML keys use degrees, see `config`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuidanceSettings {
+    pub payload_axis_b: Vector3<f64>,
+    pub sun_axis_b: Vector3<f64>,
+    pub elevation_mask_rad: f64,
+    pub slew_rate_max_rad_s: f64,
+    pub slew_accel_max_rad_s2: f64,
+    /// Fraction of the rate/acceleration/torque/momentum limits the planner aims at.
+    pub slew_margin: f64,
+    pub sun_aware_slew: bool,
+    pub degenerate_angle_rad: f64,
+    pub roll_rate_fraction: f64,
+    pub lookahead_s: f64,
+    pub settle_error_rad: f64,
+    pub settle_rate_rad_s: f64,
+    pub settle_hold_s: f64,
+    /// Safe mode: this body axis to the Sun, `safe_secondary_b` toward the orbit normal.
+    pub safe_sun_axis_b: Vector3<f64>,
+    pub safe_secondary_b: Vector3<f64>,
+    /// Leave detumble when |omega| stays below this for `detumble_exit_hold_s`.
+    pub detumble_exit_rate_rad_s: f64,
+    pub detumble_exit_hold_s: f64,
+    /// Enter detumble when |omega| exceeds this (0 disables).
+    pub detumble_entry_rate_rad_s: f64,
+    /// Give up on a target not yet seen after this long pointing at it (0: never).
+    pub target_wait_max_s: f64,
+    /// Wheel limits for slew planning (3-axis envelopes) [N m], [N m s].
+    pub torque_limit_nm: f64,
+    pub momentum_limit_nms: f64,
+}
+
+impl Default for GuidanceSettings {
+    fn default() -> Self {
+        GuidanceSettings {
+            payload_axis_b: Vector3::z(),
+            sun_axis_b: Vector3::y(),
+            elevation_mask_rad: 0.0,
+            slew_rate_max_rad_s: 1.5_f64.to_radians(),
+            slew_accel_max_rad_s2: 0.1_f64.to_radians(),
+            slew_margin: 0.9,
+            sun_aware_slew: false,
+            degenerate_angle_rad: 5.0_f64.to_radians(),
+            roll_rate_fraction: 0.6,
+            lookahead_s: 30.0,
+            settle_error_rad: 0.05_f64.to_radians(),
+            settle_rate_rad_s: 0.05_f64.to_radians(),
+            settle_hold_s: 10.0,
+            safe_sun_axis_b: Vector3::y(),
+            safe_secondary_b: Vector3::x(),
+            detumble_exit_rate_rad_s: 0.3_f64.to_radians(),
+            detumble_exit_hold_s: 30.0,
+            detumble_entry_rate_rad_s: 5.0_f64.to_radians(),
+            target_wait_max_s: 0.0,
+            torque_limit_nm: f64::INFINITY,
+            momentum_limit_nms: f64::INFINITY,
+        }
+    }
+}
+
+/// How the roll about the payload axis is set while tracking a target.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Roll {
+    /// Body `sun_axis_b` as close as possible to the Sun (align-constrain).
+    Sun,
+    /// Body `sun_axis_b` as close as possible to a fixed inertial direction.
+    Frozen(Vector3<f64>),
+}
+
+/// A pointing objective.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Source {
+    Target { index: usize, roll: Roll },
+    SunSafe,
+    /// Constant body rate from an attitude at `t0_ns` (the start of a transition from an unguided state).
+    Inertial { q_bi: Vector4<f64>, omega_b: Vector3<f64>, t0_ns: i64 },
+}
+
+/// Onboard geometry for one cycle: Earth orientation and the Sun from one
+/// ephemeris call each, extended to nearby times by uniform rotation.
+#[derive(Debug, Clone, Copy)]
+pub struct Sky {
+    pub t0_ns: i64,
+    c_ei0: Matrix3<f64>,
+    w_e_ecef: Vector3<f64>,
+    sun0: Vector3<f64>,
+}
+
+/// Mean motion of the Sun about the ecliptic pole [rad/s].
+const SUN_RATE_RAD_S: f64 = std::f64::consts::TAU / (365.256_363 * 86400.0);
+
+impl Sky {
+    pub fn new(t_ns: i64, eph: &dyn OnboardEphemeris) -> Self {
+        Sky { t0_ns: t_ns, c_ei0: eph.c_ecef_eci(t_ns), w_e_ecef: eph.earth_rate_ecef_rad_s(t_ns), sun0: eph.sun_dir_eci(t_ns) }
+    }
+
+    fn dt(&self, t_ns: i64) -> f64 {
+        (t_ns - self.t0_ns) as f64 * 1e-9
+    }
+
+    /// ECI -> ECEF at `t_ns`.
+    pub fn c_ecef_eci(&self, t_ns: i64) -> Matrix3<f64> {
+        let w = self.w_e_ecef.norm();
+        if w == 0.0 {
+            return self.c_ei0;
+        }
+        heliotrope_model::attitude::frame_rotation(&nalgebra::Unit::new_unchecked(self.w_e_ecef / w), w * self.dt(t_ns)) * self.c_ei0
+    }
+
+    /// Earth rate in ECI.
+    pub fn w_e_eci(&self) -> Vector3<f64> {
+        self.c_ei0.transpose() * self.w_e_ecef
+    }
+
+    /// Sun direction jet (rotation about the ecliptic pole, obliquity 23.44 deg).
+    pub fn sun_jet(&self, t_ns: i64) -> Jet3 {
+        let pole = Vector3::new(0.0, -0.397_776_995, 0.917_482_062);
+        let w = pole * SUN_RATE_RAD_S;
+        let s = self.sun0 + w.cross(&self.sun0) * self.dt(t_ns);
+        let s = s.normalize();
+        let d1 = w.cross(&s);
+        Jet3::new(s, d1, w.cross(&d1))
+    }
+
+    pub fn sun_eci(&self) -> Vector3<f64> {
+        self.sun0
+    }
+}
+
+/// Orbit position, velocity and acceleration at one instant (ECI).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rva {
+    pub r: Vector3<f64>,
+    pub v: Vector3<f64>,
+    pub a: Vector3<f64>,
+}
+
+impl Rva {
+    /// Second-order Taylor shift by `dt_s` (for central differences).
+    pub fn shifted(&self, dt_s: f64) -> Rva {
+        Rva { r: self.r + self.v * dt_s + self.a * (0.5 * dt_s * dt_s), v: self.v + self.a * dt_s, a: self.a }
+    }
+
+    fn orbit_normal_jet(&self) -> Jet3 {
+        let n2 = earth::MU_EARTH_M3_S2 / self.r.norm().powi(3);
+        // h = r x v, h' = r x a, h'' = v x a + r x a' with a' ~ -n^2 v.
+        Jet3::new(self.r.cross(&self.v), self.r.cross(&self.a), self.v.cross(&self.a) - self.r.cross(&self.v) * n2)
+    }
+}
+
+/// Smooth slew profile of `sigma` from 0 to 1: cosine-ramped trapezoid in rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlewProfile {
+    pub duration_s: f64,
+    pub ramp_s: f64,
+}
+
+impl SlewProfile {
+    /// For an angle `phi` at cruise rate `w` with peak acceleration `a` (all positive).
+    pub fn design(phi_rad: f64, rate_rad_s: f64, accel_rad_s2: f64) -> Self {
+        let phi = phi_rad.max(1e-6);
+        let tr = std::f64::consts::PI * rate_rad_s / (2.0 * accel_rad_s2);
+        if phi >= rate_rad_s * tr {
+            SlewProfile { duration_s: phi / rate_rad_s + tr, ramp_s: tr }
+        } else {
+            let tr = (std::f64::consts::PI * phi / (2.0 * accel_rad_s2)).sqrt();
+            SlewProfile { duration_s: 2.0 * tr, ramp_s: tr }
+        }
+    }
+
+    /// `(sigma, sigma', sigma'')` at `tau` seconds into the slew (clamped outside).
+    pub fn sigma(&self, tau: f64) -> (f64, f64, f64) {
+        let (t, tr) = (self.duration_s, self.ramp_s);
+        if tau <= 0.0 {
+            return (0.0, 0.0, 0.0);
+        }
+        if tau >= t {
+            return (1.0, 0.0, 0.0);
+        }
+        let v = 1.0 / (t - tr);
+        let pi = std::f64::consts::PI;
+        let up = |x: f64| {
+            let (s, c) = (pi * x / tr).sin_cos();
+            (0.5 * v * (x - tr / pi * s), 0.5 * v * (1.0 - c), 0.5 * v * pi / tr * s)
+        };
+        if tau < tr {
+            up(tau)
+        } else if tau <= t - tr {
+            (0.5 * v * tr + v * (tau - tr), v, 0.0)
+        } else {
+            let (s, d, a) = up(t - tau);
+            (1.0 - s, d, -a)
+        }
+    }
+}
+
+/// Kind of transition (telemetry and reporting).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TransitionKind {
+    /// Target-to-target or to/from safe mode.
+    Slew,
+    /// The same target, switching the roll source (Sun <-> frozen).
+    RollSwitch,
+}
+
+/// A planned blend between two references.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    pub from: Source,
+    pub to: Source,
+    pub t0_ns: i64,
+    pub profile: SlewProfile,
+    pub sun_aware: bool,
+    pub kind: TransitionKind,
+    /// Planned peaks [rad/s], [rad/s^2], [N m], [N m s] and whether they meet the limits.
+    pub peak_rate_rad_s: f64,
+    pub peak_accel_rad_s2: f64,
+    pub peak_torque_nm: f64,
+    pub peak_momentum_nms: f64,
+    pub limits_met: bool,
+}
+
+impl Transition {
+    pub fn end_ns(&self) -> i64 {
+        self.t0_ns + (self.profile.duration_s * 1e9).round() as i64
+    }
+}
+
+/// The references' evaluator: targets, align-constrain constructions, settings.
+#[derive(Debug, Clone)]
+pub struct References {
+    pub targets: Vec<Target>,
+    pub settings: GuidanceSettings,
+    track: AlignConstrain,
+    safe: AlignConstrain,
+}
+
+/// Half-step of the central differences through a transition [s].
+const FD_H_S: f64 = 0.05;
+
+impl References {
+    pub fn new(targets: Vec<Target>, settings: GuidanceSettings) -> Result<Self, crate::align::AlignError> {
+        Ok(References {
+            track: AlignConstrain::new(&settings.payload_axis_b, &settings.sun_axis_b, 1e-4)?,
+            safe: AlignConstrain::new(&settings.safe_sun_axis_b, &settings.safe_secondary_b, 1e-4)?,
+            targets,
+            settings,
+        })
+    }
+
+    /// Line of sight from the spacecraft to target `k`, ECI, with derivatives.
+    pub fn los_jet(&self, k: usize, t_ns: i64, sky: &Sky, o: &Rva) -> Jet3 {
+        let c_ie = sky.c_ecef_eci(t_ns).transpose();
+        let w = sky.w_e_eci();
+        let rt = c_ie * self.targets[k].r_ecef_m;
+        let vt = w.cross(&rt);
+        Jet3::new(rt - o.r, vt - o.v, w.cross(&vt) - o.a)
+    }
+
+    /// Elevation of the spacecraft above target `k`'s horizon [rad].
+    pub fn elevation_rad(&self, k: usize, t_ns: i64, sky: &Sky, r_eci_m: &Vector3<f64>) -> f64 {
+        let c = sky.c_ecef_eci(t_ns);
+        let d = c * r_eci_m - self.targets[k].r_ecef_m;
+        (d.dot(&self.targets[k].up_ecef) / d.norm()).clamp(-1.0, 1.0).asin()
+    }
+
+    /// A source's reference at `t_ns` (orbit state `o` at that time).
+    pub fn eval(&self, s: &Source, t_ns: i64, sky: &Sky, o: &Rva) -> AttitudeReference {
+        match *s {
+            Source::Target { index, roll } => {
+                let los = self.los_jet(index, t_ns, sky, o);
+                let fallback = o.orbit_normal_jet();
+                match roll {
+                    Roll::Sun => self.track.reference(&los, &sky.sun_jet(t_ns), &fallback),
+                    Roll::Frozen(d) => self.track.reference(&los, &Jet3::constant(d), &fallback),
+                }
+            }
+            Source::SunSafe => self.safe.reference(&sky.sun_jet(t_ns), &o.orbit_normal_jet(), &Jet3::constant(-o.r)),
+            Source::Inertial { q_bi, omega_b, t0_ns } => AttitudeReference {
+                q_ri: quat::propagate(&q_bi, &omega_b, (t_ns - t0_ns) as f64 * 1e-9),
+                omega_r_rad_s: omega_b,
+                omega_dot_r_rad_s2: Vector3::zeros(),
+            },
+        }
+    }
+
+    /// The blended attitude of a transition at `t_ns` (value only).
+    fn blend_q(&self, tr: &Transition, t_ns: i64, sky: &Sky, o: &Rva) -> Vector4<f64> {
+        let (sigma, _, _) = tr.profile.sigma((t_ns - tr.t0_ns) as f64 * 1e-9);
+        if tr.sun_aware {
+            if let (Source::Target { index: a, .. }, Source::Target { index: b, .. }) = (tr.from, tr.to) {
+                let la = self.los_jet(a, t_ns, sky, o).v.normalize();
+                let lb = self.los_jet(b, t_ns, sky, o).v.normalize();
+                let ang = la.cross(&lb).norm().atan2(la.dot(&lb));
+                let los = if ang < 1e-9 { la } else { (la * ((1.0 - sigma) * ang).sin() + lb * (sigma * ang).sin()).normalize() };
+                let r = self.track.reference(&Jet3::constant(los), &sky.sun_jet(t_ns), &o.orbit_normal_jet());
+                return r.q_ri;
+            }
+        }
+        let qa = self.eval(&tr.from, t_ns, sky, o).q_ri;
+        let qb = quat::same_hemisphere(&self.eval(&tr.to, t_ns, sky, o).q_ri, &qa);
+        let phi = quat::error_rotation_vector(&qb, &qa);
+        quat::mul(&quat::from_rotation_vector(&(phi * sigma)), &qa)
+    }
+
+    /// A transition's reference at `t_ns`: rate and acceleration by central
+    /// differences of the blended attitude (the relative rotation vector of
+    /// two nearby attitudes has the same components in both frames).
+    pub fn eval_transition(&self, tr: &Transition, t_ns: i64, sky: &Sky, o: &Rva) -> AttitudeReference {
+        let h_ns = (FD_H_S * 1e9) as i64;
+        let q0 = self.blend_q(tr, t_ns, sky, o);
+        let qp = quat::same_hemisphere(&self.blend_q(tr, t_ns + h_ns, sky, &o.shifted(FD_H_S)), &q0);
+        let qm = quat::same_hemisphere(&self.blend_q(tr, t_ns - h_ns, sky, &o.shifted(-FD_H_S)), &q0);
+        let fp = quat::error_rotation_vector(&qp, &q0);
+        let fm = quat::error_rotation_vector(&q0, &qm);
+        AttitudeReference { q_ri: q0, omega_r_rad_s: (fp + fm) / (2.0 * FD_H_S), omega_dot_r_rad_s2: (fp - fm) / (FD_H_S * FD_H_S) }
+    }
+
+    /// Plans a transition from `from` to `to` starting at `t0_ns`.
+    /// `i_sys`: lumped inertia; `h_wheels_b`: current wheel momentum; `omega_b`: current rate.
+    #[allow(clippy::too_many_arguments)]
+    pub fn plan(
+        &self,
+        from: Source,
+        to: Source,
+        kind: TransitionKind,
+        t0_ns: i64,
+        sky: &Sky,
+        orbit: &OrbitPredictor,
+        i_sys: &Matrix3<f64>,
+        h_wheels_b: &Vector3<f64>,
+        omega_b: &Vector3<f64>,
+    ) -> Transition {
+        let st = &self.settings;
+        let mut pred = *orbit;
+        let o0 = rva_at(&mut pred, t0_ns);
+        let ra = self.eval(&from, t0_ns, sky, &o0);
+        let rb = self.eval(&to, t0_ns, sky, &o0);
+        let phi0 = quat::angle_between(&ra.q_ri, &rb.q_ri);
+        let rate_lim = st.slew_rate_max_rad_s * st.slew_margin;
+        let base = ra.omega_r_rad_s.norm().max(rb.omega_r_rad_s.norm());
+        let mut rate = (rate_lim - base).max(0.2 * rate_lim);
+        let mut accel = st.slew_accel_max_rad_s2 * st.slew_margin;
+        let sun_aware = st.sun_aware_slew && kind == TransitionKind::Slew && matches!((from, to), (Source::Target { .. }, Source::Target { .. }));
+        let h_total = i_sys * omega_b + h_wheels_b;
+        let mut tr = Transition {
+            from,
+            to,
+            t0_ns,
+            profile: SlewProfile::design(phi0.max(1e-3), rate, accel),
+            sun_aware,
+            kind,
+            peak_rate_rad_s: 0.0,
+            peak_accel_rad_s2: 0.0,
+            peak_torque_nm: 0.0,
+            peak_momentum_nms: 0.0,
+            limits_met: false,
+        };
+        for attempt in 0..10 {
+            tr.profile = SlewProfile::design(phi0.max(1e-3), rate, accel);
+            let (pw, pa, pt, ph) = self.peaks(&tr, sky, orbit, i_sys, &h_total);
+            tr.peak_rate_rad_s = pw;
+            tr.peak_accel_rad_s2 = pa;
+            tr.peak_torque_nm = pt;
+            tr.peak_momentum_nms = ph;
+            let kw = pw / (st.slew_rate_max_rad_s * st.slew_margin);
+            let ka = (pa / (st.slew_accel_max_rad_s2 * st.slew_margin)).max(pt / (st.torque_limit_nm * st.slew_margin));
+            let kh = ph / (st.momentum_limit_nms * st.slew_margin);
+            if kw <= 1.0 && ka <= 1.0 && kh <= 1.0 {
+                tr.limits_met = true;
+                break;
+            }
+            if attempt == 5 && tr.sun_aware {
+                // The Sun-aware path keeps violating (Sun near the path): use the plain blend.
+                tr.sun_aware = false;
+                rate = (rate_lim - base).max(0.2 * rate_lim);
+                accel = st.slew_accel_max_rad_s2 * st.slew_margin;
+                continue;
+            }
+            let kr = kw.max(kh).max(1.0);
+            rate /= kr * 1.02;
+            accel /= ka.max(1.0) * 1.02;
+        }
+        tr
+    }
+
+    /// Sampled peaks of the planned transition.
+    fn peaks(&self, tr: &Transition, sky: &Sky, orbit: &OrbitPredictor, i_sys: &Matrix3<f64>, h_total_b: &Vector3<f64>) -> (f64, f64, f64, f64) {
+        let mut pred = *orbit;
+        let n = 48;
+        let (mut pw, mut pa, mut pt, mut ph): (f64, f64, f64, f64) = (0.0, 0.0, 0.0, 0.0);
+        let dur_ns = tr.end_ns() - tr.t0_ns;
+        for i in 0..=n {
+            let t = tr.t0_ns + dur_ns * i / n;
+            let o = rva_at(&mut pred, t);
+            let r = self.eval_transition(tr, t, sky, &o);
+            let (w, wd) = (r.omega_r_rad_s, r.omega_dot_r_rad_s2);
+            let h_body = i_sys * w;
+            // Wheel momentum needed: total (conserved, rotated slowly) less the body's.
+            let h_w = h_total_b - h_body;
+            pw = pw.max(w.norm());
+            pa = pa.max(wd.norm());
+            pt = pt.max((i_sys * wd + w.cross(&(h_body + h_w))).norm());
+            ph = ph.max(h_w.norm());
+        }
+        (pw, pa, pt, ph)
+    }
+}
+
+fn rva_at(p: &mut OrbitPredictor, t_ns: i64) -> Rva {
+    let (r, v, a) = p.at(t_ns);
+    Rva { r, v, a }
+}
+
+/// Guidance mode (telemetry).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    Detumble,
+    SunSafe,
+    /// Pointing at the current target (tracking if visible, waiting otherwise).
+    Target,
+    Slew,
+}
+
+/// Slew bookkeeping for reports.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SlewReport {
+    pub count: u64,
+    pub last_start_s: f64,
+    pub last_duration_s: f64,
+    /// Settle time after the last slew ended [s]; NaN until settled.
+    pub last_settle_s: f64,
+    pub last_peak_rate_rad_s: f64,
+    pub last_limits_met: bool,
+}
+
+/// The guidance state machine.
+#[derive(Debug, Clone)]
+pub struct Guidance {
+    pub refs: References,
+    phase: Phase,
+    detumble: bool,
+    low_rate_since_ns: Option<i64>,
+    current: usize,
+    seen: bool,
+    pointing_since_ns: i64,
+    settle: Option<(i64, Option<i64>)>,
+    pub report: SlewReport,
+    pub roll_switches: u64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Point(Source),
+    Blend(Transition),
+}
+
+/// What the guidance hands to control and telemetry this cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuidanceOutput {
+    pub mode: Mode,
+    pub reference: AttitudeReference,
+    /// Index of the current (or next) target, if any.
+    pub target: Option<usize>,
+    pub target_visible: bool,
+    /// Tracking a visible target with the post-slew settle over.
+    pub payload_operation: bool,
+    pub roll_frozen: bool,
+    /// A transition (slew or roll switch) is in progress.
+    pub blending: bool,
+}
+
+/// Inputs of one guidance cycle.
+pub struct GuidanceInput<'a> {
+    pub t_ns: i64,
+    pub sky: &'a Sky,
+    pub orbit_now: Rva,
+    pub orbit: &'a OrbitPredictor,
+    pub q_bi_est: Vector4<f64>,
+    pub omega_b_est: Vector3<f64>,
+    pub i_sys: Matrix3<f64>,
+    pub h_wheels_b: Vector3<f64>,
+}
+
+impl Guidance {
+    pub fn new(refs: References, start_in_detumble: bool) -> Self {
+        let has_targets = !refs.targets.is_empty();
+        Guidance {
+            refs,
+            phase: Phase::Point(if has_targets { Source::Target { index: 0, roll: Roll::Sun } } else { Source::SunSafe }),
+            detumble: start_in_detumble,
+            low_rate_since_ns: None,
+            current: 0,
+            seen: false,
+            pointing_since_ns: 0,
+            settle: None,
+            report: SlewReport { last_settle_s: f64::NAN, ..Default::default() },
+            roll_switches: 0,
+        }
+        .with_initial_blend_pending()
+    }
+
+    fn with_initial_blend_pending(mut self) -> Self {
+        // The first cycle blends from the estimated state (see `update`).
+        self.pointing_since_ns = i64::MIN;
+        self
+    }
+
+    pub fn is_detumbling(&self) -> bool {
+        self.detumble
+    }
+
+    pub fn force_detumble(&mut self) {
+        self.detumble = true;
+        self.low_rate_since_ns = None;
+    }
+
+    fn start(&mut self, inp: &GuidanceInput, from: Source, to: Source, kind: TransitionKind) {
+        let tr = self.refs.plan(from, to, kind, inp.t_ns, inp.sky, inp.orbit, &inp.i_sys, &inp.h_wheels_b, &inp.omega_b_est);
+        if kind == TransitionKind::Slew {
+            self.report.count += 1;
+            self.report.last_start_s = inp.t_ns as f64 * 1e-9;
+            self.report.last_duration_s = tr.profile.duration_s;
+            self.report.last_settle_s = f64::NAN;
+            self.report.last_peak_rate_rad_s = tr.peak_rate_rad_s;
+            self.report.last_limits_met = tr.limits_met;
+        } else {
+            self.roll_switches += 1;
+        }
+        self.phase = Phase::Blend(tr);
+    }
+
+    fn from_estimate(inp: &GuidanceInput) -> Source {
+        Source::Inertial { q_bi: inp.q_bi_est, omega_b: inp.omega_b_est, t0_ns: inp.t_ns }
+    }
+
+    fn next_source(&self) -> Source {
+        if self.current < self.refs.targets.len() {
+            Source::Target { index: self.current, roll: Roll::Sun }
+        } else {
+            Source::SunSafe
+        }
+    }
+
+    /// Feeds back the control errors for settle detection.
+    pub fn report_errors(&mut self, t_ns: i64, pointing_error_rad: f64, rate_error_rad_s: f64) {
+        let st = &self.refs.settings;
+        if let Some((end_ns, since)) = self.settle {
+            if t_ns < end_ns {
+                return;
+            }
+            if pointing_error_rad <= st.settle_error_rad && rate_error_rad_s <= st.settle_rate_rad_s {
+                let since = since.unwrap_or(t_ns);
+                if (t_ns - since) as f64 * 1e-9 >= st.settle_hold_s {
+                    self.report.last_settle_s = (since - end_ns) as f64 * 1e-9;
+                    self.settle = None;
+                } else {
+                    self.settle = Some((end_ns, Some(since)));
+                }
+            } else {
+                self.settle = Some((end_ns, None));
+            }
+        }
+    }
+
+    /// One guidance cycle.
+    pub fn update(&mut self, inp: &GuidanceInput) -> GuidanceOutput {
+        let st = self.refs.settings;
+        let t = inp.t_ns;
+        // Detumble entry/exit.
+        let w = inp.omega_b_est.norm();
+        if !self.detumble && st.detumble_entry_rate_rad_s > 0.0 && w > st.detumble_entry_rate_rad_s {
+            self.force_detumble();
+        }
+        if self.detumble {
+            if w < st.detumble_exit_rate_rad_s {
+                let since = *self.low_rate_since_ns.get_or_insert(t);
+                if (t - since) as f64 * 1e-9 >= st.detumble_exit_hold_s {
+                    self.detumble = false;
+                    self.low_rate_since_ns = None;
+                    let to = self.next_source();
+                    self.start(inp, Self::from_estimate(inp), to, TransitionKind::Slew);
+                }
+            } else {
+                self.low_rate_since_ns = None;
+            }
+            if self.detumble {
+                return GuidanceOutput {
+                    mode: Mode::Detumble,
+                    reference: AttitudeReference { q_ri: inp.q_bi_est, omega_r_rad_s: Vector3::zeros(), omega_dot_r_rad_s2: Vector3::zeros() },
+                    target: None,
+                    target_visible: false,
+                    payload_operation: false,
+                    roll_frozen: false,
+                    blending: false,
+                };
+            }
+        }
+        if self.pointing_since_ns == i64::MIN {
+            // First guided cycle: blend from the estimated state.
+            self.pointing_since_ns = t;
+            let to = self.next_source();
+            self.start(inp, Self::from_estimate(inp), to, TransitionKind::Slew);
+        }
+        // Transition end.
+        if let Phase::Blend(tr) = self.phase {
+            if t >= tr.end_ns() {
+                self.phase = Phase::Point(tr.to);
+                if tr.kind == TransitionKind::Slew {
+                    self.settle = Some((tr.end_ns(), None));
+                    self.pointing_since_ns = t;
+                }
+            }
+        }
+        // Target logic while pointing.
+        let mut visible = false;
+        if let Phase::Point(src) = self.phase {
+            match src {
+                Source::Target { index, roll } => {
+                    visible = self.refs.elevation_rad(index, t, inp.sky, &inp.orbit_now.r) >= st.elevation_mask_rad;
+                    if visible {
+                        self.seen = true;
+                    }
+                    let waited_out = st.target_wait_max_s > 0.0 && !self.seen && (t - self.pointing_since_ns) as f64 * 1e-9 > st.target_wait_max_s;
+                    if (self.seen && !visible) || waited_out {
+                        self.current = index + 1;
+                        self.seen = false;
+                        let to = self.next_source();
+                        self.start(inp, src, to, TransitionKind::Slew);
+                    } else {
+                        self.manage_roll(inp, index, roll);
+                    }
+                }
+                Source::SunSafe => {
+                    if self.current < self.refs.targets.len() {
+                        let to = self.next_source();
+                        self.start(inp, src, to, TransitionKind::Slew);
+                    }
+                }
+                Source::Inertial { .. } => {
+                    let to = self.next_source();
+                    self.start(inp, src, to, TransitionKind::Slew);
+                }
+            }
+        }
+        let (reference, mode, target, roll_frozen) = match self.phase {
+            Phase::Point(src) => {
+                let r = self.refs.eval(&src, t, inp.sky, &inp.orbit_now);
+                match src {
+                    Source::Target { index, roll } => (r, Mode::Target, Some(index), matches!(roll, Roll::Frozen(_))),
+                    _ => (r, Mode::SunSafe, None, false),
+                }
+            }
+            Phase::Blend(tr) => {
+                let r = self.refs.eval_transition(&tr, t, inp.sky, &inp.orbit_now);
+                match (tr.kind, tr.to) {
+                    (TransitionKind::RollSwitch, Source::Target { index, roll }) => {
+                        visible = self.refs.elevation_rad(index, t, inp.sky, &inp.orbit_now.r) >= st.elevation_mask_rad;
+                        (r, Mode::Target, Some(index), matches!(roll, Roll::Frozen(_)))
+                    }
+                    (_, Source::Target { index, .. }) => (r, Mode::Slew, Some(index), false),
+                    _ => (r, Mode::Slew, None, false),
+                }
+            }
+        };
+        let settled = self.settle.is_none();
+        let blending = matches!(self.phase, Phase::Blend(_));
+        GuidanceOutput { mode, reference, target, target_visible: visible, payload_operation: mode == Mode::Target && visible && settled, roll_frozen, blending }
+    }
+
+    /// Freezes the roll when the Sun-constrained reference is (about to be)
+    /// unflyable, and returns to it when it is flyable again.
+    fn manage_roll(&mut self, inp: &GuidanceInput, index: usize, roll: Roll) {
+        let st = self.refs.settings;
+        let t = inp.t_ns;
+        let sun_src = Source::Target { index, roll: Roll::Sun };
+        let ahead_ns = t + (st.lookahead_s * 1e9) as i64;
+        let mut pred = *inp.orbit;
+        let o_ahead = rva_at(&mut pred, ahead_ns);
+        let check = |tt: i64, o: &Rva| {
+            let r = self.refs.eval(&sun_src, tt, inp.sky, o);
+            let los = self.refs.los_jet(index, tt, inp.sky, o).v.normalize();
+            let s = inp.sky.sun_jet(tt).v;
+            // Angle to the Sun or the anti-Sun, whichever is nearer: both are degenerate.
+            let ang = los.cross(&s).norm().atan2(los.dot(&s).abs());
+            (r.omega_r_rad_s.norm(), ang)
+        };
+        let (w_now, a_now) = check(t, &inp.orbit_now);
+        let (w_ahead, a_ahead) = check(ahead_ns, &o_ahead);
+        let limit = st.slew_rate_max_rad_s * st.roll_rate_fraction;
+        match roll {
+            Roll::Sun => {
+                if w_now.max(w_ahead) > limit || a_now.min(a_ahead) < st.degenerate_angle_rad {
+                    let r = self.refs.eval(&sun_src, t, inp.sky, &inp.orbit_now);
+                    let d = dcm_from_quat(&r.q_ri).transpose() * st.sun_axis_b.normalize();
+                    self.start(inp, sun_src, Source::Target { index, roll: Roll::Frozen(d) }, TransitionKind::RollSwitch);
+                }
+            }
+            Roll::Frozen(_) => {
+                if w_now.max(w_ahead) < 0.5 * limit && a_now.min(a_ahead) > 2.0 * st.degenerate_angle_rad {
+                    self.start(inp, Source::Target { index, roll }, sun_src, TransitionKind::RollSwitch);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slew_profile_is_c2_and_reaches_one() {
+        for p in [SlewProfile::design(1.0, 0.02, 0.002), SlewProfile::design(0.01, 0.02, 0.002)] {
+            assert!(p.duration_s >= 2.0 * p.ramp_s - 1e-12);
+            let n = 20000;
+            let mut prev = p.sigma(0.0);
+            let h = p.duration_s / n as f64;
+            for i in 1..=n {
+                let s = p.sigma(i as f64 * h);
+                assert!((s.0 - prev.0 - 0.5 * (s.1 + prev.1) * h).abs() < 1e-8);
+                assert!((s.1 - prev.1 - 0.5 * (s.2 + prev.2) * h).abs() < 1e-7);
+                prev = s;
+            }
+            assert!((prev.0 - 1.0).abs() < 1e-15 && prev.1 == 0.0);
+        }
+    }
+}
