@@ -91,3 +91,24 @@ fn one_orbit_of_target_tracking_slews_and_sun_tracking() {
     assert!(sat == 0);
     assert!(p2s < 0.05, "{p2s}");
 }
+
+/// Pointing error against the reference while the array drives move, with and without the coupling feedforward.
+fn stepper_run(coupling: bool) -> (f64, f64, f64, usize) {
+    let (mut cfg, eph) = config(&[500.0], &[250.0]);
+    cfg.articulation.drive_accel_rad_s2 = 2f64.to_radians(); // the hw drive's default ramps
+    let flags = ControlFlags { coupling_compensation: coupling, ..ControlFlags::default() };
+    let o = Options { duration_s: 640.0, dt_dyn_s: 0.001, drive: Drive::Stepper, cfg, flags, seed: 4, orbit: reference_orbit(), eph, q0: Vector4::new(0.0, 0.0, 0.0, 1.0) };
+    let out = run(&o);
+    let moving: Vec<f64> = out.samples.iter().filter(|x| x.mode == Mode::Target && !x.blending && x.drive_moving && x.t_s > 200.0).map(|x| x.pointing_ref_deg).collect();
+    let rms = (moving.iter().map(|x| x * x).sum::<f64>() / moving.len() as f64).sqrt();
+    (quantile(&moving, 0.9545), moving.iter().cloned().fold(0.0, f64::max), rms, moving.len())
+}
+
+#[test]
+fn coupling_feedforward_lowers_pointing_error_during_array_steps() {
+    let (on2, onmax, onrms, n_on) = stepper_run(true);
+    let (off2, offmax, offrms, n_off) = stepper_run(false);
+    println!("bus pointing error (vs reference) while the stepper drives move: feedforward ON 2-sigma {on2:.4} deg, RMS {onrms:.4}, max {onmax:.4} ({n_on} samples); OFF 2-sigma {off2:.4} deg, RMS {offrms:.4}, max {offmax:.4} ({n_off} samples)");
+    assert!(n_on > 100 && n_off > 100);
+    assert!(on2 < 0.5 * off2 && onmax < offmax, "{on2} vs {off2}");
+}
