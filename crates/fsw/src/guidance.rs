@@ -274,6 +274,10 @@ pub struct Transition {
     pub profile: SlewProfile,
     pub sun_aware: bool,
     pub kind: TransitionKind,
+    /// Rotation vector from the `from` to the `to` reference at the start:
+    /// later evaluations take the branch of the logarithm nearest to it, so
+    /// the path stays continuous when the relative angle passes 180 deg.
+    pub phi_ref: Vector3<f64>,
     /// Planned peaks [rad/s], [rad/s^2], [N m], [N m s] and whether they meet the limits.
     pub peak_rate_rad_s: f64,
     pub peak_accel_rad_s2: f64,
@@ -360,8 +364,8 @@ impl References {
             }
         }
         let qa = self.eval(&tr.from, t_ns, sky, o).q_ri;
-        let qb = quat::same_hemisphere(&self.eval(&tr.to, t_ns, sky, o).q_ri, &qa);
-        let phi = quat::error_rotation_vector(&qb, &qa);
+        let qb = self.eval(&tr.to, t_ns, sky, o).q_ri;
+        let phi = branch_near(quat::error_rotation_vector(&qb, &qa), &tr.phi_ref);
         quat::mul(&quat::from_rotation_vector(&(phi * sigma)), &qa)
     }
 
@@ -398,7 +402,8 @@ impl References {
         let o0 = rva_at(&mut pred, t0_ns);
         let ra = self.eval(&from, t0_ns, sky, &o0);
         let rb = self.eval(&to, t0_ns, sky, &o0);
-        let phi0 = quat::angle_between(&ra.q_ri, &rb.q_ri);
+        let phi_ref = quat::error_rotation_vector(&rb.q_ri, &ra.q_ri);
+        let phi0 = phi_ref.norm();
         let rate_lim = st.slew_rate_max_rad_s * st.slew_margin;
         let base = ra.omega_r_rad_s.norm().max(rb.omega_r_rad_s.norm());
         let mut rate = (rate_lim - base).max(0.2 * rate_lim);
@@ -412,6 +417,7 @@ impl References {
             profile: SlewProfile::design(phi0.max(1e-3), rate, accel),
             sun_aware,
             kind,
+            phi_ref,
             peak_rate_rad_s: 0.0,
             peak_accel_rad_s2: 0.0,
             peak_torque_nm: 0.0,
@@ -466,6 +472,21 @@ impl References {
             ph = ph.max(h_w.norm());
         }
         (pw, pa, pt, ph)
+    }
+}
+
+/// Of the two rotation vectors of one rotation (the short and the long way
+/// round the same axis), the one nearer `reference`.
+fn branch_near(phi: Vector3<f64>, reference: &Vector3<f64>) -> Vector3<f64> {
+    let n = phi.norm();
+    if n < 1e-9 {
+        return phi;
+    }
+    let alt = phi * (1.0 - std::f64::consts::TAU / n);
+    if (alt - reference).norm() < (phi - reference).norm() {
+        alt
+    } else {
+        phi
     }
 }
 
