@@ -8,3 +8,4 @@ pub mod scenario;
 pub mod truth;
 pub mod telemetry;
 pub mod onboard;
+pub mod mission;

@@ -211,6 +211,13 @@ impl Truth {
         Ok(())
     }
 
+    /// Overwrites the attitude (initial conditions) and refreshes the held loads.
+    pub fn set_attitude(&mut self, q_bi: nalgebra::Vector4<f64>) {
+        self.state.q_bi = q_bi / q_bi.norm();
+        self.state.pack(&mut self.y);
+        self.disturbances();
+    }
+
     /// Overwrites joint `j`'s angle and rate (a stiff drive's kinematic snap to its profile).
     pub fn set_joint(&mut self, j: usize, theta_rad: f64, theta_dot_rad_s: f64) {
         let n = self.sc.n_joints();
