@@ -125,7 +125,10 @@ impl Default for GuidanceSettings {
 pub enum Roll {
     /// Body `sun_axis_b` as close as possible to the Sun (align-constrain).
     Sun,
-    /// Body `sun_axis_b` as close as possible to a fixed inertial direction.
+    /// Frozen: the body axis `sun_axis_b x payload_axis_b` (body +X for the
+    /// paper's axes) as close as possible to a fixed inertial direction, the
+    /// normal of the plane the line of sight sweeps (so the construction
+    /// stays regular for the rest of the pass).
     Frozen(Vector3<f64>),
 }
 
@@ -298,6 +301,7 @@ pub struct References {
     pub targets: Vec<Target>,
     pub settings: GuidanceSettings,
     track: AlignConstrain,
+    track_frozen: AlignConstrain,
     safe: AlignConstrain,
 }
 
@@ -308,6 +312,7 @@ impl References {
     pub fn new(targets: Vec<Target>, settings: GuidanceSettings) -> Result<Self, crate::align::AlignError> {
         Ok(References {
             track: AlignConstrain::new(&settings.payload_axis_b, &settings.sun_axis_b, 1e-4)?,
+            track_frozen: AlignConstrain::new(&settings.payload_axis_b, &settings.sun_axis_b.cross(&settings.payload_axis_b), 1e-4)?,
             safe: AlignConstrain::new(&settings.safe_sun_axis_b, &settings.safe_secondary_b, 1e-4)?,
             targets,
             settings,
@@ -338,7 +343,7 @@ impl References {
                 let fallback = o.orbit_normal_jet();
                 match roll {
                     Roll::Sun => self.track.reference(&los, &sky.sun_jet(t_ns), &fallback),
-                    Roll::Frozen(d) => self.track.reference(&los, &Jet3::constant(d), &fallback),
+                    Roll::Frozen(d) => self.track_frozen.reference(&los, &Jet3::constant(d), &fallback),
                 }
             }
             Source::SunSafe => self.safe.reference(&sky.sun_jet(t_ns), &o.orbit_normal_jet(), &Jet3::constant(-o.r)),
@@ -426,7 +431,7 @@ impl References {
         };
         for attempt in 0..10 {
             tr.profile = SlewProfile::design(phi0.max(1e-3), rate, accel);
-            let (pw, pa, pt, ph) = self.peaks(&tr, sky, orbit, i_sys, &h_total);
+            let (pw, pa, pt, ph, pref) = self.peaks(&tr, sky, orbit, i_sys, &h_total);
             tr.peak_rate_rad_s = pw;
             tr.peak_accel_rad_s2 = pa;
             tr.peak_torque_nm = pt;
@@ -438,6 +443,11 @@ impl References {
                 tr.limits_met = true;
                 break;
             }
+            if pref > st.slew_rate_max_rad_s * st.slew_margin && kw > 1.0 {
+                // The end references themselves are faster than the limit: a
+                // slower blend cannot help; keep the profile and report it.
+                break;
+            }
             if attempt == 5 && tr.sun_aware {
                 // The Sun-aware path keeps violating (Sun near the path): use the plain blend.
                 tr.sun_aware = false;
@@ -446,23 +456,25 @@ impl References {
                 continue;
             }
             let kr = kw.max(kh).max(1.0);
-            rate /= kr * 1.02;
-            accel /= ka.max(1.0) * 1.02;
+            rate = (rate / (kr * 1.02)).max(0.05 * rate_lim);
+            accel = (accel / (ka.max(1.0) * 1.02)).max(0.05 * st.slew_accel_max_rad_s2);
         }
         tr
     }
 
     /// Sampled peaks of the planned transition.
-    fn peaks(&self, tr: &Transition, sky: &Sky, orbit: &OrbitPredictor, i_sys: &Matrix3<f64>, h_total_b: &Vector3<f64>) -> (f64, f64, f64, f64) {
+    /// Also the peak rate of the two end references themselves.
+    fn peaks(&self, tr: &Transition, sky: &Sky, orbit: &OrbitPredictor, i_sys: &Matrix3<f64>, h_total_b: &Vector3<f64>) -> (f64, f64, f64, f64, f64) {
         let mut pred = *orbit;
         let n = 48;
-        let (mut pw, mut pa, mut pt, mut ph): (f64, f64, f64, f64) = (0.0, 0.0, 0.0, 0.0);
+        let (mut pw, mut pa, mut pt, mut ph, mut pref): (f64, f64, f64, f64, f64) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let dur_ns = tr.end_ns() - tr.t0_ns;
         for i in 0..=n {
             let t = tr.t0_ns + dur_ns * i / n;
             let o = rva_at(&mut pred, t);
             let r = self.eval_transition(tr, t, sky, &o);
             let (w, wd) = (r.omega_r_rad_s, r.omega_dot_r_rad_s2);
+            pref = pref.max(self.eval(&tr.from, t, sky, &o).omega_r_rad_s.norm()).max(self.eval(&tr.to, t, sky, &o).omega_r_rad_s.norm());
             let h_body = i_sys * w;
             // Wheel momentum needed: total (conserved, rotated slowly) less the body's.
             let h_w = h_total_b - h_body;
@@ -471,7 +483,7 @@ impl References {
             pt = pt.max((i_sys * wd + w.cross(&(h_body + h_w))).norm());
             ph = ph.max(h_w.norm());
         }
-        (pw, pa, pt, ph)
+        (pw, pa, pt, ph, pref)
     }
 }
 
@@ -530,6 +542,8 @@ pub struct Guidance {
     settle: Option<(i64, Option<i64>)>,
     pub report: SlewReport,
     pub roll_switches: u64,
+    /// The latest planned transition (slew or roll switch).
+    pub last_transition: Option<Transition>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -579,6 +593,7 @@ impl Guidance {
             settle: None,
             report: SlewReport { last_settle_s: f64::NAN, ..Default::default() },
             roll_switches: 0,
+            last_transition: None,
         }
         .with_initial_blend_pending()
     }
@@ -611,6 +626,7 @@ impl Guidance {
             self.roll_switches += 1;
         }
         self.phase = Phase::Blend(tr);
+        self.last_transition = Some(tr);
     }
 
     fn from_estimate(inp: &GuidanceInput) -> Source {
@@ -774,8 +790,17 @@ impl Guidance {
         match roll {
             Roll::Sun => {
                 if w_now.max(w_ahead) > limit || a_now.min(a_ahead) < st.degenerate_angle_rad {
+                    // Freeze with the frozen axis on the normal of the plane the
+                    // line of sight sweeps, signed nearest the present attitude.
                     let r = self.refs.eval(&sun_src, t, inp.sky, &inp.orbit_now);
-                    let d = dcm_from_quat(&r.q_ri).transpose() * st.sun_axis_b.normalize();
+                    let x_now = dcm_from_quat(&r.q_ri).transpose() * st.sun_axis_b.cross(&st.payload_axis_b).normalize();
+                    let los = self.refs.los_jet(index, t, inp.sky, &inp.orbit_now);
+                    let n = los.v.cross(&los.d1);
+                    let d = match n.try_normalize(1e-12 * los.v.norm_squared()) {
+                        Some(n) if n.dot(&x_now) < 0.0 => -n,
+                        Some(n) => n,
+                        None => x_now,
+                    };
                     self.start(inp, sun_src, Source::Target { index, roll: Roll::Frozen(d) }, TransitionKind::RollSwitch);
                 }
             }
