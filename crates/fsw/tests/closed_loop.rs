@@ -11,7 +11,7 @@ use heliotrope_fsw::control::ControlFlags;
 use heliotrope_fsw::guidance::Mode;
 use heliotrope_fsw::models::AnalyticEphemeris;
 use heliotrope_fsw::FswConfig;
-use nalgebra::Vector4;
+use nalgebra::{Vector3, Vector4};
 
 fn config(times: &[f64], offsets: &[f64]) -> (FswConfig, AnalyticEphemeris) {
     let eph = AnalyticEphemeris::default();
@@ -30,7 +30,7 @@ fn config(times: &[f64], offsets: &[f64]) -> (FswConfig, AnalyticEphemeris) {
 #[test]
 fn one_orbit_of_target_tracking_slews_and_sun_tracking() {
     let (cfg, eph) = config(&[500.0, 1400.0, 2300.0, 3200.0, 4100.0, 5000.0], &[300.0, -300.0, 200.0, -400.0, 100.0, 350.0]);
-    let o = Options { duration_s: 5800.0, dt_dyn_s: 0.02, drive: Drive::Servo, cfg: cfg.clone(), flags: ControlFlags::default(), seed: 3, orbit: reference_orbit(), eph, q0: Vector4::new(0.0, 0.0, 0.0, 1.0) };
+    let o = Options { duration_s: 5800.0, dt_dyn_s: 0.02, drive: Drive::Servo, cfg: cfg.clone(), flags: ControlFlags::default(), seed: 3, orbit: reference_orbit(), eph, q0: Vector4::new(0.0, 0.0, 0.0, 1.0), omega0_b: Vector3::zeros() };
     let out = run(&o);
     let s = &out.samples;
     let mut prev = None;
@@ -97,7 +97,7 @@ fn stepper_run(coupling: bool) -> (f64, f64, f64, usize) {
     let (mut cfg, eph) = config(&[500.0], &[250.0]);
     cfg.articulation.drive_accel_rad_s2 = 2f64.to_radians(); // the hw drive's default ramps
     let flags = ControlFlags { coupling_compensation: coupling, ..ControlFlags::default() };
-    let o = Options { duration_s: 640.0, dt_dyn_s: 0.001, drive: Drive::Stepper, cfg, flags, seed: 4, orbit: reference_orbit(), eph, q0: Vector4::new(0.0, 0.0, 0.0, 1.0) };
+    let o = Options { duration_s: 640.0, dt_dyn_s: 0.001, drive: Drive::Stepper, cfg, flags, seed: 4, orbit: reference_orbit(), eph, q0: Vector4::new(0.0, 0.0, 0.0, 1.0), omega0_b: Vector3::zeros() };
     let out = run(&o);
     let moving: Vec<f64> = out.samples.iter().filter(|x| x.mode == Mode::Target && !x.blending && x.drive_moving && x.t_s > 200.0).map(|x| x.pointing_ref_deg).collect();
     let rms = (moving.iter().map(|x| x * x).sum::<f64>() / moving.len() as f64).sqrt();
@@ -111,4 +111,58 @@ fn coupling_feedforward_lowers_pointing_error_during_array_steps() {
     println!("bus pointing error (vs reference) while the stepper drives move: feedforward ON 2-sigma {on2:.4} deg, RMS {onrms:.4}, max {onmax:.4} ({n_on} samples); OFF 2-sigma {off2:.4} deg, RMS {offrms:.4}, max {offmax:.4} ({n_off} samples)");
     assert!(n_on > 100 && n_off > 100);
     assert!(on2 < 0.5 * off2 && onmax < offmax, "{on2} vs {off2}");
+}
+
+#[test]
+fn detumble_then_sun_pointing_safe_mode() {
+    let eph = AnalyticEphemeris::default();
+    let mut cfg = FswConfig::default();
+    cfg.initial_mode = heliotrope_fsw::config::InitialMode::Detumble;
+    let w0 = Vector3::new(0.8, -0.6, 0.5).map(|x: f64| x.to_radians());
+    let o = Options { duration_s: 12000.0, dt_dyn_s: 0.1, drive: Drive::Servo, cfg, flags: ControlFlags::default(), seed: 5, orbit: reference_orbit(), eph, q0: Vector4::new(0.3, -0.2, 0.1, 0.9).normalize(), omega0_b: w0 };
+    let out = run(&o);
+    let s = &out.samples;
+    let exit = s.iter().find(|x| x.mode != Mode::Detumble).map(|x| x.t_s);
+    let safe: Vec<_> = s.iter().filter(|x| x.mode == Mode::SunSafe && x.sunlit).collect();
+    let last: Vec<f64> = safe.iter().rev().take(3000).map(|x| x.safe_axis_sun_deg).collect();
+    let arrays: Vec<f64> = safe.iter().rev().take(3000).flat_map(|x| x.array_sun_deg).collect();
+    println!(
+        "detumble: |w0| {:.2} deg/s, B-dot until t = {:?} s (rate below 0.3 deg/s for 30 s); safe mode, last 300 s sunlit: +Y to Sun max {:.3} deg, arrays to Sun max {:.3} deg",
+        w0.norm().to_degrees(),
+        exit,
+        last.iter().cloned().fold(0.0, f64::max),
+        arrays.iter().cloned().fold(0.0, f64::max)
+    );
+    assert!(exit.is_some_and(|t| t < 9000.0));
+    assert!(!last.is_empty() && last.iter().all(|a| *a < 0.5));
+    assert!(arrays.iter().all(|a| *a < 4.5));
+}
+
+#[test]
+fn sun_aware_slews_keep_the_arrays_on_the_sun() {
+    let mut res = vec![];
+    for sun_aware in [false, true] {
+        let (mut cfg, eph) = config(&[500.0, 1400.0, 2300.0, 3200.0], &[300.0, -300.0, 200.0, -400.0]);
+        cfg.guidance.sun_aware_slew = sun_aware;
+        let o = Options { duration_s: 3600.0, dt_dyn_s: 0.02, drive: Drive::Servo, cfg, flags: ControlFlags::default(), seed: 3, orbit: reference_orbit(), eph, q0: Vector4::new(0.0, 0.0, 0.0, 1.0), omega0_b: Vector3::zeros() };
+        let out = run(&o);
+        // Slews and the minute after each (the arrays' catch-up), sunlit.
+        let mut last_slew = -1e9;
+        let mut cosines = vec![];
+        let mut max_rate: f64 = 0.0;
+        for x in &out.samples {
+            if x.mode == Mode::Slew {
+                last_slew = x.t_s;
+                max_rate = max_rate.max(x.rate_true_deg_s);
+            }
+            if x.sunlit && x.t_s - last_slew < 60.0 && x.t_s > 200.0 {
+                cosines.extend(x.array_sun_deg.iter().map(|a| a.to_radians().cos().max(0.0)));
+            }
+        }
+        let mean_cos = cosines.iter().sum::<f64>() / cosines.len() as f64;
+        println!("sun_aware_slew = {sun_aware}: mean array cos(Sun angle) during slews + 60 s: {mean_cos:.4}; max body rate in slews {max_rate:.3} deg/s");
+        res.push((mean_cos, max_rate));
+    }
+    assert!(res[1].0 > res[0].0, "{res:?}");
+    assert!(res.iter().all(|r| r.1 <= 1.5));
 }

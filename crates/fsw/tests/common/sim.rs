@@ -38,6 +38,7 @@ pub struct Options {
     pub orbit: CircularOrbit,
     pub eph: AnalyticEphemeris,
     pub q0: Vector4<f64>,
+    pub omega0_b: Vector3<f64>,
 }
 
 pub fn reference_orbit() -> CircularOrbit {
@@ -91,6 +92,8 @@ pub struct Sample {
     pub wheel_momentum_nms: f64,
     pub steps: u64,
     pub wheel_scale: f64,
+    /// Safe-mode Sun axis against the true Sun.
+    pub safe_axis_sun_deg: f64,
 }
 
 pub struct Outcome {
@@ -166,6 +169,7 @@ pub fn run(o: &Options) -> Outcome {
     let mut rk = Rk4::new(&mb);
     let mut state = State::rest(&truth_sc);
     state.q_bi = o.q0;
+    state.omega_b = o.omega0_b;
     let mut y = vec![0.0; State::packed_len(&truth_sc)];
     state.pack(&mut y);
     let mut loads = Loads::zero(&truth_sc);
@@ -277,6 +281,7 @@ pub fn run(o: &Options) -> Outcome {
                 wheel_momentum_nms: tm.wheel_momentum_b_nms.norm(),
                 steps: 0,
                 wheel_scale: tm.wheel_scale,
+                safe_axis_sun_deg: (c_bi.transpose() * o.cfg.guidance.safe_sun_axis_b).dot(&sun).clamp(-1.0, 1.0).acos().to_degrees(),
             });
             cycle += 1;
         }
