@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
+import pathlib
+import sys
 import time
+from contextlib import contextmanager
+from typing import Optional
 
 import numpy as np
 import typer
 from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
 import heliotrope
+from heliotrope import mission
 from heliotrope.dynamics import State
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
@@ -31,6 +37,91 @@ def _drift(sc, s0: State, s1: State) -> tuple[float, float]:
     m1 = heliotrope.dynamics.momentum(sc, s1.q_bi, s1.omega_b, s1.v_i, s1.theta, s1.theta_dot, s1.wheel_speed)
     return (float(np.linalg.norm(m1.h_sys_i - m0.h_sys_i) / np.linalg.norm(m0.h_sys_i)),
             float(abs(m1.kinetic_energy - m0.kinetic_energy) / m0.kinetic_energy))
+
+
+@contextmanager
+def _config_errors():
+    """Bad scenarios print every problem and exit 2, without a traceback."""
+    try:
+        yield
+    except heliotrope.ConfigError as e:
+        console.print(f"[bold red]invalid scenario[/]: {len(e.problems)} problem(s)")
+        for path, message in e.problems:
+            console.print(f"  [yellow]{path or '(document)'}[/]: {message}")
+        raise typer.Exit(2) from None
+    except ValueError as e:
+        console.print(f"[bold red]error[/]: {e}")
+        raise typer.Exit(2) from None
+
+
+def _run_cases(scenario: dict, cases, hours: Optional[float]) -> dict:
+    results = {}
+    columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
+               TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=False) as bar:
+        for case in cases:
+            task = bar.add_task(f"{case:>9}", total=1.0)
+            r = mission.run(scenario, hours=hours, case=case, progress=lambda f, t=task: bar.update(t, completed=f))
+            bar.update(task, completed=1.0)
+            results[r.case] = r
+            if r.interrupted:
+                console.print(f"[yellow]interrupted[/]: keeping {r.summary['sim_duration_s']:.0f} s of {case}")
+                break
+    return results
+
+
+def _summary_table(results: dict) -> Table:
+    table = Table(title="Mission summary")
+    table.add_column("metric")
+    for name in results:
+        table.add_column(name, justify="right")
+    for key in mission.SUMMARY_KEYS:
+        table.add_row(key, *[("—" if r.summary.get(key) is None else f"{r.summary[key]:.4g}") for r in results.values()])
+    return table
+
+
+def _write_outputs(out: pathlib.Path, results: dict, scenario: dict) -> None:
+    from heliotrope import report
+
+    out.mkdir(parents=True, exist_ok=True)
+    for r in results.values():
+        mission.write_case(r, out)
+    mission.write_summary(out, results, scenario)
+    first = next(iter(results.values()))
+    figs = report.figures({n: r.telemetry for n, r in results.items()}, first.targets,
+                          {n: r.passes for n, r in results.items()}, out)
+    report.write_report(out, {n: r.summary for n, r in results.items()}, figs, scenario)
+
+
+@app.command()
+def run(scenario_path: pathlib.Path = typer.Argument(..., metavar="SCENARIO.toml", help="Scenario file."),
+        out: pathlib.Path = typer.Option(..., "--out", help="Output directory."),
+        hours: Optional[float] = typer.Option(None, "--hours", help="Simulated duration [h] (default: the scenario's).")) -> None:
+    """Runs one case of a scenario: summary.json, Parquet telemetry, figures and report.html in OUT."""
+    with _config_errors():
+        scenario = mission.load_scenario(scenario_path)
+        results = _run_cases(scenario, [scenario.get("mission", {}).get("arrays", "sun_track")], hours)
+    _write_outputs(out, results, scenario)
+    console.print(_summary_table(results))
+    console.print(f"wrote {out}/summary.json and {out}/report.html")
+    if any(r.interrupted for r in results.values()):
+        raise typer.Exit(130)
+
+
+@app.command()
+def compare(scenario_path: Optional[pathlib.Path] = typer.Argument(None, metavar="[SCENARIO.toml]",
+                                                                      help="Scenario file (default: the embedded sample mission)."),
+            out: pathlib.Path = typer.Option(..., "--out", help="Output directory."),
+            hours: Optional[float] = typer.Option(None, "--hours", help="Simulated duration [h] (default: the scenario's).")) -> None:
+    """The fixed and the articulating case of one scenario, side by side."""
+    with _config_errors():
+        scenario = mission.load_scenario(scenario_path)
+        results = _run_cases(scenario, mission.CASES, hours)
+    _write_outputs(out, results, scenario)
+    console.print(_summary_table(results))
+    console.print(f"wrote {out}/summary.json and {out}/report.html")
+    if any(r.interrupted for r in results.values()):
+        raise typer.Exit(130)
 
 
 @app.command()
@@ -65,4 +156,8 @@ def bench() -> None:
 
 
 def main() -> None:
-    app()
+    try:
+        app()
+    except KeyboardInterrupt:
+        console.print("[yellow]interrupted[/]")
+        sys.exit(130)

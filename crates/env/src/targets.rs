@@ -43,7 +43,12 @@ impl Target {
     /// vector is rotated to the local horizon; refraction is not modelled).
     pub fn look(&self, epoch: Epoch, r_gcrf_m: &Vector3<f64>, eop: &EarthOrientation) -> Result<Look, EnvError> {
         finite3("r_gcrf_m", r_gcrf_m)?;
-        let rho_ned = self.site.c_ned_itrf() * (c_itrf_gcrf(epoch, eop) * r_gcrf_m - self.r_itrf_m);
+        self.look_itrf(&(c_itrf_gcrf(epoch, eop) * r_gcrf_m))
+    }
+
+    /// Look angles to a spacecraft at the Earth-fixed position `r_itrf_m`.
+    pub fn look_itrf(&self, r_itrf_m: &Vector3<f64>) -> Result<Look, EnvError> {
+        let rho_ned = self.site.c_ned_itrf() * (r_itrf_m - self.r_itrf_m);
         let range_m = rho_ned.norm();
         if range_m == 0.0 {
             return Err(EnvError::input("r_gcrf_m", "coincides with the target"));
@@ -64,6 +69,16 @@ impl Target {
     where
         F: FnMut(Epoch) -> Result<Vector3<f64>, EnvError>,
     {
+        self.visibility_windows_itrf(start, duration_s, step_s, mask_rad, |e| Ok(c_itrf_gcrf(e, eop) * r_gcrf_m(e)?))
+    }
+
+    /// As [`Self::visibility_windows`], with `r_itrf_m(t)` giving the
+    /// spacecraft's Earth-fixed position (for callers that already have it or
+    /// can rotate it more cheaply).
+    pub fn visibility_windows_itrf<F>(&self, start: Epoch, duration_s: f64, step_s: f64, mask_rad: f64, mut r_itrf_m: F) -> Result<Vec<(Epoch, Epoch)>, EnvError>
+    where
+        F: FnMut(Epoch) -> Result<Vector3<f64>, EnvError>,
+    {
         if !(step_s > 0.0 && step_s.is_finite()) {
             return Err(EnvError::input("step_s", format!("must be positive, found {step_s}")));
         }
@@ -73,7 +88,7 @@ impl Target {
         finite("mask", mask_rad)?;
         let mut above = |t: f64| -> Result<bool, EnvError> {
             let e = add_seconds(start, t);
-            Ok(self.look(e, &r_gcrf_m(e)?, eop)?.elevation_rad > mask_rad)
+            Ok(self.look_itrf(&r_itrf_m(e)?)?.elevation_rad > mask_rad)
         };
         let mut windows = Vec::new();
         let mut rise = if above(0.0)? { Some(0.0) } else { None };

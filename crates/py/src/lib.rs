@@ -11,7 +11,9 @@ mod convert;
 mod dynamics;
 mod env;
 mod errors;
+mod fsw;
 mod hw;
+mod mission;
 mod spacecraft;
 
 pub use errors::ConfigError;
@@ -31,5 +33,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     add_submodule(m, "env", env::register_env)?;
     add_submodule(m, "orbit", env::register_orbit)?;
     add_submodule(m, "hw", hw::register)?;
+    add_submodule(m, "mission", mission::register)?;
+    add_submodule(m, "fsw", fsw::register)?;
     Ok(())
 }

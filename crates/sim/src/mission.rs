@@ -30,7 +30,7 @@ use crate::power::{kelly_cosine, Battery};
 use crate::scenario::{ArraysCase, OrbitSpec, Scenario};
 use crate::targets::{plan_passes, scatter, Pass};
 use crate::telemetry::{percentile, Telemetry};
-use crate::truth::Truth;
+use crate::truth::{EarthRotationTable, Truth};
 
 /// Failures of a run that a valid scenario can still meet.
 #[derive(Debug, thiserror::Error)]
@@ -129,9 +129,12 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
     let tle = orbit_tle(s)?;
     let targets = scatter(s.targets.count, s.targets.max_lat_rad, s.targets.seed);
     let env_targets: Vec<EnvTarget> = targets.iter().map(|g| EnvTarget::new(*g)).collect::<Result<_, _>>()?;
-    let c_gcrf_teme = heliotrope_env::frames::c_gcrf_teme(s.epoch, &eop);
-    let r_of = |e: heliotrope_env::Epoch| tle.state_teme_m((e - tle.epoch()).to_seconds() / 60.0).map(|(r, _)| c_gcrf_teme * r);
-    let passes = plan_passes(&env_targets, s.epoch, duration_s, s.targets.mask_rad, s.targets.gap_s, s.targets.min_pass_s, &eop, r_of)?;
+    let earth = EarthRotationTable::new(s.epoch, duration_s, 600.0, &eop);
+    let r_itrf_of = |e: heliotrope_env::Epoch| {
+        let t_s = (e - s.epoch).to_seconds();
+        tle.state_teme_m((e - tle.epoch()).to_seconds() / 60.0).map(|(r, _)| earth.at(t_s) * (earth.gcrf_teme(t_s) * r))
+    };
+    let passes = plan_passes(&env_targets, s.epoch, duration_s, s.targets.mask_rad, s.targets.gap_s, s.targets.min_pass_s, r_itrf_of)?;
     if passes.is_empty() {
         return Err(config_error("targets", "no target is visible during the run: nothing to schedule"));
     }
@@ -174,7 +177,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
     if let Some(w) = &s.initial.wheel_speed_rad_s {
         state.wheel_speed = w.clone();
     }
-    let mut truth = Truth::new(sc.clone(), state, tle, s.epoch, hw)?;
+    let mut truth = Truth::new(sc.clone(), state, tle, s.epoch, earth, hw)?;
     let first = env_targets[passes[0].target].site.to_itrf_m();
     let los = truth.env.c_itrf_gcrf.transpose() * first - truth.r_gcrf_m;
     let sun = truth.env.sun_gcrf_m - truth.r_gcrf_m;

@@ -3,7 +3,6 @@
 
 use heliotrope_env::geodetic::Geodetic;
 use heliotrope_env::targets::Target;
-use heliotrope_env::time::EarthOrientation;
 use heliotrope_env::{EnvError, Epoch};
 use heliotrope_hw::Stream;
 use nalgebra::Vector3;
@@ -33,22 +32,14 @@ pub struct Pass {
 /// among those opening at least `gap_s` after the previous pass ends (room to
 /// slew and settle), so the next target rises soon after each slew. Windows
 /// shorter than `min_pass_s` are skipped; each target is tracked once.
-pub fn plan_passes<F>(
-    targets: &[Target],
-    start: Epoch,
-    duration_s: f64,
-    mask_rad: f64,
-    gap_s: f64,
-    min_pass_s: f64,
-    eop: &EarthOrientation,
-    mut r_gcrf_m: F,
-) -> Result<Vec<Pass>, EnvError>
+/// `r_itrf_m(t)` gives the spacecraft's Earth-fixed position.
+pub fn plan_passes<F>(targets: &[Target], start: Epoch, duration_s: f64, mask_rad: f64, gap_s: f64, min_pass_s: f64, mut r_itrf_m: F) -> Result<Vec<Pass>, EnvError>
 where
     F: FnMut(Epoch) -> Result<Vector3<f64>, EnvError>,
 {
     let mut windows: Vec<Pass> = Vec::new();
     for (i, t) in targets.iter().enumerate() {
-        for (rise, set) in t.visibility_windows(start, duration_s, 30.0, mask_rad, eop, &mut r_gcrf_m)? {
+        for (rise, set) in t.visibility_windows_itrf(start, duration_s, 30.0, mask_rad, &mut r_itrf_m)? {
             let (a, b) = ((rise - start).to_seconds(), (set - start).to_seconds());
             if b - a >= min_pass_s {
                 windows.push(Pass { target: i, start_s: a, end_s: b });
@@ -74,7 +65,7 @@ mod tests {
     use super::*;
     use heliotrope_env::orbit::sso::sso_tle;
     use heliotrope_env::orbit::tle::Tle;
-    use heliotrope_env::time::{add_seconds, parse_epoch};
+    use heliotrope_env::time::{add_seconds, parse_epoch, EarthOrientation};
 
     #[test]
     fn scatter_is_uniform_in_area_and_seeded() {
@@ -96,7 +87,8 @@ mod tests {
         let targets: Vec<Target> = scatter(60, 70f64.to_radians(), 3).into_iter().map(|g| Target::new(g).unwrap()).collect();
         let mask = 10f64.to_radians();
         let r = |e: Epoch| tle.state_gcrf_m((e - tle.epoch()).to_seconds() / 60.0, &eop).map(|(r, _)| r);
-        let plan = plan_passes(&targets, epoch, 6.0 * 3600.0, mask, 180.0, 60.0, &eop, r).unwrap();
+        let r_itrf = |e: Epoch| r(e).map(|r| heliotrope_env::frames::c_itrf_gcrf(e, &eop) * r);
+        let plan = plan_passes(&targets, epoch, 6.0 * 3600.0, mask, 180.0, 60.0, r_itrf).unwrap();
         assert!(plan.len() >= 10, "only {} passes in 6 h", plan.len());
         for w in plan.windows(2) {
             assert!(w[1].start_s >= w[0].end_s + 180.0 && w[1].start_s - w[0].start_s >= 180.0);

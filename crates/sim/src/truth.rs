@@ -38,6 +38,48 @@ pub struct Environment {
     pub c_itrf_gcrf: Matrix3<f64>,
 }
 
+/// Earth orientation tabulated every `step_s` over a run and carried between
+/// table points by the Earth's rotation rate: precession and nutation move
+/// by milliarcseconds in that time, while a full evaluation costs microseconds.
+/// The TEME -> GCRF rotation is held between table points (it moves with
+/// precession and nutation only).
+#[derive(Debug, Clone)]
+pub struct EarthRotationTable {
+    step_s: f64,
+    c_itrf_gcrf: Vec<Matrix3<f64>>,
+    c_gcrf_teme: Vec<Matrix3<f64>>,
+}
+
+impl EarthRotationTable {
+    pub fn new(epoch0: Epoch, duration_s: f64, step_s: f64, eop: &EarthOrientation) -> Self {
+        let n = (duration_s / step_s).ceil() as usize + 1;
+        let epochs: Vec<Epoch> = (0..n).map(|k| add_seconds(epoch0, k as f64 * step_s)).collect();
+        EarthRotationTable {
+            step_s,
+            c_itrf_gcrf: epochs.iter().map(|e| c_itrf_gcrf(*e, eop)).collect(),
+            c_gcrf_teme: epochs.iter().map(|e| c_gcrf_teme(*e, eop)).collect(),
+        }
+    }
+
+    fn index(&self, t_s: f64) -> usize {
+        ((t_s / self.step_s).floor().max(0.0) as usize).min(self.c_itrf_gcrf.len() - 1)
+    }
+
+    /// ITRF <- GCRF at `t_s` after the table epoch.
+    pub fn at(&self, t_s: f64) -> Matrix3<f64> {
+        let k = self.index(t_s);
+        heliotrope_env::frames::rot3(EARTH_ROTATION_RAD_S * (t_s - k as f64 * self.step_s)) * self.c_itrf_gcrf[k]
+    }
+
+    /// GCRF <- TEME at `t_s`.
+    pub fn gcrf_teme(&self, t_s: f64) -> Matrix3<f64> {
+        self.c_gcrf_teme[self.index(t_s)]
+    }
+}
+
+/// Earth rotation rate relative to the stars [rad/s] (IERS).
+pub const EARTH_ROTATION_RAD_S: f64 = 7.292_115_146_706_979e-5;
+
 /// Drag coefficient of every plate (free-molecular flat plate, typical 2.2).
 const DRAG_COEFFICIENT: f64 = 2.2;
 
@@ -54,7 +96,7 @@ pub struct Truth {
     pub accel: Accelerations,
     plates: Vec<Vec<Plate>>,
     tle: Tle,
-    eop: EarthOrientation,
+    earth: EarthRotationTable,
     pub epoch0: Epoch,
     igrf: IgrfField,
     pub env: Environment,
@@ -67,7 +109,7 @@ pub struct Truth {
 }
 
 impl Truth {
-    pub fn new(sc: Spacecraft, state: State, tle: Tle, epoch0: Epoch, hw: Hw) -> Result<Self, EnvError> {
+    pub fn new(sc: Spacecraft, state: State, tle: Tle, epoch0: Epoch, earth: EarthRotationTable, hw: Hw) -> Result<Self, EnvError> {
         let plates = sc
             .bodies
             .iter()
@@ -82,7 +124,6 @@ impl Truth {
         let rk = Rk4::new(&mb);
         let mut y = vec![0.0; State::packed_len(&sc)];
         state.pack(&mut y);
-        let eop = EarthOrientation::default();
         let igrf = Igrf::igrf14().at(epoch0)?;
         let mut t = Truth {
             loads: Loads::zero(&sc),
@@ -106,7 +147,7 @@ impl Truth {
             y,
             state,
             tle,
-            eop,
+            earth,
             epoch0,
             igrf,
             hw,
@@ -132,8 +173,9 @@ impl Truth {
     /// Recomputes the environment and the disturbance wrenches at `t_ns`.
     pub fn refresh_environment(&mut self, t_ns: i64) -> Result<(), EnvError> {
         let epoch = self.epoch(t_ns);
-        self.env.c_gcrf_teme = c_gcrf_teme(epoch, &self.eop);
-        self.env.c_itrf_gcrf = c_itrf_gcrf(epoch, &self.eop);
+        let t_s = t_ns as f64 * 1e-9;
+        self.env.c_gcrf_teme = self.earth.gcrf_teme(t_s);
+        self.env.c_itrf_gcrf = self.earth.at(t_s);
         self.update_orbit(t_ns)?;
         let r = self.r_gcrf_m;
         self.env.sun_gcrf_m = sun_position_gcrf_m(epoch);

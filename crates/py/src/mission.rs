@@ -1,0 +1,127 @@
+//! `heliotrope._native.mission`: one mission run of a scenario.
+
+use heliotrope_sim::mission::{run, MissionError};
+use heliotrope_sim::scenario::{ArraysCase, Scenario, SAMPLE_MISSION_TOML};
+use numpy::ToPyArray;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::to_toml;
+use crate::errors::{config_error, guard, value_error};
+use heliotrope_model::config::{ConfigError, Problem};
+
+/// The embedded sample-mission scenario, as TOML text.
+#[pyfunction]
+fn sample_mission_toml() -> &'static str {
+    SAMPLE_MISSION_TOML
+}
+
+fn problems_error(py: Python<'_>, problems: Vec<(String, String)>) -> PyErr {
+    config_error(py, &ConfigError { problems: problems.into_iter().map(|(path, message)| Problem { path, message }).collect() })
+}
+
+/// Validates a scenario dict; raises `ConfigError` naming every problem.
+fn scenario_from(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<Scenario> {
+    let mut problems = Vec::new();
+    let value = to_toml(scenario, "", &mut problems);
+    if !problems.is_empty() {
+        return Err(problems_error(py, problems));
+    }
+    let value = value.ok_or_else(|| problems_error(py, vec![(String::new(), "expected a dict".into())]))?;
+    Scenario::from_value(value).map_err(|e| config_error(py, &e))
+}
+
+/// Checks a scenario dict without running it.
+#[pyfunction]
+fn validate(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<()> {
+    guard(|| scenario_from(py, scenario).map(|_| ()))
+}
+
+/// Runs one case. `case` overrides `mission.arrays` ("fixed" | "sun_track"),
+/// `seed` overrides `mission.seed`, `hours` the duration. `progress(fraction)`
+/// is called about every simulated minute; Ctrl-C stops the run and returns
+/// what was recorded, with `interrupted = True`.
+#[pyfunction]
+#[pyo3(signature = (scenario, *, hours=None, case=None, seed=None, progress=None))]
+fn run_case<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, hours: Option<f64>, case: Option<&str>, seed: Option<u64>, progress: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+    guard(|| {
+        let mut s = scenario_from(py, scenario)?;
+        match case {
+            None => {}
+            Some("sun_track") => s.arrays = ArraysCase::SunTrack,
+            Some("fixed") => {
+                let angle = s.initial.theta_rad.as_ref().and_then(|t| t.first().copied()).unwrap_or(match s.arrays {
+                    ArraysCase::Fixed { angle_rad } => angle_rad,
+                    ArraysCase::SunTrack => fixed_angle(&s),
+                });
+                s.arrays = ArraysCase::Fixed { angle_rad: angle };
+            }
+            Some(other) => return Err(value_error(format!("case: expected \"fixed\" or \"sun_track\", found {other:?}"))),
+        }
+        if let Some(seed) = seed {
+            s.seed = seed;
+        }
+        let duration = match hours {
+            Some(h) if h > 0.0 && h.is_finite() => Some(h * 3600.0),
+            Some(h) => return Err(value_error(format!("hours: must be positive, found {h}"))),
+            None => None,
+        };
+        let progress = progress.map(Bound::unbind);
+        let out = py.detach(|| {
+            let mut cb = |f: f64| -> bool {
+                Python::attach(|py| {
+                    if py.check_signals().is_err() {
+                        return false;
+                    }
+                    match &progress {
+                        Some(p) => p.call1(py, (f,)).is_ok(),
+                        None => true,
+                    }
+                })
+            };
+            run(&s, duration, &mut cb)
+        });
+        let out = out.map_err(|e| match e {
+            MissionError::Config(c) => config_error(py, &c),
+            other => value_error(other.to_string()),
+        })?;
+        let d = PyDict::new(py);
+        d.set_item("case", out.case)?;
+        d.set_item("interrupted", out.interrupted)?;
+        let summary = PyDict::new(py);
+        for (k, v) in &out.summary {
+            summary.set_item(*k, *v)?;
+        }
+        d.set_item("summary", summary)?;
+        let telem = PyDict::new(py);
+        for (name, col) in out.telemetry.names.iter().zip(&out.telemetry.columns) {
+            telem.set_item(*name, col.to_pyarray(py))?;
+        }
+        d.set_item("telemetry", telem)?;
+        let targets = PyDict::new(py);
+        targets.set_item("target_id", (0..out.targets.len() as i64).collect::<Vec<_>>().to_pyarray(py))?;
+        targets.set_item("lat_deg", out.targets.iter().map(|g| g.lat_rad.to_degrees()).collect::<Vec<_>>().to_pyarray(py))?;
+        targets.set_item("lon_deg", out.targets.iter().map(|g| g.lon_rad.to_degrees()).collect::<Vec<_>>().to_pyarray(py))?;
+        targets.set_item("alt_km", out.targets.iter().map(|g| g.alt_m / 1e3).collect::<Vec<_>>().to_pyarray(py))?;
+        d.set_item("targets", targets)?;
+        let passes = PyDict::new(py);
+        passes.set_item("target_id", out.passes.iter().map(|p| p.target as i64).collect::<Vec<_>>().to_pyarray(py))?;
+        passes.set_item("start_s", out.passes.iter().map(|p| p.start_s).collect::<Vec<_>>().to_pyarray(py))?;
+        passes.set_item("end_s", out.passes.iter().map(|p| p.end_s).collect::<Vec<_>>().to_pyarray(py))?;
+        d.set_item("passes", passes)?;
+        Ok(d)
+    })
+}
+
+/// The fixed case's joint angle when the scenario flies Sun tracking: its
+/// `mission.fixed_angle_deg` (kept in the document).
+fn fixed_angle(s: &Scenario) -> f64 {
+    s.document.get("mission").and_then(|m| m.get("fixed_angle_deg")).and_then(heliotrope_model::config::as_f64).unwrap_or(0.0).to_radians()
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(sample_mission_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(validate, m)?)?;
+    m.add_function(wrap_pyfunction!(run_case, m)?)?;
+    Ok(())
+}
