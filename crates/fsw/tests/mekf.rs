@@ -164,3 +164,54 @@ fn sun_and_magnetometer_fallback_keeps_attitude_while_blanked() {
         assert!(c[i] >= 0.99 && c_all[i] >= 0.99);
     }
 }
+
+/// The same 2 h with heliotrope-hw's gyro model (flicker bias instability,
+/// scale factor, quantisation): the filter's rate random walk is inflated
+/// to cover the unmodelled bias instability and scale-factor errors.
+#[test]
+fn star_tracker_and_hw_gyro_two_hours() {
+    use heliotrope_hw::{Gyro, GyroSpec};
+    let spec = GyroSpec::default();
+    let s = MekfSettings { arw_rad_rt_s: (2.0 * spec.arw_deg_rt_h / 60.0).to_radians(), rrw_rad_s_rt_s: (3.0_f64 / 3600.0 / 60.0).to_radians(), ..MekfSettings::default() };
+    let mut gyro = Gyro::new(spec, "gyro", 9);
+    let mut noise = Noise::new(9);
+    let c_bs = sensor_frame_b(&s.st_boresight_b);
+    let mut q_true = Vector4::new(0.2, -0.1, 0.4, 0.9).normalize();
+    let mut f = Mekf::new(s);
+    let dt = DT_NS as f64 * 1e-9;
+    let (mut inside, mut n) = ([0usize; 3], 0usize);
+    let mut errs = vec![];
+    for k in 0..=(7200.0 / dt) as i64 {
+        let t_ns = k * DT_NS;
+        let t = t_ns as f64 * 1e-9;
+        let w = omega_true(t + 0.5 * dt);
+        let m = gyro.sample(t_ns, &w);
+        if k > 0 {
+            f.propagate_gyro(t_ns, &m.omega_b);
+        }
+        if k % 5 == 0 {
+            let e = Vector3::new(noise.n() * s.st_cross_rad, noise.n() * s.st_cross_rad, noise.n() * s.st_about_rad);
+            f.update_star_tracker(t_ns, &quat::mul(&quat::from_rotation_vector(&(c_bs * e)), &q_true));
+        }
+        // The sample at t_ns holds the rate over the coming interval (ZOH in the filter).
+        q_true = quat::propagate(&q_true, &w, dt);
+        let e = quat::error_rotation_vector(&q_true, &f.q_bi());
+        // Compare at the next time: the filter is propagated next iteration; use the current estimate propagated.
+        let e_now = quat::error_rotation_vector(&q_true, &quat::propagate(&f.q_bi(), &(m.omega_b - f.bias_b_rad_s()), dt));
+        let _ = e;
+        let sig = f.attitude_3sigma_rad();
+        n += 1;
+        for i in 0..3 {
+            if e_now[i].abs() <= sig[i] {
+                inside[i] += 1;
+            }
+        }
+        errs.push(e_now.norm());
+    }
+    let c = inside.map(|x| x as f64 / n as f64);
+    let rms = (errs.iter().map(|x| x * x).sum::<f64>() / errs.len() as f64).sqrt();
+    println!("MEKF with the hw gyro (filter ARW 2x the spec, RRW 3 deg/h/rt-h): 3-sigma containment {:.4} {:.4} {:.4}; RMS error {:.2} arcsec", c[0], c[1], c[2], rms.to_degrees() * 3600.0);
+    for i in 0..3 {
+        assert!(c[i] >= 0.99, "{c:?}");
+    }
+}
