@@ -22,7 +22,7 @@ develop: $(STAMP)
 	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin develop --release --quiet
 
 demo: develop
-	$(PY) -m heliotrope demo
+	$(PY) -m heliotrope compare --out out/demo
 
 test-rust:
 	cargo test --workspace --release
