@@ -194,6 +194,7 @@ impl WheelAllocator {
         self.axes.iter().zip(&self.spin_inertia).zip(wheel_speed_rad_s).map(|((e, j), s)| e * (j * s)).sum()
     }
 
+    #[allow(clippy::needless_range_loop)]
     /// Wheel torques (on the rotors) making the wheels apply `u_b` to the
     /// bus, plus null-space management toward `A^+ h_set_b + bias n`.
     pub fn allocate(&mut self, u_b: &Vector3<f64>, wheel_speed_rad_s: &[f64], h_set_b_nms: &Vector3<f64>, out: &mut [f64]) -> Allocation {
