@@ -78,6 +78,8 @@ struct Metrics {
     max_slew_rate: f64,
     array_steps: u64,
     h_wheel_max: f64,
+    st_samples: u64,
+    st_valid: u64,
 }
 
 /// Builds the ephemeris orbit of the scenario.
@@ -230,6 +232,12 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
             }
         }
         if let Some(x) = pending_st.filter(|x| x.available_ns <= t_ns) {
+            m.st_samples += 1;
+            m.st_valid += u64::from(x.valid);
+            if std::env::var_os("HELIOTROPE_DEBUG_ST").is_some() && m.st_samples % 500 == 0 {
+                let est = fsw.output().telemetry.q_bi_est;
+                eprintln!("{t_ns} {:?} meas-truth {:.5} deg, est-truth {:.5} deg", x.status, error_rotation_vector(&x.q_bi, &truth.state.q_bi).norm().to_degrees(), error_rotation_vector(&est, &truth.state.q_bi).norm().to_degrees());
+            }
             if x.valid {
                 meas.star_tracker = Some(StarTrackerSample { t_ns: x.t_ns, q_bi: x.q_bi });
             }
@@ -447,6 +455,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
         ("estimator_3sigma_containment", m.contained as f64 / m.contained_n.max(1) as f64),
         ("array_steps", m.array_steps as f64),
         ("wheel_momentum_max_nms", m.h_wheel_max),
+        ("star_tracker_valid_fraction", m.st_valid as f64 / m.st_samples.max(1) as f64),
         ("sim_duration_s", telem.column("t_s").and_then(|t| t.last().copied()).unwrap_or(0.0)),
     ];
     Ok(MissionOutput { case: s.arrays.name(), telemetry: telem, summary, targets, passes, interrupted })
