@@ -1,0 +1,118 @@
+"""The main job through its public surfaces: the Python API, `heliotrope run`
+and `heliotrope compare`, bad scenarios, and a clean Ctrl-C."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import tomllib
+
+import pytest
+
+import heliotrope
+from heliotrope import mission
+from conftest import ROOT
+
+SAMPLE = ROOT / "examples" / "scenarios" / "sample_mission.toml"
+ENV = {**os.environ, "COLUMNS": "120"}
+
+
+def cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "heliotrope", *args], cwd=ROOT, capture_output=True, text=True,
+                          env=ENV, **kw)
+
+
+def test_embedded_default_is_the_example_file():
+    assert mission.default_scenario() == tomllib.loads(SAMPLE.read_text())
+
+
+def test_one_case_through_the_api():
+    r = mission.run(hours=0.5, case="sun_track")
+    assert r.case == "sun_track" and not r.interrupted
+    assert set(mission.SUMMARY_KEYS) <= set(r.summary)
+    assert len(r.telemetry) == 1801 and r.telemetry["t_s"].iloc[-1] == 1800.0
+    for col in ("body_rate_deg_s", "pointing_error_deg", "payload_op", "slewing", "theta_deg_0", "theta_des_deg_0",
+                "artic_error_deg_0", "array_sun_angle_deg_0", "power_coeff", "dod", "lat_deg", "lon_deg"):
+        assert col in r.telemetry
+    assert len(r.targets) == 120 and len(r.passes) >= 1
+    assert 0.0 <= r.summary["dod_min"] <= r.summary["dod_max"] <= 1.0
+    assert r.summary["array_steps"] > 0
+    # Same seed, same run: bit-identical telemetry.
+    again = mission.run(hours=0.5, case="sun_track")
+    assert again.telemetry.drop(columns=[]).equals(r.telemetry)
+
+
+def test_fixed_case_never_steps():
+    r = mission.run(hours=0.25, case="fixed")
+    assert r.summary["array_steps"] == 0
+    # Locked at the drive's nearest microstep to the configured angle.
+    theta = r.telemetry["theta_deg_0"]
+    assert theta.max() - theta.min() < 1e-9 and abs(theta.iloc[-1] + 90.0) < 0.01
+
+
+def test_compare_writes_every_output(tmp_path):
+    out = tmp_path / "demo"
+    res = cli("compare", "--out", str(out), "--hours", "0.5")
+    assert res.returncode == 0, res.stdout + res.stderr
+    doc = json.loads((out / "summary.json").read_text())
+    assert set(doc) == {"cases", "scenario"}
+    assert set(doc["cases"]) == {"fixed", "sun_track"}
+    for case in doc["cases"].values():
+        assert set(mission.SUMMARY_KEYS) <= set(case)
+    assert doc["scenario"]["orbit"]["alt_km"] == 525.0
+    for name in ("telemetry_fixed.parquet", "telemetry_sun_track.parquet", "report.html", "fig7_power_dod.png",
+                 "fig6_articulation.png", "ground_track.png"):
+        assert (out / name).stat().st_size > 0, name
+    assert "Traceback" not in res.stderr
+
+
+def test_run_one_case_from_a_file(tmp_path):
+    text = SAMPLE.read_text().replace('arrays = "sun_track"', 'arrays = "fixed"')
+    path = tmp_path / "fixed.toml"
+    path.write_text(text)
+    res = cli("run", str(path), "--out", str(tmp_path / "o"), "--hours", "0.2")
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert set(json.loads((tmp_path / "o" / "summary.json").read_text())["cases"]) == {"fixed"}
+
+
+@pytest.mark.parametrize("edit, fields", [
+    (lambda s: s.replace("alt_km = 525.0", "alt_km = 20.0").replace("telemetry_hz = 1.0", "telemetry_hz = 3.0"),
+     ["orbit.alt_km", "rates.telemetry_hz"]),
+    (lambda s: s.replace("[orbit]", "[orbit]\nperiapsis_km = 500").replace('arrays = "sun_track"', 'arrays = 3'),
+     ["orbit.periapsis_km", "mission.arrays"]),
+    (lambda s: s.replace("count = 120", "count = 0"), ["targets.count"]),
+    (lambda s: s.replace("capacity_wh = 200.0", 'capacity_wh = "200 Wh"'), ["power.battery.capacity_wh"]),
+    (lambda s: s + "\n[hw.gyro_2]\nrate_hz = 10\n", ["hw.gyro_2"]),
+    (lambda s: s.replace("[mission]", "[mission\n"), ["invalid TOML"]),
+])
+def test_bad_scenarios_exit_with_every_field_named(tmp_path, edit, fields):
+    path = tmp_path / "bad.toml"
+    path.write_text(edit(SAMPLE.read_text()))
+    res = cli("run", str(path), "--out", str(tmp_path / "o"), "--hours", "0.1")
+    assert res.returncode == 2
+    assert "Traceback" not in res.stdout + res.stderr
+    for f in fields:
+        assert f in res.stdout, res.stdout
+    with pytest.raises(heliotrope.ConfigError):
+        mission.load_scenario(path)
+
+
+def test_missing_file_is_a_clear_error(tmp_path):
+    res = cli("run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "cannot read" in res.stdout and "Traceback" not in res.stderr
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_what_was_recorded(tmp_path):
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "heliotrope", "compare", "--out", str(out)], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stdout + stderr
+    assert "Traceback" not in stderr
+    doc = json.loads((out / "summary.json").read_text())
+    case = next(iter(doc["cases"].values()))
+    assert case["interrupted"] and 0 < case["sim_duration_s"] < 86400
