@@ -143,16 +143,25 @@ def demo(hours: float = typer.Option(1.0, help="Simulated duration [h].")) -> No
 
 
 @app.command()
-def bench() -> None:
-    """Wall time of a 24 h torque-free RK4 (0.1 s) propagation from Python (median of 3)."""
+def bench(repeats: int = typer.Option(3, help="Runs per figure (the median is printed).")) -> None:
+    """Wall-time benchmarks from Python: the 24 h articulating mission and a 24 h torque-free propagation."""
+    def median_wall(fn) -> float:
+        walls = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            fn()
+            walls.append(time.perf_counter() - t0)
+        return float(np.median(walls))
+
+    scenario = mission.default_scenario()
+    r = scenario["rates"]
+    wall = median_wall(lambda: mission.run(scenario, case="sun_track"))
+    console.print(f"mission 24 h, sun_track, sample mission (dynamics {r['dynamics_hz']:g} Hz RK4, FSW {r['fsw_hz']:g} Hz, "
+                  f"environment {r['environment_hz']:g} Hz, telemetry {r['telemetry_hz']:g} Hz): median {wall:.2f} s wall")
     sc = _reference()
-    walls = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        heliotrope.dynamics.propagate(sc, _tumbling_state(), 86400.0, method="rk4", dt_s=0.1)
-        walls.append(time.perf_counter() - t0)
-    console.print(f"propagate 24 h, RK4 dt=0.1 s (864000 steps), reference craft: "
-                  f"median {np.median(walls):.3f} s wall, {np.median(walls) / 864000 * 1e9:.0f} ns per step")
+    wall = median_wall(lambda: heliotrope.dynamics.propagate(sc, _tumbling_state(), 86400.0, method="rk4", dt_s=0.1))
+    console.print(f"propagate 24 h torque-free, RK4 dt=0.1 s (864000 steps), reference craft: "
+                  f"median {wall:.3f} s wall, {wall / 864000 * 1e9:.0f} ns per step")
 
 
 def main() -> None:
