@@ -1,0 +1,42 @@
+"""The campaign machinery on the real mission runner (short runs of the sample mission with the
+Monte Carlo dispersions): every dispersed case is valid, and 1 and 2 workers agree bit for bit."""
+
+import tomllib
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+
+from heliotrope import mc
+
+mission = pytest.importorskip("heliotrope.mission")
+SCENARIOS = ROOT / "examples" / "scenarios"
+
+
+def _scenario() -> dict:
+    merged = SCENARIOS / "monte_carlo.toml"
+    if merged.exists():
+        return mc.load_scenario(merged)
+    draft = SCENARIOS / "monte_carlo.draft.toml"
+    if not draft.exists():
+        pytest.skip("no Monte Carlo scenario")
+    return tomllib.loads((SCENARIOS / "sample_mission.toml").read_text() + draft.read_text())
+
+
+def test_dispersed_sample_mission_is_deterministic_on_the_real_runner():
+    s = _scenario()
+    disp = mc.parse_dispersions(s)
+    assert len(disp) >= 10
+    validate = mc._mission_validator(mc.DEFAULT_RUNNER)
+    assert validate is not None
+    for i in range(20):                         # every dispersed case passes the mission's own checks
+        validate(mc.apply_sample(s, mc.sample_run(disp, mc.run_seed(0, i))))
+    one = mc.run_campaign(s, 4, hours=0.05, executor=mc.LocalExecutor(1))
+    two = mc.run_campaign(s, 4, hours=0.05, executor=mc.LocalExecutor(2))
+    assert (one["status"] == "ok").all(), one["error"].tolist()
+    for k in mc.SUMMARY_KEYS:
+        assert k in one.columns
+        if k != "wall_time_s":
+            assert np.array_equal(one[k].to_numpy().view(np.uint64), two[k].to_numpy().view(np.uint64)), k
+    assert one["energy_generated_wh"].nunique() > 1        # the dispersions reach the simulation
