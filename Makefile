@@ -25,7 +25,7 @@ demo: develop
 	$(PY) -m heliotrope compare --out out/demo
 
 test-rust:
-	cargo test --workspace --release
+	cargo test --workspace --release --no-fail-fast
 
 test-python: develop
 	$(PY) -m pytest -q
