@@ -89,6 +89,9 @@ pub struct Scenario {
     pub array_power: ArraySpec,
     pub battery: BatterySpec,
     pub spacecraft: Spacecraft,
+    /// The flight software's own model of the craft (`[fsw_spacecraft]`,
+    /// default: `[spacecraft]`). Monte Carlo disperses the truth and keeps this nominal.
+    pub fsw_spacecraft: Spacecraft,
     pub hw: HwSpec,
     /// The `[fsw]` table, handed to the flight software's own reader.
     pub fsw: Value,
@@ -127,6 +130,22 @@ impl Scenario {
                 None
             }
         };
+        let fsw_spacecraft = match top.opt_table("fsw_spacecraft", &mut errs) {
+            Some(mut t) => {
+                let sc = Spacecraft::read(&mut t, &mut errs);
+                t.finish(&mut errs);
+                sc
+            }
+            None => spacecraft.clone(),
+        };
+        if let (Some(truth), Some(model)) = (&spacecraft, &fsw_spacecraft) {
+            if truth.n_joints() != model.n_joints() || truth.n_wheels() != model.n_wheels() {
+                errs.push("fsw_spacecraft", "must have the same joints and wheels as [spacecraft]");
+            }
+        }
+        // `[[dispersion]]` tables belong to Monte Carlo campaigns (heliotrope.mc), which
+        // validate and apply them before a run; a single run ignores them.
+        let _ = top.raw("dispersion");
         let hw = section(&mut top, "hw", &mut errs, HwSpec::read).unwrap_or_default();
         if let Some(sc) = &spacecraft {
             hw.check_against(sc, &mut errs);
@@ -135,8 +154,8 @@ impl Scenario {
         let initial = section(&mut top, "initial", &mut errs, |t, e| read_initial(t, spacecraft.as_ref(), e));
         top.finish(&mut errs);
         let (epoch, duration_s, seed, arrays) = mission.flatten().unwrap_or((Epoch::from_gregorian_utc_at_midnight(2000, 1, 1), 0.0, 0, ArraysCase::SunTrack));
-        match (orbit.flatten(), rates.flatten(), targets, spacecraft, initial) {
-            (Some(orbit), Some(rates), Some(targets), Some(spacecraft), Some(initial)) if errs.is_empty() => Ok(Scenario {
+        match (orbit.flatten(), rates.flatten(), targets, spacecraft, fsw_spacecraft, initial) {
+            (Some(orbit), Some(rates), Some(targets), Some(spacecraft), Some(fsw_spacecraft), Some(initial)) if errs.is_empty() => Ok(Scenario {
                 epoch,
                 duration_s,
                 seed,
@@ -147,6 +166,7 @@ impl Scenario {
                 array_power,
                 battery,
                 spacecraft,
+                fsw_spacecraft,
                 hw,
                 fsw,
                 initial,

@@ -46,3 +46,18 @@ fn bad_scenarios_name_every_field() {
     let p = problems(&SAMPLE_MISSION_TOML.replace("joint = \"array_my\"", "joint = \"array_mz\""));
     assert!(p.iter().any(|s| s.contains("array_mz")), "{p:?}");
 }
+
+#[test]
+fn dispersions_are_left_to_campaigns_and_the_fsw_model_defaults_to_truth() {
+    let s = Scenario::from_toml_str(&format!("{SAMPLE_MISSION_TOML}\n[[dispersion]]\npath = \"x\"\nkind = \"normal\"\n")).unwrap();
+    assert_eq!(s.fsw_spacecraft, s.spacecraft);
+    // A separate nominal model: here the truth bus is 5 % heavier than the FSW believes.
+    let doc = SAMPLE_MISSION_TOML.to_string();
+    let start = doc.find("[spacecraft]").unwrap();
+    let end = doc.find("[hw.gyro]").unwrap();
+    let nominal = doc[start..end].replace("[[spacecraft.", "[[fsw_spacecraft.").replace("[spacecraft.", "[fsw_spacecraft.").replace("[spacecraft]", "[fsw_spacecraft]");
+    let heavier = doc.replacen("mass_kg = 60.0", "mass_kg = 63.0", 1);
+    let s = Scenario::from_toml_str(&format!("{heavier}\n{nominal}")).unwrap();
+    assert_eq!(s.spacecraft.bodies[0].mass_kg, 63.0);
+    assert_eq!(s.fsw_spacecraft.bodies[0].mass_kg, 60.0);
+}
