@@ -35,6 +35,7 @@ test: develop test-rust test-python
 bench: develop
 	cargo bench --workspace --quiet -- --noplot 2>&1 | grep -E "time:|^[a-z_/0-9 ]+$$" || true
 	$(PY) -m heliotrope bench
+	rm -rf out/mc-bench && $(PY) -m heliotrope mc examples/scenarios/monte_carlo.toml --runs 200 --hours 1 --out out/mc-bench --no-report | grep -i throughput
 
 clean:
 	rm -rf $(VENV) target out

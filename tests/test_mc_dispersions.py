@@ -221,3 +221,13 @@ def test_every_problem_is_reported_at_once_and_before_any_run():
     fields = [p for p, _ in info.value.problems]
     assert fields == ["dispersion[1].path", "dispersion[3].path", "dispersion[4].path", "dispersion[5]"], fields
     assert "overlaps dispersion[0].path" in dict(info.value.problems)["dispersion[1].path"]
+
+
+def test_truth_is_dispersed_and_the_fsw_keeps_its_nominal_model():
+    from heliotrope import mc
+
+    scenario = {"spacecraft": {"body": [{"name": "bus", "mass_kg": 60.0}]}}
+    out = mc.apply_sample(scenario, {"spacecraft.body[0].mass_kg": 63.0})
+    assert out["spacecraft"]["body"][0]["mass_kg"] == 63.0
+    assert out["fsw_spacecraft"]["body"][0]["mass_kg"] == 60.0
+    assert scenario == {"spacecraft": {"body": [{"name": "bus", "mass_kg": 60.0}]}}

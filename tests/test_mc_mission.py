@@ -1,8 +1,6 @@
 """The campaign machinery on the real mission runner (short runs of the sample mission with the
 Monte Carlo dispersions): every dispersed case is valid, and 1 and 2 workers agree bit for bit."""
 
-import tomllib
-
 import numpy as np
 import pytest
 
@@ -10,18 +8,12 @@ from conftest import ROOT
 
 from heliotrope import mc
 
-mission = pytest.importorskip("heliotrope.mission")
+from heliotrope import mission  # noqa: F401  (the runner under test)
 SCENARIOS = ROOT / "examples" / "scenarios"
 
 
 def _scenario() -> dict:
-    merged = SCENARIOS / "monte_carlo.toml"
-    if merged.exists():
-        return mc.load_scenario(merged)
-    draft = SCENARIOS / "monte_carlo.draft.toml"
-    if not draft.exists():
-        pytest.skip("no Monte Carlo scenario")
-    return tomllib.loads((SCENARIOS / "sample_mission.toml").read_text() + draft.read_text())
+    return mc.load_scenario(SCENARIOS / "monte_carlo.toml")
 
 
 def test_dispersed_sample_mission_is_deterministic_on_the_real_runner():

@@ -116,3 +116,11 @@ def test_ctrl_c_stops_cleanly_and_keeps_what_was_recorded(tmp_path):
     doc = json.loads((out / "summary.json").read_text())
     case = next(iter(doc["cases"].values()))
     assert case["interrupted"] and 0 < case["sim_duration_s"] < 86400
+
+
+def test_monte_carlo_scenario_is_the_sample_mission_plus_dispersions():
+    mc_doc = tomllib.loads((ROOT / "examples" / "scenarios" / "monte_carlo.toml").read_text())
+    dispersions = mc_doc.pop("dispersion")
+    assert mc_doc == tomllib.loads(SAMPLE.read_text())
+    assert len(dispersions) >= 20
+    mission.load_scenario(ROOT / "examples" / "scenarios" / "monte_carlo.toml")

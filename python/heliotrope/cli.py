@@ -21,6 +21,10 @@ from heliotrope.dynamics import State
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
 console = Console()
 
+from heliotrope.mc_cli import register as _register_mc  # noqa: E402  (the mc and mc-report commands)
+
+_register_mc(app)
+
 def _reference() -> heliotrope.Spacecraft:
     return heliotrope.Spacecraft.reference()
 

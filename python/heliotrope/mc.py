@@ -471,8 +471,15 @@ def sample_run(dispersions: Iterable[Dispersion], seed: int) -> dict[str, Any]:
 
 
 def apply_sample(scenario: Mapping[str, Any], sample: Mapping[str, Any]) -> dict[str, Any]:
-    """A deep copy of ``scenario`` (without its ``dispersion`` tables) with the sampled values set."""
+    """A deep copy of ``scenario`` (without its ``dispersion`` tables) with the sampled values set.
+
+    Truth is dispersed; the flight software keeps its nominal model: unless the
+    scenario gives its own ``fsw_spacecraft``, the undispersed ``spacecraft``
+    is copied there first (disperse ``fsw_spacecraft.*`` paths to change it).
+    """
     out = copy.deepcopy({k: v for k, v in scenario.items() if k != "dispersion"})
+    if "spacecraft" in out and "fsw_spacecraft" not in out:
+        out["fsw_spacecraft"] = copy.deepcopy(out["spacecraft"])
     for path, value in sample.items():
         _set(out, parse_path(path), copy.deepcopy(value))
     return out
