@@ -124,3 +124,17 @@ def test_monte_carlo_scenario_is_the_sample_mission_plus_dispersions():
     assert mc_doc == tomllib.loads(SAMPLE.read_text())
     assert len(dispersions) >= 20
     mission.load_scenario(ROOT / "examples" / "scenarios" / "monte_carlo.toml")
+
+
+def test_a_monte_carlo_run_replays_with_run_mc_run(tmp_path):
+    from heliotrope import mc
+
+    scenario = mc.load_scenario(ROOT / "examples" / "scenarios" / "monte_carlo.toml")
+    df = mc.run_campaign(scenario, 2, hours=0.05, executor=mc.LocalExecutor(1), out=tmp_path / "mc")
+    res = cli("run", "--mc-run", str(tmp_path / "mc"), "1", "--out", str(tmp_path / "replay"))
+    assert res.returncode == 0, res.stdout + res.stderr
+    replayed = json.loads((tmp_path / "replay" / "summary.json").read_text())["cases"]
+    (summary,) = replayed.values()
+    row = df[df["run_id"] == 1].iloc[0]
+    for key in ("energy_generated_wh", "dod_max", "array_steps"):
+        assert summary[key] == row[key], key

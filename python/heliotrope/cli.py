@@ -58,14 +58,15 @@ def _config_errors():
         raise typer.Exit(2) from None
 
 
-def _run_cases(scenario: dict, cases, hours: Optional[float]) -> dict:
+def _run_cases(scenario: dict, cases, hours: Optional[float], seed: Optional[int] = None) -> dict:
     results = {}
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
                TimeElapsedColumn(), TimeRemainingColumn())
     with Progress(*columns, console=console, transient=False) as bar:
         for case in cases:
             task = bar.add_task(f"{case:>9}", total=1.0)
-            r = mission.run(scenario, hours=hours, case=case, progress=lambda f, t=task: bar.update(t, completed=f))
+            r = mission.run(scenario, hours=hours, case=case, seed=seed,
+                            progress=lambda f, t=task: bar.update(t, completed=f))
             bar.update(task, completed=1.0)
             results[r.case] = r
             if r.interrupted:
@@ -98,13 +99,25 @@ def _write_outputs(out: pathlib.Path, results: dict, scenario: dict) -> None:
 
 
 @app.command()
-def run(scenario_path: pathlib.Path = typer.Argument(..., metavar="SCENARIO.toml", help="Scenario file."),
+def run(scenario_path: Optional[pathlib.Path] = typer.Argument(None, metavar="SCENARIO.toml", help="Scenario file."),
         out: pathlib.Path = typer.Option(..., "--out", help="Output directory."),
-        hours: Optional[float] = typer.Option(None, "--hours", help="Simulated duration [h] (default: the scenario's).")) -> None:
+        hours: Optional[float] = typer.Option(None, "--hours", help="Simulated duration [h] (default: the scenario's)."),
+        mc_run: Optional[tuple[pathlib.Path, int]] = typer.Option(
+            None, "--mc-run", metavar="DIR ID", help="Replay run ID of the Monte Carlo campaign in DIR.")) -> None:
     """Runs one case of a scenario: summary.json, Parquet telemetry, figures and report.html in OUT."""
+    seed = None
     with _config_errors():
-        scenario = mission.load_scenario(scenario_path)
-        results = _run_cases(scenario, [scenario.get("mission", {}).get("arrays", "sun_track")], hours)
+        if mc_run is not None:
+            from heliotrope import mc
+
+            case = mc.replay_case(*mc_run)
+            scenario, seed = case.scenario, case.seed
+            hours = hours if hours is not None else case.hours
+        elif scenario_path is None:
+            raise typer.BadParameter("give SCENARIO.toml or --mc-run DIR ID")
+        else:
+            scenario = mission.load_scenario(scenario_path)
+        results = _run_cases(scenario, [scenario.get("mission", {}).get("arrays", "sun_track")], hours, seed)
     _write_outputs(out, results, scenario)
     console.print(_summary_table(results))
     console.print(f"wrote {out}/summary.json and {out}/report.html")
