@@ -180,30 +180,6 @@ pub fn windows(t: &mut Fields<'_>, key: &str, errs: &mut Problems) -> Vec<(f64, 
     out
 }
 
-/// A right-handed sensor frame with +Z along `boresight`; +X along the
-/// projection of `x_hint` (or of the body axis least aligned with the
-/// boresight). Returns `C_BS` (sensor components to body).
-pub fn sensor_frame(boresight: &Unit<Vector3<f64>>, x_hint: Option<Vector3<f64>>) -> Option<Matrix3<f64>> {
-    let z = boresight.into_inner();
-    let hint = x_hint.unwrap_or_else(|| {
-        let a = z.abs();
-        if a.x <= a.y && a.x <= a.z {
-            Vector3::x()
-        } else if a.y <= a.z {
-            Vector3::y()
-        } else {
-            Vector3::z()
-        }
-    });
-    let x = hint - z * z.dot(&hint);
-    if x.norm() < 1e-9 {
-        return None;
-    }
-    let x = x.normalize();
-    let y = z.cross(&x);
-    Some(Matrix3::from_columns(&[x, y, z]))
-}
-
 /// Angle between two non-zero vectors, accurate at all angles.
 #[inline]
 pub fn angle_between(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {

@@ -95,7 +95,7 @@ impl StarTrackerSpec {
 
     /// `C_BS`, sensor to bus components (sensor +Z = boresight).
     pub fn sensor_frame(&self) -> Option<Matrix3<f64>> {
-        spec::sensor_frame(&nalgebra::Unit::new_normalize(self.boresight_b), self.x_axis_b)
+        heliotrope_model::attitude::sensor_frame_b(&nalgebra::Unit::new_normalize(self.boresight_b), self.x_axis_b)
     }
 
     pub fn period_ns(&self) -> i64 {

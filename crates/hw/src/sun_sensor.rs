@@ -186,7 +186,7 @@ impl FineSunSpec {
     }
 
     pub fn sensor_frame(&self) -> Option<Matrix3<f64>> {
-        spec::sensor_frame(&Unit::new_normalize(self.boresight_b), self.x_axis_b)
+        heliotrope_model::attitude::sensor_frame_b(&Unit::new_normalize(self.boresight_b), self.x_axis_b)
     }
 
     pub fn period_ns(&self) -> i64 {

@@ -56,6 +56,34 @@ pub fn frame_rotation(axis: &Unit<Vector3<f64>>, angle_rad: f64) -> Matrix3<f64>
     Matrix3::identity() * c + a * a.transpose() * (1.0 - c) - skew(a) * s
 }
 
+/// The coordinate axis least aligned with `v` (a deterministic, well-conditioned
+/// helper for building a frame around `v`).
+pub fn least_aligned_axis(v: &Vector3<f64>) -> Vector3<f64> {
+    let a = v.abs();
+    if a.x <= a.y && a.x <= a.z {
+        Vector3::x()
+    } else if a.y <= a.z {
+        Vector3::y()
+    } else {
+        Vector3::z()
+    }
+}
+
+/// A right-handed sensor frame with +Z along `boresight_b`; +X along the part
+/// of `x_hint_b` (default: the body axis least aligned with the boresight)
+/// normal to it. Returns `C_BS` (sensor components to body), or `None` if the
+/// hint is parallel to the boresight.
+pub fn sensor_frame_b(boresight_b: &Unit<Vector3<f64>>, x_hint_b: Option<Vector3<f64>>) -> Option<Matrix3<f64>> {
+    let z = boresight_b.into_inner();
+    let hint = x_hint_b.unwrap_or_else(|| least_aligned_axis(&z));
+    let x = hint - z * z.dot(&hint);
+    if x.norm() < 1e-9 {
+        return None;
+    }
+    let x = x.normalize();
+    Some(Matrix3::from_columns(&[x, z.cross(&x), z]))
+}
+
 // Composition and the exponential / logarithm maps.
 
 /// Composition matching DCM products: `dcm(mul(a, b)) == dcm(a) * dcm(b)`.
