@@ -85,6 +85,15 @@ def _summary_table(results: dict) -> Table:
     return table
 
 
+def _finish(out: pathlib.Path, results: dict, scenario: dict) -> None:
+    """Writes the outputs, prints the summary; exit status 130 if the run was interrupted."""
+    _write_outputs(out, results, scenario)
+    console.print(_summary_table(results))
+    console.print(f"wrote {out}/summary.json and {out}/report.html")
+    if any(r.interrupted for r in results.values()):
+        raise typer.Exit(130)
+
+
 def _write_outputs(out: pathlib.Path, results: dict, scenario: dict) -> None:
     from heliotrope import report
 
@@ -118,11 +127,7 @@ def run(scenario_path: Optional[pathlib.Path] = typer.Argument(None, metavar="SC
         else:
             scenario = mission.load_scenario(scenario_path)
         results = _run_cases(scenario, [scenario.get("mission", {}).get("arrays", "sun_track")], hours, seed)
-    _write_outputs(out, results, scenario)
-    console.print(_summary_table(results))
-    console.print(f"wrote {out}/summary.json and {out}/report.html")
-    if any(r.interrupted for r in results.values()):
-        raise typer.Exit(130)
+    _finish(out, results, scenario)
 
 
 @app.command()
@@ -134,11 +139,7 @@ def compare(scenario_path: Optional[pathlib.Path] = typer.Argument(None, metavar
     with _config_errors():
         scenario = mission.load_scenario(scenario_path)
         results = _run_cases(scenario, mission.CASES, hours)
-    _write_outputs(out, results, scenario)
-    console.print(_summary_table(results))
-    console.print(f"wrote {out}/summary.json and {out}/report.html")
-    if any(r.interrupted for r in results.values()):
-        raise typer.Exit(130)
+    _finish(out, results, scenario)
 
 
 @app.command()
