@@ -55,7 +55,7 @@
 //! roll_rate_fraction = 0.6
 //! lookahead_s = 30.0
 //! settle_error_deg = 0.05
-//! settle_rate_deg_s = 0.01
+//! settle_rate_deg_s = 0.05
 //! settle_hold_s = 10.0
 //! safe_sun_axis_b = [0, 1, 0]
 //! safe_secondary_b = [1, 0, 0]
@@ -199,6 +199,10 @@ enum Check {
     Any,
 }
 
+/// Reads `key` in its user unit and returns it in SI (`x * scale`); an
+/// absent key (or a bad value, which is reported) gives `default`, which is
+/// already in SI: callers pass the SI field of the defaults, never a number
+/// in the key's unit.
 fn num(t: &mut Fields<'_>, key: &str, default: f64, scale: f64, check: Check, errs: &mut Problems) -> f64 {
     let Some(x) = t.opt_f64(key, errs) else { return default };
     let bad = match check {
@@ -283,20 +287,20 @@ impl FswConfig {
         if let Some(mut n) = sub(t, "nav", errs) {
             let (dn, dm) = (d.nav, d.nav.mekf);
             let m = MekfSettings {
-                arw_rad_rt_s: num(&mut n, "gyro_arw_deg_rt_h", dm.arw_rad_rt_s / (DEG / 60.0), DEG / 60.0, Check::NonNegative, errs),
-                rrw_rad_s_rt_s: num(&mut n, "gyro_rrw_deg_h_rt_h", dm.rrw_rad_s_rt_s / (DEG / 3600.0 / 60.0), DEG / 3600.0 / 60.0, Check::NonNegative, errs),
-                st_cross_rad: num(&mut n, "star_tracker_cross_arcsec", dm.st_cross_rad / ARCSEC, ARCSEC, Check::Positive, errs),
-                st_about_rad: num(&mut n, "star_tracker_about_arcsec", dm.st_about_rad / ARCSEC, ARCSEC, Check::Positive, errs),
+                arw_rad_rt_s: num(&mut n, "gyro_arw_deg_rt_h", dm.arw_rad_rt_s, DEG / 60.0, Check::NonNegative, errs),
+                rrw_rad_s_rt_s: num(&mut n, "gyro_rrw_deg_h_rt_h", dm.rrw_rad_s_rt_s, DEG / 3600.0 / 60.0, Check::NonNegative, errs),
+                st_cross_rad: num(&mut n, "star_tracker_cross_arcsec", dm.st_cross_rad, ARCSEC, Check::Positive, errs),
+                st_about_rad: num(&mut n, "star_tracker_about_arcsec", dm.st_about_rad, ARCSEC, Check::Positive, errs),
                 st_boresight_b: axis(&mut n, "star_tracker_boresight_b", dm.st_boresight_b, errs),
-                sun_sigma_rad: num(&mut n, "sun_sensor_sigma_deg", dm.sun_sigma_rad / DEG, DEG, Check::Positive, errs),
-                mag_sigma_rad: num(&mut n, "magnetometer_sigma_deg", dm.mag_sigma_rad / DEG, DEG, Check::Positive, errs),
-                init_att_sigma_rad: num(&mut n, "initial_attitude_sigma_deg", dm.init_att_sigma_rad / DEG, DEG, Check::Positive, errs),
-                init_bias_sigma_rad_s: num(&mut n, "initial_bias_sigma_deg_h", dm.init_bias_sigma_rad_s / (DEG / 3600.0), DEG / 3600.0, Check::Positive, errs),
+                sun_sigma_rad: num(&mut n, "sun_sensor_sigma_deg", dm.sun_sigma_rad, DEG, Check::Positive, errs),
+                mag_sigma_rad: num(&mut n, "magnetometer_sigma_deg", dm.mag_sigma_rad, DEG, Check::Positive, errs),
+                init_att_sigma_rad: num(&mut n, "initial_attitude_sigma_deg", dm.init_att_sigma_rad, DEG, Check::Positive, errs),
+                init_bias_sigma_rad_s: num(&mut n, "initial_bias_sigma_deg_h", dm.init_bias_sigma_rad_s, DEG / 3600.0, Check::Positive, errs),
                 gate_chi2: num(&mut n, "gate_chi2", dm.gate_chi2, 1.0, Check::Positive, errs),
             };
             c.nav = NavConfig {
                 mekf: m,
-                css_sigma_rad: num(&mut n, "css_sigma_deg", dn.css_sigma_rad / DEG, DEG, Check::Positive, errs),
+                css_sigma_rad: num(&mut n, "css_sigma_deg", dn.css_sigma_rad, DEG, Check::Positive, errs),
                 css_threshold: num(&mut n, "css_threshold", dn.css_threshold, 1.0, Check::NonNegative, errs),
                 fallback_after_s: num(&mut n, "fallback_after_s", dn.fallback_after_s, 1.0, Check::NonNegative, errs),
                 gps_timeout_s: num(&mut n, "gps_timeout_s", dn.gps_timeout_s, 1.0, Check::NonNegative, errs),
@@ -327,9 +331,9 @@ impl FswConfig {
             let tau = std::f64::consts::TAU;
             c.control = ControlConfig {
                 gains: Gains {
-                    natural_frequency_rad_s: num(&mut k, "natural_frequency_hz", dc.gains.natural_frequency_rad_s / tau, tau, Check::Positive, errs),
+                    natural_frequency_rad_s: num(&mut k, "natural_frequency_hz", dc.gains.natural_frequency_rad_s, tau, Check::Positive, errs),
                     damping: num(&mut k, "damping", dc.gains.damping, 1.0, Check::Positive, errs),
-                    integral_rad_s: num(&mut k, "integral_frequency_hz", 0.0, tau, Check::NonNegative, errs),
+                    integral_rad_s: num(&mut k, "integral_frequency_hz", dc.gains.integral_rad_s, tau, Check::NonNegative, errs),
                 },
                 flags: ControlFlags {
                     feedforward: flag(&mut k, "feedforward", true, errs),
@@ -345,13 +349,13 @@ impl FswConfig {
                     }
                 },
                 wheel_max_torque_nm: num(&mut k, "wheel_max_torque_nm", dc.wheel_max_torque_nm, 1.0, Check::Positive, errs),
-                wheel_max_speed_rad_s: num(&mut k, "wheel_max_speed_rpm", 6000.0, tau / 60.0, Check::Positive, errs),
+                wheel_max_speed_rad_s: num(&mut k, "wheel_max_speed_rpm", dc.wheel_max_speed_rad_s, tau / 60.0, Check::Positive, errs),
                 null_gain_per_s: num(&mut k, "null_gain_per_s", dc.null_gain_per_s, 1.0, Check::NonNegative, errs),
                 null_bias_nms: num(&mut k, "null_bias_nms", dc.null_bias_nms, 1.0, Check::Any, errs),
                 momentum_gain_per_s: num(&mut k, "momentum_gain_per_s", dc.momentum_gain_per_s, 1.0, Check::NonNegative, errs),
                 momentum_set_point_b_nms: k.opt_vec3("momentum_set_point_b_nms", errs).unwrap_or(dc.momentum_set_point_b_nms),
                 mtq_max_dipole_am2: vec3_nonneg(&mut k, "mtq_max_dipole_am2", dc.mtq_max_dipole_am2, errs),
-                bdot_gain_nms: num(&mut k, "bdot_gain_nms", 0.0, 1.0, Check::NonNegative, errs),
+                bdot_gain_nms: num(&mut k, "bdot_gain_nms", dc.bdot_gain_nms, 1.0, Check::NonNegative, errs),
                 field_model_period_s: num(&mut k, "field_model_period_s", dc.field_model_period_s, 1.0, Check::NonNegative, errs),
             };
             k.finish(errs);
@@ -361,23 +365,23 @@ impl FswConfig {
             c.guidance = GuidanceSettings {
                 payload_axis_b: axis(&mut g, "payload_axis_b", dg.payload_axis_b, errs),
                 sun_axis_b: axis(&mut g, "sun_axis_b", dg.sun_axis_b, errs),
-                elevation_mask_rad: num(&mut g, "elevation_mask_deg", 0.0, DEG, Check::Any, errs),
-                slew_rate_max_rad_s: num(&mut g, "slew_rate_max_deg_s", 1.5, DEG, Check::Positive, errs),
-                slew_accel_max_rad_s2: num(&mut g, "slew_accel_max_deg_s2", dg.slew_accel_max_rad_s2 / DEG, DEG, Check::Positive, errs),
+                elevation_mask_rad: num(&mut g, "elevation_mask_deg", dg.elevation_mask_rad, DEG, Check::Any, errs),
+                slew_rate_max_rad_s: num(&mut g, "slew_rate_max_deg_s", dg.slew_rate_max_rad_s, DEG, Check::Positive, errs),
+                slew_accel_max_rad_s2: num(&mut g, "slew_accel_max_deg_s2", dg.slew_accel_max_rad_s2, DEG, Check::Positive, errs),
                 slew_margin: num(&mut g, "slew_margin", dg.slew_margin, 1.0, Check::Fraction, errs),
-                sun_aware_slew: flag(&mut g, "sun_aware_slew", false, errs),
-                degenerate_angle_rad: num(&mut g, "degenerate_angle_deg", 5.0, DEG, Check::Positive, errs),
+                sun_aware_slew: flag(&mut g, "sun_aware_slew", dg.sun_aware_slew, errs),
+                degenerate_angle_rad: num(&mut g, "degenerate_angle_deg", dg.degenerate_angle_rad, DEG, Check::Positive, errs),
                 roll_rate_fraction: num(&mut g, "roll_rate_fraction", dg.roll_rate_fraction, 1.0, Check::Fraction, errs),
                 lookahead_s: num(&mut g, "lookahead_s", dg.lookahead_s, 1.0, Check::NonNegative, errs),
-                settle_error_rad: num(&mut g, "settle_error_deg", 0.05, DEG, Check::Positive, errs),
-                settle_rate_rad_s: num(&mut g, "settle_rate_deg_s", 0.05, DEG, Check::Positive, errs),
+                settle_error_rad: num(&mut g, "settle_error_deg", dg.settle_error_rad, DEG, Check::Positive, errs),
+                settle_rate_rad_s: num(&mut g, "settle_rate_deg_s", dg.settle_rate_rad_s, DEG, Check::Positive, errs),
                 settle_hold_s: num(&mut g, "settle_hold_s", dg.settle_hold_s, 1.0, Check::NonNegative, errs),
                 safe_sun_axis_b: axis(&mut g, "safe_sun_axis_b", dg.safe_sun_axis_b, errs),
                 safe_secondary_b: axis(&mut g, "safe_secondary_b", dg.safe_secondary_b, errs),
-                detumble_exit_rate_rad_s: num(&mut g, "detumble_exit_rate_deg_s", 0.3, DEG, Check::Positive, errs),
+                detumble_exit_rate_rad_s: num(&mut g, "detumble_exit_rate_deg_s", dg.detumble_exit_rate_rad_s, DEG, Check::Positive, errs),
                 detumble_exit_hold_s: num(&mut g, "detumble_exit_hold_s", dg.detumble_exit_hold_s, 1.0, Check::NonNegative, errs),
-                detumble_entry_rate_rad_s: num(&mut g, "detumble_entry_rate_deg_s", 5.0, DEG, Check::NonNegative, errs),
-                target_wait_max_s: num(&mut g, "target_wait_max_s", 0.0, 1.0, Check::NonNegative, errs),
+                detumble_entry_rate_rad_s: num(&mut g, "detumble_entry_rate_deg_s", dg.detumble_entry_rate_rad_s, DEG, Check::NonNegative, errs),
+                target_wait_max_s: num(&mut g, "target_wait_max_s", dg.target_wait_max_s, 1.0, Check::NonNegative, errs),
                 ..dg
             };
             for (path, a, b) in [("payload_axis_b", c.guidance.payload_axis_b, c.guidance.sun_axis_b), ("safe_sun_axis_b", c.guidance.safe_sun_axis_b, c.guidance.safe_secondary_b)] {
@@ -411,10 +415,10 @@ impl FswConfig {
                         true
                     }
                 },
-                fixed_angle_rad: num(&mut a, "fixed_angle_deg", 0.0, DEG, Check::Any, errs),
-                step_threshold_rad: num(&mut a, "step_threshold_deg", 4.0, DEG, Check::Positive, errs),
-                drive_rate_rad_s: num(&mut a, "drive_rate_deg_s", 1.0, DEG, Check::Positive, errs),
-                drive_accel_rad_s2: num(&mut a, "drive_accel_deg_s2", 2.0, DEG, Check::NonNegative, errs),
+                fixed_angle_rad: num(&mut a, "fixed_angle_deg", da.fixed_angle_rad, DEG, Check::Any, errs),
+                step_threshold_rad: num(&mut a, "step_threshold_deg", da.step_threshold_rad, DEG, Check::Positive, errs),
+                drive_rate_rad_s: num(&mut a, "drive_rate_deg_s", da.drive_rate_rad_s, DEG, Check::Positive, errs),
+                drive_accel_rad_s2: num(&mut a, "drive_accel_deg_s2", da.drive_accel_rad_s2, DEG, Check::NonNegative, errs),
                 power_normal_a: axis(&mut a, "power_normal_a", da.power_normal_a, errs),
             };
             a.finish(errs);

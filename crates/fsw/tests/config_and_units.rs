@@ -12,6 +12,14 @@ fn defaults_and_units() {
     assert_eq!(c, FswConfig::default());
     assert!((c.guidance.slew_rate_max_rad_s - 1.5f64.to_radians()).abs() < 1e-15);
     assert!((c.articulation.step_threshold_rad - 4f64.to_radians()).abs() < 1e-15);
+    // Empty (or partly filled) tables keep every default in SI: a key left
+    // out must not come back in its user unit (2 deg read as 2 rad).
+    let c = FswConfig::from_toml_str("[nav]\n[control]\n[guidance]\n[articulation]\n").unwrap();
+    assert_eq!(c, FswConfig::default());
+    let c = FswConfig::from_toml_str("[nav]\ngyro_arw_deg_rt_h = 0.15\n[control]\ndamping = 0.9\n").unwrap();
+    assert!((c.nav.mekf.st_cross_rad - 6f64.to_radians() / 3600.0).abs() < 1e-18);
+    assert!((c.nav.mekf.init_att_sigma_rad - 2f64.to_radians()).abs() < 1e-15);
+    assert!((c.control.gains.natural_frequency_rad_s - 0.08 * std::f64::consts::TAU).abs() < 1e-15);
     let c = FswConfig::from_toml_str(
         r#"
         cycle_hz = 5

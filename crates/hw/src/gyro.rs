@@ -6,6 +6,15 @@
 //! omega_meas = Q( sat( (1 + diag(s) + M) omega_true + b0 + b_flicker(t) + b_rrw(t) + n_arw ) )
 //! ```
 //!
+//! The gyro is rate-integrating (as MEMS units with delta-angle output):
+//! `omega_true` is the **mean** body rate over the interval since the
+//! previous sample, i.e. the rotation vector of the attitude increment
+//! `q(t_k) (x) q(t_{k-1})^-1` (body axes) divided by the interval, so that
+//! `q(t_k) = exp(omega_true T) (x) q(t_{k-1})` holds exactly and flight
+//! software can propagate with the sample as a zero-order hold over the
+//! interval ending at `t_k`. [`Gyro::sample_attitude`] forms it from the true
+//! attitude; [`Gyro::sample`] takes it from the caller.
+//!
 //! * `n_arw`: angle random walk, white rate noise of two-sided PSD N^2; a
 //!   sample is the mean rate over one sample period T, so its sigma is
 //!   `N / sqrt(T)`. Allan deviation `N / sqrt(tau)`.
@@ -31,7 +40,8 @@
 //!   quantisation step (0 disables).
 
 use heliotrope_model::config::{Fields, Problems};
-use nalgebra::{Matrix3, Vector3};
+use heliotrope_model::attitude::error_rotation_vector;
+use nalgebra::{Matrix3, Vector3, Vector4};
 
 use crate::rng::Stream;
 use crate::spec::{self, Range, DEG};
@@ -172,6 +182,7 @@ pub struct Gyro {
     poles: Vec<Vector3<f64>>,
     rrw: Vector3<f64>,
     last_t_ns: Option<i64>,
+    last_q_bi: Option<Vector4<f64>>,
 }
 
 impl Gyro {
@@ -201,6 +212,7 @@ impl Gyro {
             poles,
             rrw: Vector3::zeros(),
             last_t_ns: None,
+            last_q_bi: None,
             stream,
             spec,
         }
@@ -220,8 +232,22 @@ impl Gyro {
         self.bias0 + self.rrw + self.poles.iter().sum::<Vector3<f64>>()
     }
 
-    /// Samples the gyro at `t_ns` given the true body rate [rad/s]. The bias
-    /// processes are propagated over the time since the previous sample.
+    /// Samples the gyro at `t_ns` from the true attitude `q_bi` (inertial to
+    /// body): the true rate is the mean over the interval since the previous
+    /// sample, from the attitude increment (see the module doc). The first
+    /// sample, with no previous attitude, uses the instantaneous `omega_b_true`.
+    pub fn sample_attitude(&mut self, t_ns: i64, q_bi_true: &Vector4<f64>, omega_b_true: &Vector3<f64>) -> GyroMeasurement {
+        let mean = match (self.last_q_bi, self.last_t_ns) {
+            (Some(q0), Some(t0)) if t_ns > t0 => error_rotation_vector(q_bi_true, &q0) / spec::ns_to_s(t_ns - t0),
+            _ => *omega_b_true,
+        };
+        self.last_q_bi = Some(*q_bi_true);
+        self.sample(t_ns, &mean)
+    }
+
+    /// Samples the gyro at `t_ns` given the true body rate [rad/s], the mean
+    /// over the interval since the previous sample (see the module doc). The
+    /// bias processes are propagated over that interval.
     pub fn sample(&mut self, t_ns: i64, omega_b_true: &Vector3<f64>) -> GyroMeasurement {
         let dt_ns = self.last_t_ns.map_or(0, |l| t_ns - l);
         self.last_t_ns = Some(t_ns);
@@ -255,5 +281,52 @@ impl Gyro {
             }
         }
         GyroMeasurement { t_ns, omega_b: out, saturated }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use heliotrope_model::attitude::{from_rotation_vector, mul};
+
+    /// An error-free gyro sampled from the attitude reports the mean rate of
+    /// each interval: propagating with the samples (zero-order hold over the
+    /// interval ending at each sample) reproduces the true attitude, also
+    /// while the rate changes, where the instantaneous rate would lag by half a period.
+    #[test]
+    fn attitude_samples_are_interval_means() {
+        let ideal = GyroSpec {
+            arw_deg_rt_h: 0.0,
+            bias_instability_deg_h: 0.0,
+            rrw_deg_h_rt_h: 0.0,
+            bias_deg_h: Vector3::zeros(),
+            scale_factor_ppm: Vector3::zeros(),
+            quantization_rad_s: 0.0,
+            ..GyroSpec::default()
+        };
+        let mut g = Gyro::new(ideal, "gyro", 1);
+        let dt_ns = g.period_ns();
+        let dt = spec::ns_to_s(dt_ns);
+        // Fine truth integration of a spinning-up, precessing rate.
+        let omega = |t: f64| Vector3::new(0.01 * t, 0.02 * (0.3 * t).sin(), -0.015);
+        let sub = 100;
+        let mut q_true = Vector4::new(0.1, 0.2, -0.3, 0.9).normalize();
+        let mut q_est = q_true;
+        let mut q_inst = q_true;
+        g.sample_attitude(0, &q_true, &omega(0.0));
+        for k in 1..=100 {
+            for i in 0..sub {
+                let t = (k - 1) as f64 * dt + (i as f64 + 0.5) * dt / sub as f64;
+                q_true = mul(&from_rotation_vector(&(omega(t) * (dt / sub as f64))), &q_true).normalize();
+            }
+            let t = k as f64 * dt;
+            let m = g.sample_attitude(k * dt_ns, &q_true, &omega(t));
+            q_est = mul(&from_rotation_vector(&(m.omega_b * dt)), &q_est).normalize();
+            q_inst = mul(&from_rotation_vector(&(omega(t) * dt)), &q_inst).normalize();
+        }
+        let e = error_rotation_vector(&q_est, &q_true).norm();
+        let e_inst = error_rotation_vector(&q_inst, &q_true).norm();
+        assert!(e < 1e-10, "mean-rate propagation error {e}");
+        assert!(e_inst > 1e-3, "the instantaneous rate should lag: {e_inst}");
     }
 }

@@ -163,7 +163,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
         ArraysCase::SunTrack => cfg.articulation.sun_track = true,
     }
     let ephem = EnvEphemeris::new(s.epoch)?;
-    let mut fsw = Fsw::new(sc.clone(), cfg, Box::new(ephem), Some(Box::new(TleOrbit::new(tle.clone(), s.epoch)))).map_err(|e| MissionError::Fsw(e.to_string()))?;
+    let mut fsw = Fsw::new(s.fsw_spacecraft.clone(), cfg, Box::new(ephem), Some(Box::new(TleOrbit::new(tle.clone(), s.epoch)))).map_err(|e| MissionError::Fsw(e.to_string()))?;
     let mut meas = Measurements::new(&fsw);
 
     // Truth: initial attitude on the first target with +Y toward the Sun.
@@ -221,7 +221,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
         let hw = &mut truth.hw;
         for g in hw.gyros.iter_mut().take(1) {
             if t_ns % g.period_ns() == 0 {
-                let x = g.sample(t_ns, &truth.state.omega_b);
+                let x = g.sample_attitude(t_ns, &truth.state.q_bi, &truth.state.omega_b);
                 meas.gyro = Some(GyroSample { t_ns: x.t_ns, omega_b_rad_s: x.omega_b });
             }
         }
@@ -234,10 +234,6 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
         if let Some(x) = pending_st.filter(|x| x.available_ns <= t_ns) {
             m.st_samples += 1;
             m.st_valid += u64::from(x.valid);
-            if std::env::var_os("HELIOTROPE_DEBUG_ST").is_some() && m.st_samples % 500 == 0 {
-                let est = fsw.output().telemetry.q_bi_est;
-                eprintln!("{t_ns} {:?} meas-truth {:.5} deg, est-truth {:.5} deg", x.status, error_rotation_vector(&x.q_bi, &truth.state.q_bi).norm().to_degrees(), error_rotation_vector(&est, &truth.state.q_bi).norm().to_degrees());
-            }
             if x.valid {
                 meas.star_tracker = Some(StarTrackerSample { t_ns: x.t_ns, q_bi: x.q_bi });
             }
@@ -364,8 +360,10 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
             Some(k) if k < target_sites.len() => {
                 let site = truth.env.c_itrf_gcrf.transpose() * target_sites[k];
                 let los = site - truth.r_gcrf_m;
+                // Elevation of the spacecraft seen from the site (spherical
+                // up): the site-to-spacecraft direction is -los.
                 let up = site.normalize();
-                let elevation = (los.normalize().dot(&up)).asin();
+                let elevation = (-los.normalize().dot(&up)).asin();
                 ((c_bi.transpose() * Vector3::z()).angle(&los).to_degrees(), elevation >= mask)
             }
             _ => (f64::NAN, false),
