@@ -144,8 +144,14 @@ pub struct ArrayCommand {
     pub desired_rad: f64,
     /// `desired - theta_est` [rad].
     pub error_rad: f64,
-    /// Predicted joint angle, rate and acceleration of the nominal drive model.
+    /// Predicted joint angle of the nominal drive model now.
     pub theta_pred_rad: f64,
+    /// Predicted joint rate and acceleration for the coupling feedforward:
+    /// with a feedforward interval `T > 0` ([`ArrayChannel::ff_interval_s`])
+    /// the **means over the coming interval** `[t, t + T]` (angle and rate
+    /// increments over `T`), which is what a torque held for one cycle must
+    /// cancel, also across profile corners and on the cycle a move starts;
+    /// with `T = 0` the instantaneous values at `t`.
     pub theta_dot_pred_rad_s: f64,
     pub theta_ddot_pred_rad_s2: f64,
     /// Holding (eclipse, Sun along the axis, or no Sun estimate).
@@ -166,11 +172,19 @@ pub struct ArrayChannel {
     pending: Option<f64>,
     initialised: bool,
     pub steps_commanded: u64,
+    /// Feedforward interval `T` [s]: the flight-software cycle over which
+    /// the coupling torque is held (0: instantaneous drive rates).
+    pub ff_interval_s: f64,
+    /// Step lead as a fraction `f` of the threshold (0: the paper's rule).
+    /// See [`ArrayChannel::update`].
+    pub step_lead_fraction: f64,
+    /// Desired angle when the last Sun-tracking step was issued.
+    desired_at_step: Option<f64>,
 }
 
 impl ArrayChannel {
     pub fn new(axis_b: Unit<Vector3<f64>>, normal0_b: Vector3<f64>, mode: ArrayMode, step_threshold_rad: f64, drive_rate_rad_s: f64, drive_accel_rad_s2: f64) -> Self {
-        ArrayChannel { axis_b, normal0_b, mode, step_threshold_rad, drive_rate_rad_s, drive_accel_rad_s2, target_rad: 0.0, active: None, pending: None, initialised: false, steps_commanded: 0 }
+        ArrayChannel { axis_b, normal0_b, mode, step_threshold_rad, drive_rate_rad_s, drive_accel_rad_s2, target_rad: 0.0, active: None, pending: None, initialised: false, steps_commanded: 0, ff_interval_s: 0.0, step_lead_fraction: 0.0, desired_at_step: None }
     }
 
     /// The latest commanded target [rad].
@@ -207,8 +221,31 @@ impl ArrayChannel {
         }
     }
 
+    /// The drive model at a time at or after the last `advance` (no state
+    /// change): the active move, then the pending one from the active move's end.
+    fn predict(&self, t_s: f64) -> (f64, f64, f64) {
+        let Some(m) = self.active else { return (self.target_rad, 0.0, 0.0) };
+        if t_s < m.end_s() {
+            return m.at(t_s);
+        }
+        match self.pending {
+            Some(next) => MoveProfile::new(m.end_s(), m.to_rad, next, self.drive_rate_rad_s, self.drive_accel_rad_s2).at(t_s),
+            None => (m.to_rad, 0.0, 0.0),
+        }
+    }
+
     /// One cycle. `sun_b`: estimated Sun direction in B (None if unknown);
     /// `sunlit`: false in eclipse; `theta_est_rad`: encoder angle.
+    ///
+    /// Sun tracking steps when the desired angle (corrected Eq. 24) is at
+    /// least the threshold `s` from the latest command, and commands the
+    /// desired angle: the error runs through `[0, s)` like a sawtooth. With
+    /// a lead `L = f s` (`step_lead_fraction` f > 0) and the desired angle
+    /// known to move in the direction of the error (it moved by at least
+    /// `s / 4` that way since the last step), the step comes at `s - L` and
+    /// commands `desired + L` ahead: the step size is still `s` but the
+    /// error runs through `[-L, s - L)`, centred for `f = 1/2`. Otherwise
+    /// (first step, reversal not yet confirmed, desired at rest) the plain rule applies.
     pub fn update(&mut self, t_s: f64, sun_b: Option<&Vector3<f64>>, sunlit: bool, theta_est_rad: f64) -> ArrayCommand {
         if !self.initialised {
             // The driver starts synchronised to the joint.
@@ -231,8 +268,14 @@ impl ArrayChannel {
                     Some(d) => {
                         // Compare with the latest command, not the encoder, so one error gives one command.
                         let from_cmd = self.target_rad + wrap_pi(d - self.target_rad);
-                        if (from_cmd - self.target_rad).abs() >= self.step_threshold_rad {
-                            self.issue(t_s, from_cmd);
+                        let e = from_cmd - self.target_rad;
+                        let thr = self.step_threshold_rad;
+                        let lead = self.step_lead_fraction.clamp(0.0, 0.95) * thr;
+                        let moved = self.desired_at_step.map_or(0.0, |d0| wrap_pi(d - d0));
+                        let leading = lead > 0.0 && moved.abs() >= 0.25 * thr && moved * e > 0.0;
+                        if e.abs() >= if leading { thr - lead } else { thr } {
+                            self.desired_at_step = Some(d);
+                            self.issue(t_s, if leading { from_cmd + lead * e.signum() } else { from_cmd });
                             issued = true;
                         }
                         d
@@ -244,7 +287,12 @@ impl ArrayChannel {
                 }
             }
         };
-        let (p, v, a) = self.advance(t_s);
+        let (p, mut v, mut a) = self.advance(t_s);
+        if self.ff_interval_s > 0.0 {
+            let (p1, v1, _) = self.predict(t_s + self.ff_interval_s);
+            a = (v1 - v) / self.ff_interval_s;
+            v = (p1 - p) / self.ff_interval_s;
+        }
         ArrayCommand {
             target_rad: self.target_rad,
             issued,
@@ -278,6 +326,64 @@ mod tests {
                 prev = p;
             }
         }
+    }
+
+    /// With a feedforward interval the predicted rate and acceleration are
+    /// the increments over the coming interval: summed over the cycles of a
+    /// move they give back the move, including the cycle the move starts on
+    /// (where the instantaneous acceleration is still zero).
+    #[test]
+    fn interval_means_integrate_to_the_move() {
+        let mut ch = ArrayChannel::new(Vector3::x_axis(), Vector3::z(), ArrayMode::Fixed(0.0), 0.07, 2f64.to_radians(), 1f64.to_radians());
+        ch.ff_interval_s = 0.1;
+        let first = ch.update(0.0, None, true, 0.0);
+        assert!(!first.issued);
+        ch.mode = ArrayMode::Fixed(4f64.to_radians());
+        let (mut angle, mut rate) = (0.0, 0.0);
+        for k in 0..100 {
+            let c = ch.update(0.1 * k as f64, None, true, 0.0);
+            if k == 0 {
+                assert!(c.issued && c.theta_ddot_pred_rad_s2 > 0.0);
+            }
+            angle += c.theta_dot_pred_rad_s * 0.1;
+            rate += c.theta_ddot_pred_rad_s2 * 0.1;
+        }
+        assert!((angle - 4f64.to_radians()).abs() < 1e-12, "{angle}");
+        assert!(rate.abs() < 1e-12);
+    }
+
+    /// A desired angle moving at a constant rate, then reversing: with a half
+    /// lead the error is centred (half the plain rule's mean, within half a
+    /// threshold except while a reversal is being confirmed), steps stay one
+    /// threshold apart, and the start and the reversal cost a step or two each, not a chatter.
+    #[test]
+    fn step_lead_centres_the_sawtooth() {
+        let thr = 4f64.to_radians();
+        let run = |f: f64| {
+            let mut ch = ArrayChannel::new(Vector3::x_axis(), Vector3::z(), ArrayMode::SunTrack, thr, 20f64.to_radians(), 0.0);
+            ch.step_lead_fraction = f;
+            let (mut errs, mut steps, mut theta) = (vec![], 0, 0.0);
+            for k in 0..4000 {
+                let t = 0.1 * k as f64;
+                // Desired -a: Sun at angle a in the YZ plane (see the config test); 0.1 deg/s, reversing at 200 s.
+                let a = if t < 200.0 { 0.1 * t } else { 20.0 - 0.1 * (t - 200.0) }.to_radians();
+                let c = ch.update(t, Some(&Vector3::new(0.0, a.sin(), a.cos())), true, theta);
+                steps += usize::from(c.issued);
+                theta = c.theta_pred_rad;
+                // After the first step (the plain rule, with no motion known yet).
+                if t > 60.0 {
+                    errs.push(c.desired_rad - c.theta_pred_rad);
+                }
+            }
+            let max = errs.iter().fold(0.0_f64, |m, e| m.max(e.abs())).to_degrees();
+            let mean = errs.iter().map(|e| e.abs()).sum::<f64>().to_degrees() / errs.len() as f64;
+            (max, mean, steps)
+        };
+        let (max0, mean0, n0) = run(0.0);
+        let (max1, mean1, n1) = run(0.5);
+        assert!(max0 < 4.1 && (mean0 - 2.0).abs() < 0.2, "plain rule: sawtooth [0, 4) deg, {max0} {mean0}");
+        assert!(max1 < 3.1 && mean1 < 0.6 * mean0, "half lead: centred, {max1} {mean1}");
+        assert!(n1 <= n0 + 3, "steps {n1} vs {n0}");
     }
 
     #[test]

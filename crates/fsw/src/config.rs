@@ -75,6 +75,7 @@
 //! step_threshold_deg = 4.0
 //! drive_rate_deg_s = 1.0           # nominal drive profile (as the drive's spec)
 //! drive_accel_deg_s2 = 2.0
+//! step_lead_fraction = 0.0         # step ahead by this fraction of the threshold (0.5: centred error)
 //! power_normal_a = [0, 0, 1]       # power-face normal in the array frame
 //! ```
 
@@ -139,6 +140,8 @@ pub struct ArticulationConfig {
     pub step_threshold_rad: f64,
     pub drive_rate_rad_s: f64,
     pub drive_accel_rad_s2: f64,
+    /// Step lead as a fraction of the threshold, in [0, 1) (see `ArrayChannel::update`).
+    pub step_lead_fraction: f64,
     pub power_normal_a: Vector3<f64>,
 }
 
@@ -184,6 +187,7 @@ impl Default for FswConfig {
                 step_threshold_rad: 4.0 * DEG,
                 drive_rate_rad_s: 1.0 * DEG,
                 drive_accel_rad_s2: 2.0 * DEG,
+                step_lead_fraction: 0.0,
                 power_normal_a: Vector3::z(),
             },
         }
@@ -196,6 +200,8 @@ enum Check {
     Positive,
     NonNegative,
     Fraction,
+    /// In [0, 1).
+    BelowOne,
     Any,
 }
 
@@ -209,6 +215,7 @@ fn num(t: &mut Fields<'_>, key: &str, default: f64, scale: f64, check: Check, er
         Check::Positive => (x <= 0.0).then_some("must be positive"),
         Check::NonNegative => (x < 0.0).then_some("must be >= 0"),
         Check::Fraction => (x <= 0.0 || x > 1.0).then_some("must be in (0, 1]"),
+        Check::BelowOne => (!(0.0..1.0).contains(&x)).then_some("must be in [0, 1)"),
         Check::Any => None,
     };
     match bad {
@@ -419,6 +426,7 @@ impl FswConfig {
                 step_threshold_rad: num(&mut a, "step_threshold_deg", da.step_threshold_rad, DEG, Check::Positive, errs),
                 drive_rate_rad_s: num(&mut a, "drive_rate_deg_s", da.drive_rate_rad_s, DEG, Check::Positive, errs),
                 drive_accel_rad_s2: num(&mut a, "drive_accel_deg_s2", da.drive_accel_rad_s2, DEG, Check::NonNegative, errs),
+                step_lead_fraction: num(&mut a, "step_lead_fraction", da.step_lead_fraction, 1.0, Check::BelowOne, errs),
                 power_normal_a: axis(&mut a, "power_normal_a", da.power_normal_a, errs),
             };
             a.finish(errs);

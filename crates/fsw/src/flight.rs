@@ -197,7 +197,11 @@ impl Fsw {
             .map(|k| {
                 let pose = &nominal.poses().bodies[k];
                 let mode = if a.sun_track { ArrayMode::SunTrack } else { ArrayMode::Fixed(a.fixed_angle_rad) };
-                ArrayChannel::new(Unit::new_normalize(pose.axis_b), a.power_normal_a, mode, a.step_threshold_rad, a.drive_rate_rad_s, a.drive_accel_rad_s2)
+                let mut ch = ArrayChannel::new(Unit::new_normalize(pose.axis_b), a.power_normal_a, mode, a.step_threshold_rad, a.drive_rate_rad_s, a.drive_accel_rad_s2);
+                // The coupling torque is held for one cycle: feed forward the drive's mean motion over it.
+                ch.ff_interval_s = 1.0 / cfg.cycle_hz;
+                ch.step_lead_fraction = a.step_lead_fraction;
+                ch
             })
             .collect();
         let i_min = nominal.i_sys_b_kg_m2().symmetric_eigenvalues().min();

@@ -82,6 +82,7 @@ fn every_problem_is_reported_with_its_path() {
         [articulation]
         mode = "wobble"
         step_threshold_deg = 0
+        step_lead_fraction = 1.0
         "#,
     )
     .unwrap_err();
@@ -100,6 +101,7 @@ fn every_problem_is_reported_with_its_path() {
         "fsw.guidance.target[0].lon_deg",
         "fsw.articulation.mode",
         "fsw.articulation.step_threshold_deg",
+        "fsw.articulation.step_lead_fraction",
     ] {
         assert!(paths.contains(&want), "missing {want} in {paths:?}");
     }

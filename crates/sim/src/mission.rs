@@ -143,6 +143,14 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
 
     // Flight software with its nominal model, onboard models and the schedule.
     let mut cfg = FswConfig::from_value(&s.fsw, "fsw")?;
+    // The scheduler calls the flight software every `rates.fsw_hz`; its
+    // cycle (held torques, drive feedforward) is that period.
+    cfg.cycle_hz = 1e9 / s.rates.fsw_ns as f64;
+    // Targets are tracked while above the scenario's mask (the passes are
+    // planned with it) unless [fsw.guidance] sets its own.
+    if s.fsw.get("guidance").and_then(|g| g.get("elevation_mask_deg")).is_none() {
+        cfg.guidance.elevation_mask_rad = s.targets.mask_rad;
+    }
     cfg.targets = passes
         .iter()
         .map(|p| {
