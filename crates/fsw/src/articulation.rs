@@ -252,6 +252,10 @@ impl ArrayChannel {
             self.target_rad = theta_est_rad;
             self.initialised = true;
         }
+        // Bring the drive model to now first: a move that ended since the
+        // last cycle hands over to its pending target (at the move's end, as
+        // the driver does) before a new command is queued behind it.
+        self.advance(t_s);
         let mut issued = false;
         let mut holding = false;
         let desired = match self.mode {
@@ -350,6 +354,28 @@ mod tests {
         }
         assert!((angle - 4f64.to_radians()).abs() < 1e-12, "{angle}");
         assert!(rate.abs() < 1e-12);
+    }
+
+    /// A move ends between two cycles with a target pending: the driver
+    /// starts the pending move at the end of the first, so a command issued
+    /// on the next cycle queues behind it, and the model must agree.
+    #[test]
+    fn a_command_after_a_move_ends_queues_behind_the_pending_one() {
+        let (rate, accel) = (2f64.to_radians(), 1f64.to_radians());
+        let mut ch = ArrayChannel::new(Vector3::x_axis(), Vector3::z(), ArrayMode::Fixed(0.0), 0.07, rate, accel);
+        ch.update(0.0, None, true, 0.0);
+        let a = 4f64.to_radians();
+        ch.mode = ArrayMode::Fixed(a);
+        ch.update(0.0, None, true, 0.0); // move A: 0 -> 4 deg, 4 s
+        ch.mode = ArrayMode::Fixed(2.0 * a);
+        ch.update(1.0, None, true, 0.0); // pending P: 4 -> 8 deg from t = 4 s
+        ch.mode = ArrayMode::Fixed(3.0 * a);
+        let c = ch.update(4.05, None, true, 0.0); // after A's end: queued behind P
+        let p = MoveProfile::new(4.0, a, 2.0 * a, rate, accel);
+        assert!(c.issued);
+        assert!((c.theta_pred_rad - p.at(4.05).0).abs() < 1e-12, "{} vs {}", c.theta_pred_rad, p.at(4.05).0);
+        let c = ch.update(9.0, None, true, 0.0);
+        assert!((c.theta_pred_rad - MoveProfile::new(8.0, 2.0 * a, 3.0 * a, rate, accel).at(9.0).0).abs() < 1e-12);
     }
 
     /// A desired angle moving at a constant rate, then reversing: with a half

@@ -68,7 +68,8 @@ pub struct GuidanceSettings {
     pub elevation_mask_rad: f64,
     pub slew_rate_max_rad_s: f64,
     pub slew_accel_max_rad_s2: f64,
-    /// Fraction of the rate/acceleration/torque/momentum limits the planner aims at.
+    /// Fraction of the rate/acceleration/torque/momentum limits the planner aims at
+    /// (it starts at the limit and scales the profile down from the sampled peaks).
     pub slew_margin: f64,
     pub sun_aware_slew: bool,
     pub degenerate_angle_rad: f64,
@@ -410,8 +411,10 @@ impl References {
         let phi_ref = quat::error_rotation_vector(&rb.q_ri, &ra.q_ri);
         let phi0 = phi_ref.norm();
         let rate_lim = st.slew_rate_max_rad_s * st.slew_margin;
-        let base = ra.omega_r_rad_s.norm().max(rb.omega_r_rad_s.norm());
-        let mut rate = (rate_lim - base).max(0.2 * rate_lim);
+        // Start at the limit: the sampled peaks below scale the profile down
+        // to what the moving end references leave (their rates add to the
+        // blend's vectorially, so subtracting their magnitude is too cautious).
+        let mut rate = rate_lim;
         let mut accel = st.slew_accel_max_rad_s2 * st.slew_margin;
         let sun_aware = st.sun_aware_slew && kind == TransitionKind::Slew && matches!((from, to), (Source::Target { .. }, Source::Target { .. }));
         let h_total = i_sys * omega_b + h_wheels_b;
@@ -451,7 +454,7 @@ impl References {
             if attempt == 5 && tr.sun_aware {
                 // The Sun-aware path keeps violating (Sun near the path): use the plain blend.
                 tr.sun_aware = false;
-                rate = (rate_lim - base).max(0.2 * rate_lim);
+                rate = rate_lim;
                 accel = st.slew_accel_max_rad_s2 * st.slew_margin;
                 continue;
             }
