@@ -155,18 +155,25 @@ impl Mekf {
 
     /// The estimate at an earlier time `t_ns` (from the history, propagated
     /// forward from the latest entry not after it); `None` if too old.
+    /// Each entry holds the rate used over the interval *ending* at its time
+    /// (the gyro sample is the mean over that interval), so the step from an
+    /// entry towards `t_ns` uses the next entry's rate (the newest entry's
+    /// own rate when there is none).
     fn estimate_at(&self, t_ns: i64) -> Option<Vector4<f64>> {
+        let mut w_after: Option<Vector3<f64>> = None;
         for k in 0..self.hist_len {
             let idx = (self.hist_head + HISTORY - 1 - k) % HISTORY;
             let (t, q, w) = self.hist[idx];
             if t <= t_ns {
-                return Some(quat::propagate(&q, &w, (t_ns - t) as f64 * 1e-9));
+                return Some(quat::propagate(&q, &w_after.unwrap_or(w), (t_ns - t) as f64 * 1e-9));
             }
+            w_after = Some(w);
         }
         None
     }
 
-    /// Propagates to `t_ns` with the measured gyro rate (body, rad/s).
+    /// Propagates to `t_ns` with the measured gyro rate (body, rad/s): the
+    /// mean rate over the interval from the filter time to `t_ns`, held.
     pub fn propagate_gyro(&mut self, t_ns: i64, omega_meas_b: &Vector3<f64>) {
         let w = omega_meas_b - self.bias_b;
         self.propagate_with(t_ns, &w, true);
@@ -480,6 +487,31 @@ mod tests {
         let s = Vector3::new(0.3, -0.5, 0.8).normalize();
         let cur: Vec<f64> = normals.iter().map(|n| n.dot(&s).max(0.0) * 2.0).collect();
         assert!((css_sun_vector_b(&normals, &cur, 1e-3).unwrap() - s).norm() < 1e-12);
+    }
+
+    /// A delayed star-tracker attitude taken between two filter times is
+    /// compared with the estimate at its exposure, propagated with the rate
+    /// of the interval that contains it: an exact measurement gives no innovation.
+    #[test]
+    fn delayed_measurement_between_cycles_uses_that_interval_rate() {
+        let mut f = Mekf::new(MekfSettings { gate_chi2: 1e30, ..MekfSettings::default() });
+        let mut q_true = Vector4::new(0.1, -0.2, 0.3, 0.9).normalize();
+        f.initialise(0, &q_true);
+        let dt = 0.1;
+        let rates = [Vector3::new(0.0, 0.0, 0.02), Vector3::new(0.03, 0.0, -0.02), Vector3::new(0.0, -0.04, 0.0)];
+        let mut q_exp = q_true;
+        for (k, w) in rates.iter().enumerate() {
+            if k == 1 {
+                // Exposure half-way through the second interval.
+                q_exp = quat::propagate(&q_true, w, 0.5 * dt);
+            }
+            q_true = quat::propagate(&q_true, w, dt);
+            f.propagate_gyro(((k + 1) as f64 * dt * 1e9).round() as i64, w);
+        }
+        let before = f.q_bi();
+        assert!(f.update_star_tracker(150_000_000, &q_exp));
+        let moved = quat::error_rotation_vector(&f.q_bi(), &before).norm();
+        assert!(moved < 1e-12, "innovation from an exact measurement moved the estimate by {moved} rad");
     }
 
     #[test]
