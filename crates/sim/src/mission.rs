@@ -2,7 +2,9 @@
 //! integer-nanosecond clock, telemetry into columns, metrics at the end.
 //!
 //! Per base (dynamics) step: orbit; environment when due; every sensor when
-//! due (measurements with latency are held until available); the flight
+//! due, from the truth at the step's start (measurements with latency are
+//! held until available; the gyro reports the mean rate since its previous
+//! sample, from the truth attitude increment); the flight
 //! software when due, whose commands go to the wheels, magnetorquers and
 //! array drives; then one RK4 step of the multibody with wheel motor torques,
 //! magnetorquer and disturbance torques, and the stiff drives' prescribed

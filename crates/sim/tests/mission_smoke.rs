@@ -15,6 +15,30 @@ fn one_hour_of_the_sample_mission() {
     assert_eq!(out.telemetry.len(), 3601);
 }
 
+/// Regression guard for the sensor/FSW plumbing: with the star tracker in
+/// use the attitude knowledge is at the tracker's arcsecond level (it was
+/// tenths of a degree when the filter read its noise in the wrong unit), the
+/// payload operates over visible targets, and its pointing error there is
+/// a few hundredths of a degree.
+#[test]
+fn star_tracker_knowledge_and_payload_operations() {
+    let s = Scenario::from_toml_str(SAMPLE_MISSION_TOML).unwrap();
+    let out = run(&s, Some(3600.0), &mut |_| true).unwrap();
+    let t = &out.telemetry;
+    let (nav, know, op, point) = (t.column("nav_mode").unwrap(), t.column("knowledge_error_deg").unwrap(), t.column("payload_op").unwrap(), t.column("pointing_error_deg").unwrap());
+    // nav_mode 3: propagating between star-tracker updates (telemetry is on whole seconds, updates on odd tenths).
+    let mut st_know: Vec<f64> = (0..t.len()).filter(|&i| nav[i] == 3.0).map(|i| know[i]).collect();
+    let mut st_point: Vec<f64> = (0..t.len()).filter(|&i| nav[i] == 3.0 && op[i] == 1.0).map(|i| point[i]).collect();
+    assert!(st_know.len() > 1000 && st_point.len() > 500, "{} {}", st_know.len(), st_point.len());
+    let k = heliotrope_sim::telemetry::percentile(&mut st_know, 95.45);
+    let p = heliotrope_sim::telemetry::percentile(&mut st_point, 95.45);
+    println!("star tracker in use: knowledge 2-sigma {k:.4} deg, pointing 2-sigma over payload operations {p:.4} deg");
+    assert!(k < 0.02, "knowledge {k}");
+    assert!(p < 0.05, "pointing {p}");
+    let duty = out.summary.iter().find(|(n, _)| *n == "payload_duty_cycle").unwrap().1;
+    assert!(duty > 0.3, "duty {duty}");
+}
+
 #[test]
 #[ignore]
 fn dump_csv() {
