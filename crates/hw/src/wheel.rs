@@ -86,8 +86,13 @@ impl WheelSpec {
 /// One evaluation of the wheel drive.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WheelTorque {
-    /// Motor torque after lag and speed limit [N m].
+    /// Motor torque to hold over the coming interval [N m]: the mean of the
+    /// lagged motor torque under the new command over an interval as long as
+    /// the previous one (a zero-order hold that keeps the lag's timing), after
+    /// the speed limit.
     pub motor_nm: f64,
+    /// The lagged motor torque at the call time [N m].
+    pub motor_state_nm: f64,
     /// Friction torque on the rotor [N m].
     pub friction_nm: f64,
     /// `motor_nm + friction_nm`: the value for `Loads::wheel_torque`.
@@ -101,6 +106,8 @@ pub struct ReactionWheel {
     motor_nm: f64,
     held_command_nm: f64,
     last_t_ns: Option<i64>,
+    /// Length of the previous call interval [s] (the assumed next one).
+    last_dt_s: f64,
 }
 
 impl ReactionWheel {
@@ -108,7 +115,7 @@ impl ReactionWheel {
     pub fn new(spec: WheelSpec, spin_inertia_kg_m2: f64) -> Self {
         let w_speed = spec.max_speed_rpm * std::f64::consts::TAU / 60.0;
         let w_mom = spec.max_momentum_nms.map_or(f64::INFINITY, |h| h / spin_inertia_kg_m2);
-        ReactionWheel { max_speed_rad_s: w_speed.min(w_mom), motor_nm: 0.0, held_command_nm: 0.0, last_t_ns: None, spec }
+        ReactionWheel { max_speed_rad_s: w_speed.min(w_mom), motor_nm: 0.0, held_command_nm: 0.0, last_t_ns: None, last_dt_s: 0.0, spec }
     }
 
     pub fn spec(&self) -> &WheelSpec {
@@ -137,21 +144,34 @@ impl ReactionWheel {
     }
 
     /// Advances the motor lag to `t_ns` under the previously held command,
-    /// then latches `command_nm` and returns the torques for the coming interval.
+    /// then latches `command_nm` and returns the torques for the coming
+    /// interval. Returning the lagged state at `t_ns` instead would delay every
+    /// command by a whole call period (0.1 s at 10 Hz against a 20 ms lag).
     pub fn update(&mut self, t_ns: i64, command_nm: f64, wheel_speed_rad_s: f64) -> WheelTorque {
         let dt = spec::ns_to_s(self.last_t_ns.map_or(0, |l| (t_ns - l).max(0)));
         self.last_t_ns = Some(t_ns);
+        if dt > 0.0 {
+            self.last_dt_s = dt;
+        }
         let tau = self.spec.motor_time_constant_s;
         if tau > 0.0 {
             self.motor_nm += (self.held_command_nm - self.motor_nm) * (1.0 - (-dt / tau).exp());
         }
-        self.held_command_nm = self.quantise(command_nm);
-        if tau <= 0.0 {
-            self.motor_nm = self.held_command_nm;
-        }
+        let command = self.quantise(command_nm);
+        self.held_command_nm = command;
+        let mean = if tau <= 0.0 {
+            self.motor_nm = command;
+            command
+        } else if self.last_dt_s > 0.0 {
+            // (1/h) \int_0^h [c + (m - c) e^{-t/tau}] dt
+            let h = self.last_dt_s;
+            command + (self.motor_nm - command) * tau / h * (1.0 - (-h / tau).exp())
+        } else {
+            self.motor_nm
+        };
         let w = wheel_speed_rad_s;
-        let motor = if w.abs() >= self.max_speed_rad_s && self.motor_nm * w > 0.0 { 0.0 } else { self.motor_nm };
+        let motor = if w.abs() >= self.max_speed_rad_s && mean * w > 0.0 { 0.0 } else { mean };
         let friction = self.friction_nm(w);
-        WheelTorque { motor_nm: motor, friction_nm: friction, total_nm: motor + friction }
+        WheelTorque { motor_nm: motor, motor_state_nm: self.motor_nm, friction_nm: friction, total_nm: motor + friction }
     }
 }

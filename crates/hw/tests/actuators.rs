@@ -23,8 +23,30 @@ fn torque_limit_quantisation_and_lag() {
     let mut w = ReactionWheel::new(spec.clone(), J);
     w.update(0, 0.01, 0.0);
     let tau = spec.motor_time_constant_s;
-    let m = w.update(s_to_ns(tau), 0.01, 0.0).motor_nm;
+    let out = w.update(s_to_ns(tau), 0.01, 0.0);
+    let m = out.motor_state_nm;
     assert!((m - 0.01 * (1.0 - (-1.0f64).exp())).abs() < 1e-15, "{m}");
+    // Held over the next interval (as long as the last, tau): the mean of the lag.
+    let mean = 0.01 + (m - 0.01) * (1.0 - (-1.0f64).exp());
+    assert!((out.motor_nm - mean).abs() < 1e-15, "{} vs {mean}", out.motor_nm);
+}
+
+#[test]
+fn held_wheel_torque_delivers_the_lagged_impulse() {
+    // Integrating the held torques at 10 Hz must give the impulse of the
+    // continuous first-order lag (not one call period late).
+    let spec = WheelSpec { name: "rw1".into(), ..WheelSpec::default() };
+    let tau = spec.motor_time_constant_s;
+    let mut w = ReactionWheel::new(spec, J);
+    let h_ns = 100_000_000;
+    let mut impulse = 0.0;
+    w.update(0, 0.0, 0.0);
+    for k in 1..=20 {
+        impulse += w.update(k * h_ns, 0.01, 0.0).motor_nm * 0.1;
+    }
+    // Command 0.01 N m from t = 0.1 s to 2.1 s: impulse 0.01 (2.0 - tau (1 - e^{-2/tau})).
+    let want = 0.01 * (2.0 - tau * (1.0 - (-2.0 / tau).exp()));
+    assert!((impulse - want).abs() < 1e-12, "{impulse} vs {want}");
 }
 
 #[test]
