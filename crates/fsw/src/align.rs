@@ -23,6 +23,7 @@
 //! construction is the pure align-constrain attitude.
 
 use heliotrope_model::attitude::quat_from_dcm;
+use heliotrope_model::attitude::least_aligned_axis;
 use nalgebra::{Matrix3, Vector3, Vector4};
 
 use crate::jet::{rates_from_dcm_jet, Jet1, Jet3};
@@ -63,17 +64,6 @@ fn unit(v: &Vector3<f64>, name: &'static str) -> Result<Vector3<f64>, AlignError
     }
 }
 
-/// The inertial axis least aligned with `p` (a deterministic fallback).
-fn least_aligned_axis(p: &Vector3<f64>) -> Vector3<f64> {
-    let a = p.abs();
-    if a.x <= a.y && a.x <= a.z {
-        Vector3::x()
-    } else if a.y <= a.z {
-        Vector3::y()
-    } else {
-        Vector3::z()
-    }
-}
 
 /// `C^2` weight: 1 at `x <= 0`, 0 at `x >= 1`, quintic smootherstep between
 /// (value and two derivatives with respect to `x`).

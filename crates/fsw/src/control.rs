@@ -8,7 +8,7 @@ use heliotrope_model::Spacecraft;
 use nalgebra::{DMatrix, Matrix3, Vector3, Vector4};
 
 use crate::align::AttitudeReference;
-use crate::quat;
+use heliotrope_model::attitude as quat;
 
 /// Closed-loop design per axis: `(s^2 + 2 zeta wn s + wn^2)(s + wi)`.
 #[derive(Debug, Clone, Copy, PartialEq)]

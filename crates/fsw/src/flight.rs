@@ -15,7 +15,7 @@ use crate::guidance::{Guidance, GuidanceInput, Mode, References, Rva, Sky};
 use crate::models::{OnboardEphemeris, OnboardOrbitModel};
 use crate::nav::{css_sun_vector_b, triad, GpsFix, JointEstimator, Mekf, OrbitEstimator, OrbitSource};
 use crate::nominal::Nominal;
-use crate::quat;
+use heliotrope_model::attitude as quat;
 
 /// A gyro sample: body rate [rad/s] (the mean over the interval ending at `t_ns`).
 #[derive(Debug, Clone, Copy, PartialEq)]

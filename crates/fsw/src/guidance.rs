@@ -43,7 +43,7 @@ use crate::earth;
 use crate::jet::Jet3;
 use crate::models::OnboardEphemeris;
 use crate::nav::OrbitPredictor;
-use crate::quat;
+use heliotrope_model::attitude as quat;
 
 /// An Earth-fixed target.
 #[derive(Debug, Clone, PartialEq)]

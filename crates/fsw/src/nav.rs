@@ -8,7 +8,7 @@ use nalgebra::{Matrix3, Matrix6, SMatrix, Unit, Vector3, Vector4, Vector6};
 
 use crate::earth;
 use crate::models::{OnboardEphemeris, OnboardOrbitModel};
-use crate::quat;
+use heliotrope_model::attitude as quat;
 
 /// Noise model and tuning of the MEKF.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -291,11 +291,7 @@ impl Mekf {
 /// DCM from sensor to body components for a sensor with +Z along `boresight_b`
 /// (sensor X completed from the body axis least aligned with the boresight).
 pub fn sensor_frame_b(boresight_b: &Vector3<f64>) -> Matrix3<f64> {
-    let z = boresight_b.normalize();
-    let a = z.abs();
-    let helper = if a.x <= a.y && a.x <= a.z { Vector3::x() } else if a.y <= a.z { Vector3::y() } else { Vector3::z() };
-    let x = (helper - z * z.dot(&helper)).normalize();
-    Matrix3::from_columns(&[x, z.cross(&x), z])
+    heliotrope_model::attitude::sensor_frame_b(&nalgebra::Unit::new_normalize(*boresight_b), None).expect("the default helper axis is never parallel to the boresight")
 }
 
 /// TRIAD attitude from two vector pairs (first trusted most). `None` if degenerate.

@@ -6,7 +6,7 @@
 use heliotrope_fsw::align::{align_constrain, AlignConstrain, AttitudeReference};
 use heliotrope_fsw::articulation::{array_sun_angle, sun_tracking_angle, sun_tracking_angle_axis, sun_tracking_angle_printed_eq24};
 use heliotrope_fsw::jet::Jet3;
-use heliotrope_fsw::quat;
+use heliotrope_model::attitude as quat;
 use heliotrope_model::attitude::dcm_from_quat;
 use nalgebra::{Unit, Vector3};
 use rand::{RngExt, SeedableRng};

@@ -10,7 +10,7 @@ use common::{quantile, Noise};
 use heliotrope_fsw::earth;
 use heliotrope_fsw::models::{AnalyticEphemeris, CircularOrbit, OnboardEphemeris};
 use heliotrope_fsw::nav::{sensor_frame_b, Mekf, MekfSettings};
-use heliotrope_fsw::quat;
+use heliotrope_model::attitude as quat;
 use heliotrope_model::attitude::dcm_from_quat;
 use nalgebra::{Vector3, Vector4};
 
