@@ -138,3 +138,16 @@ def test_a_monte_carlo_run_replays_with_run_mc_run(tmp_path):
     row = df[df["run_id"] == 1].iloc[0]
     for key in ("energy_generated_wh", "dod_max", "array_steps"):
         assert summary[key] == row[key], key
+
+
+def test_filter_initialises_when_the_star_tracker_starts_blinded():
+    # A dispersed case found by a Monte Carlo campaign: the first attitude puts
+    # the star tracker in its Sun keep-out; the filter must start from the
+    # coarse Sun sensors and the magnetometer, then Sun-track and generate power.
+    s = mission.default_scenario()
+    s["mission"]["epoch"] = "2026-02-28T13:53:42.405491Z"
+    s["targets"]["seed"] = 1688083731
+    r = mission.run(s, hours=1.0)
+    assert r.telemetry["nav_mode"].iloc[10] != 0          # initialised within seconds
+    assert r.summary["energy_generated_wh"] > 30.0
+    assert r.summary["power_coefficient_mean_sunlit"] > 0.9

@@ -385,8 +385,13 @@ impl Fsw {
                 }
             } else {
                 let mut used = false;
-                if let Some((s, sigma)) = sun_meas_b {
-                    used |= self.mekf.update_vector(&s, &sun_eci, sigma);
+                // Only the fine Sun sensor updates a running filter: the coarse
+                // cells' solution carries a slowly varying bias of degrees (field
+                // of view cut-offs, no albedo model) that 10 Hz updates treated as
+                // white noise would average into the estimate. The coarse
+                // solution initialises the filter (above).
+                if let Some(s) = m.fine_sun_b {
+                    used |= self.mekf.update_vector(&s, &sun_eci, self.mekf.settings.sun_sigma_rad);
                 }
                 if let (Some(mag), Some(b_i)) = (m.magnetometer, field_eci) {
                     used |= self.mekf.update_vector(&mag.b_b_t, &b_i, self.mekf.settings.mag_sigma_rad);
