@@ -26,57 +26,8 @@ pub fn ns_to_s(t_ns: i64) -> f64 {
     t_ns as f64 / NS_PER_S
 }
 
-/// Which values a number may take.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Range {
-    Any,
-    NonNegative,
-    Positive,
-    /// Closed interval.
-    Within(f64, f64),
-}
+pub use heliotrope_model::config::{count, num, Range};
 
-impl Range {
-    fn check(self, x: f64) -> Option<String> {
-        match self {
-            Range::Any => None,
-            Range::NonNegative if x < 0.0 => Some(format!("must be >= 0, found {x}")),
-            Range::Positive if x <= 0.0 => Some(format!("must be > 0, found {x}")),
-            Range::Within(lo, hi) if !(lo..=hi).contains(&x) => Some(format!("must be within [{lo}, {hi}], found {x}")),
-            _ => None,
-        }
-    }
-}
-
-/// A number with a default and a range check.
-pub fn num(t: &mut Fields<'_>, key: &str, default: f64, range: Range, errs: &mut Problems) -> f64 {
-    match t.opt_f64(key, errs) {
-        Some(x) => match range.check(x) {
-            Some(msg) => {
-                errs.push(t.key_path(key), msg);
-                default
-            }
-            None => x,
-        },
-        None => default,
-    }
-}
-
-/// A non-negative integer with a default and a minimum.
-pub fn count(t: &mut Fields<'_>, key: &str, default: u64, min: u64, errs: &mut Problems) -> u64 {
-    match t.raw(key) {
-        None => default,
-        Some(Value::Integer(i)) if *i >= min as i64 => *i as u64,
-        Some(Value::Integer(i)) => {
-            errs.push(t.key_path(key), format!("must be an integer >= {min}, found {i}"));
-            default
-        }
-        Some(_) => {
-            errs.push(t.key_path(key), "expected an integer");
-            default
-        }
-    }
-}
 
 /// A boolean with a default.
 pub fn flag(t: &mut Fields<'_>, key: &str, default: bool, errs: &mut Problems) -> bool {

@@ -3,7 +3,7 @@
 //! Generation per array `P = gamma(beta) * P_max * illumination` (paper Eq. 27),
 //! with `gamma` the Kelly cosine tabulated and linearly interpolated.
 
-use heliotrope_model::config::{Fields, Problems};
+use heliotrope_model::config::{count, num, Fields, Problems, Range};
 
 /// Kelly cosine: incidence angle [deg] -> relative power, the tabulated values
 /// of the mission specification (after Patel, *Spacecraft Power Systems*,
@@ -54,11 +54,11 @@ impl ArraySpec {
     /// Reads `[power.array]`-style keys over the defaults.
     pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
         let d = ArraySpec::default();
-        let strings = read_count(t, "strings", d.strings, errs);
-        let cells = read_count(t, "cells_per_string", d.cells_per_string, errs);
-        let area = positive(t, "cell_area_m2", d.cell_area_m2, errs);
-        let eff = fraction(t, "cell_efficiency", d.cell_efficiency, errs);
-        let flux = positive(t, "solar_flux_w_m2", d.solar_flux_w_m2, errs);
+        let strings = count(t, "strings", d.strings.into(), 1, errs).min(u32::MAX.into()) as u32;
+        let cells = count(t, "cells_per_string", d.cells_per_string.into(), 1, errs).min(u32::MAX.into()) as u32;
+        let area = num(t, "cell_area_m2", d.cell_area_m2, Range::Positive, errs);
+        let eff = num(t, "cell_efficiency", d.cell_efficiency, Range::Within(0.0, 1.0), errs);
+        let flux = num(t, "solar_flux_w_m2", d.solar_flux_w_m2, Range::Positive, errs);
         ArraySpec { strings, cells_per_string: cells, cell_area_m2: area, cell_efficiency: eff, solar_flux_w_m2: flux }
     }
 }
@@ -91,12 +91,12 @@ impl BatterySpec {
     pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
         let d = BatterySpec::default();
         BatterySpec {
-            capacity_wh: positive(t, "capacity_wh", d.capacity_wh, errs),
-            load_w: nonnegative(t, "load_w", d.load_w, errs),
-            initial_dod: fraction(t, "initial_dod", d.initial_dod, errs),
-            dod_limit: fraction(t, "dod_limit", d.dod_limit, errs),
-            charge_efficiency: fraction(t, "charge_efficiency", d.charge_efficiency, errs),
-            discharge_efficiency: fraction(t, "discharge_efficiency", d.discharge_efficiency, errs),
+            capacity_wh: num(t, "capacity_wh", d.capacity_wh, Range::Positive, errs),
+            load_w: num(t, "load_w", d.load_w, Range::NonNegative, errs),
+            initial_dod: num(t, "initial_dod", d.initial_dod, Range::Within(0.0, 1.0), errs),
+            dod_limit: num(t, "dod_limit", d.dod_limit, Range::Within(0.0, 1.0), errs),
+            charge_efficiency: num(t, "charge_efficiency", d.charge_efficiency, Range::Within(0.0, 1.0), errs),
+            discharge_efficiency: num(t, "discharge_efficiency", d.discharge_efficiency, Range::Within(0.0, 1.0), errs),
         }
     }
 }
@@ -122,50 +122,6 @@ impl Battery {
         let stored_w = if net_w >= 0.0 { net_w * self.spec.charge_efficiency } else { net_w / self.spec.discharge_efficiency };
         self.dod = (self.dod - stored_w * dt_s / 3600.0 / self.spec.capacity_wh).clamp(0.0, 1.0);
         self.dod
-    }
-}
-
-fn read_count(t: &mut Fields<'_>, key: &str, default: u32, errs: &mut Problems) -> u32 {
-    match t.opt_f64(key, errs) {
-        None => default,
-        Some(x) if x >= 1.0 && x.fract() == 0.0 && x <= f64::from(u32::MAX) => x as u32,
-        Some(x) => {
-            errs.push(t.key_path(key), format!("must be a positive whole number, found {x}"));
-            default
-        }
-    }
-}
-
-fn positive(t: &mut Fields<'_>, key: &str, default: f64, errs: &mut Problems) -> f64 {
-    match t.opt_f64(key, errs) {
-        None => default,
-        Some(x) if x > 0.0 => x,
-        Some(x) => {
-            errs.push(t.key_path(key), format!("must be positive, found {x}"));
-            default
-        }
-    }
-}
-
-fn nonnegative(t: &mut Fields<'_>, key: &str, default: f64, errs: &mut Problems) -> f64 {
-    match t.opt_f64(key, errs) {
-        None => default,
-        Some(x) if x >= 0.0 => x,
-        Some(x) => {
-            errs.push(t.key_path(key), format!("must be >= 0, found {x}"));
-            default
-        }
-    }
-}
-
-fn fraction(t: &mut Fields<'_>, key: &str, default: f64, errs: &mut Problems) -> f64 {
-    match t.opt_f64(key, errs) {
-        None => default,
-        Some(x) if (0.0..=1.0).contains(&x) => x,
-        Some(x) => {
-            errs.push(t.key_path(key), format!("must be a fraction in [0, 1], found {x}"));
-            default
-        }
     }
 }
 
