@@ -100,6 +100,11 @@ fn config_error(path: &str, message: impl Into<String>) -> MissionError {
 }
 
 /// Telemetry channels (see the report contract); `_j` channels repeat per joint.
+/// Truth unless the name says `_est`. Flags are 0/1; `mode` is the guidance
+/// mode (0 detumble, 1 Sun-pointing safe, 2 target, 3 slew); `nav_mode` the
+/// filter's update this cycle (0 uninitialised, 1 star tracker, 2 Sun +
+/// magnetometer, 3 gyro propagation only); `target_id` indexes the target
+/// table (-1: none).
 fn channel_names(n_joints: usize) -> Vec<&'static str> {
     let mut v = vec![
         "t_s", "body_rate_deg_s", "pointing_error_deg", "payload_op", "slewing", "target_id", "mode", "knowledge_error_deg",
