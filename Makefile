@@ -33,7 +33,7 @@ test-python: develop
 test: develop test-rust test-python
 
 bench: develop
-	cargo bench --workspace --quiet -- --noplot 2>&1 | grep -E "time:|^[a-z_/0-9 ]+$$" || true
+	cargo bench --workspace --bench '*' -- --noplot 2>&1 | grep -v -E '^(Benchmarking|Found|  [0-9]+ \(|Gnuplot|\s*$$)' | grep -B1 'time:'
 	$(PY) -m heliotrope bench
 	rm -rf out/mc-bench && $(PY) -m heliotrope mc examples/scenarios/monte_carlo.toml --runs 200 --hours 1 --out out/mc-bench --no-report | grep -i throughput
 

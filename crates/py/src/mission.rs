@@ -95,7 +95,7 @@ fn run_case<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, hours: Option<f6
         d.set_item("summary", summary)?;
         let telem = PyDict::new(py);
         for (name, col) in out.telemetry.names.iter().zip(&out.telemetry.columns) {
-            telem.set_item(*name, col.to_pyarray(py))?;
+            telem.set_item(name, col.to_pyarray(py))?;
         }
         d.set_item("telemetry", telem)?;
         let targets = PyDict::new(py);

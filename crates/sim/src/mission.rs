@@ -105,15 +105,17 @@ fn config_error(path: &str, message: impl Into<String>) -> MissionError {
 /// filter's update this cycle (0 uninitialised, 1 star tracker, 2 Sun +
 /// magnetometer, 3 gyro propagation only); `target_id` indexes the target
 /// table (-1: none).
-fn channel_names(n_joints: usize) -> Vec<&'static str> {
-    let mut v = vec![
+fn channel_names(n_joints: usize) -> Vec<String> {
+    let mut v: Vec<String> = [
         "t_s", "body_rate_deg_s", "pointing_error_deg", "payload_op", "slewing", "target_id", "mode", "knowledge_error_deg",
         "est_3sigma_ok", "power_coeff", "illumination", "power_w", "dod", "lat_deg", "lon_deg", "wheel_momentum_nms",
         "pointing_error_est_deg", "target_visible_est", "nav_mode",
-    ];
+    ]
+    .map(String::from)
+    .to_vec();
     for j in 0..n_joints {
         for base in ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg"] {
-            v.push(Box::leak(format!("{base}_{j}").into_boxed_str()));
+            v.push(format!("{base}_{j}"));
         }
     }
     v

@@ -4,14 +4,14 @@
 /// Recorded channels, SI units unless the name says otherwise.
 #[derive(Debug, Clone, Default)]
 pub struct Telemetry {
-    pub names: Vec<&'static str>,
+    pub names: Vec<String>,
     pub columns: Vec<Vec<f64>>,
 }
 
 impl Telemetry {
     /// Channels `names`, room for `capacity` samples.
-    pub fn new(names: &[&'static str], capacity: usize) -> Self {
-        Telemetry { names: names.to_vec(), columns: names.iter().map(|_| Vec::with_capacity(capacity)).collect() }
+    pub fn new<S: AsRef<str>>(names: &[S], capacity: usize) -> Self {
+        Telemetry { names: names.iter().map(|n| n.as_ref().to_string()).collect(), columns: names.iter().map(|_| Vec::with_capacity(capacity)).collect() }
     }
 
     /// Appends one sample; `row` is in channel order.
@@ -32,7 +32,7 @@ impl Telemetry {
 
     /// The channel called `name`.
     pub fn column(&self, name: &str) -> Option<&[f64]> {
-        self.names.iter().position(|n| *n == name).map(|i| self.columns[i].as_slice())
+        self.names.iter().position(|n| n == name).map(|i| self.columns[i].as_slice())
     }
 }
 
