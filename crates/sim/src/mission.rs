@@ -218,6 +218,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
     let progress_every = (60.0 / dt_s).max(1.0) as i64;
     let target_sites: Vec<Vector3<f64>> = passes.iter().map(|p| env_targets[p.target].site.to_itrf_m()).collect();
     let mask = s.targets.mask_rad;
+    let mut poses = heliotrope_model::Poses::new(&sc);
 
     for step in 0..=n_steps {
         let t_ns = step * dt_ns;
@@ -349,7 +350,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
         if slewing {
             m.max_slew_rate = m.max_slew_rate.max(rate_deg_s);
         }
-        let poses = heliotrope_model::Poses::at(&sc, &truth.state.theta);
+        poses.update(&sc, &truth.state.theta);
         let mut gen_w = 0.0;
         let mut coeff_sum = 0.0;
         let sunlit = truth.env.illumination > 0.0;

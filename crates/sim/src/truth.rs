@@ -104,6 +104,8 @@ pub struct Truth {
     pub r_gcrf_m: Vector3<f64>,
     pub v_gcrf_m_s: Vector3<f64>,
     pub hw: Hw,
+    /// Scratch poses for the disturbance wrenches (refreshed in place).
+    poses: Poses,
     /// Disturbance torque on the bus about its CoM and on each appendage (B) [N m].
     pub disturbance_b_nm: Vector3<f64>,
 }
@@ -141,6 +143,7 @@ impl Truth {
             r_gcrf_m: Vector3::zeros(),
             v_gcrf_m_s: Vector3::zeros(),
             disturbance_b_nm: Vector3::zeros(),
+            poses: Poses::new(&sc),
             sc,
             mb,
             rk,
@@ -191,7 +194,8 @@ impl Truth {
     /// Gravity gradient, drag and SRP on every body, into the held loads.
     fn disturbances(&mut self) {
         let c_bi = dcm_from_quat(&self.state.q_bi);
-        let poses = Poses::at(&self.sc, &self.state.theta);
+        self.poses.update(&self.sc, &self.state.theta);
+        let poses = &self.poses;
         let ambient = Ambient {
             sun_gcrf_m: self.env.sun_gcrf_m,
             illumination: self.env.illumination,
