@@ -14,6 +14,13 @@ pyo3::create_exception!(
     "A configuration (spacecraft, scenario) has problems; `problems` lists (path, message) pairs, and the message lists them all."
 );
 
+pyo3::create_exception!(
+    heliotrope,
+    DivergenceError,
+    PyRuntimeError,
+    "A run stopped because its state became non-finite or diverged; the message names the time, the state and the likely cause."
+);
+
 /// A [`config::ConfigError`] as a Python `heliotrope.ConfigError` carrying `problems`.
 pub fn config_error(py: Python<'_>, e: &config::ConfigError) -> PyErr {
     let err = ConfigError::new_err(e.to_string());

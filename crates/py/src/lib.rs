@@ -16,7 +16,7 @@ mod hw;
 mod mission;
 mod spacecraft;
 
-pub use errors::ConfigError;
+pub use errors::{ConfigError, DivergenceError};
 
 fn add_submodule(parent: &Bound<'_, PyModule>, name: &str, register: fn(&Bound<'_, PyModule>) -> PyResult<()>) -> PyResult<()> {
     let m = PyModule::new(parent.py(), name)?;
@@ -27,6 +27,7 @@ fn add_submodule(parent: &Bound<'_, PyModule>, name: &str, register: fn(&Bound<'
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ConfigError", m.py().get_type::<ConfigError>())?;
+    m.add("DivergenceError", m.py().get_type::<DivergenceError>())?;
     m.add_class::<spacecraft::PySpacecraft>()?;
     add_submodule(m, "dynamics", dynamics::register)?;
     add_submodule(m, "model", spacecraft::register_model)?;

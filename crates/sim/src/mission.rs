@@ -104,12 +104,17 @@ fn config_error(path: &str, message: impl Into<String>) -> MissionError {
 /// mode (0 detumble, 1 Sun-pointing safe, 2 target, 3 slew); `nav_mode` the
 /// filter's update this cycle (0 uninitialised, 1 star tracker, 2 Sun +
 /// magnetometer, 3 gyro propagation only); `target_id` indexes the target
-/// table (-1: none).
+/// table (-1: none). `q_bi_*` is the true attitude (scalar last, inertial to
+/// body), `r_gcrf_*_m`, `v_gcrf_*_m_s` the true orbit, `sun_gcrf_*` the unit
+/// Sun direction from the spacecraft, `earth_rotation_angle_rad` the angle
+/// `a` of `C_ITRF,GCRF ~ R3(a)` (atan2 of its first row).
 fn channel_names(n_joints: usize) -> Vec<String> {
     let mut v: Vec<String> = [
         "t_s", "body_rate_deg_s", "pointing_error_deg", "payload_op", "slewing", "target_id", "mode", "knowledge_error_deg",
         "est_3sigma_ok", "power_coeff", "illumination", "power_w", "dod", "lat_deg", "lon_deg", "wheel_momentum_nms",
-        "pointing_error_est_deg", "target_visible_est", "nav_mode",
+        "pointing_error_est_deg", "target_visible_est", "nav_mode", "q_bi_e1", "q_bi_e2", "q_bi_e3", "q_bi_eta",
+        "r_gcrf_x_m", "r_gcrf_y_m", "r_gcrf_z_m", "v_gcrf_x_m_s", "v_gcrf_y_m_s", "v_gcrf_z_m_s", "sun_gcrf_x", "sun_gcrf_y",
+        "sun_gcrf_z", "earth_rotation_angle_rad",
     ]
     .map(String::from)
     .to_vec();
@@ -406,6 +411,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
                 m.contained_n += 1;
             }
             let geo = Geodetic::from_itrf_m(&r_itrf);
+            let sun_gcrf = (truth.env.sun_gcrf_m - truth.r_gcrf_m).normalize();
             let head = [
                 t_ns as f64 * 1e-9,
                 rate_deg_s,
@@ -426,6 +432,20 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
                 fsw_tm.pointing_error_est_rad.to_degrees(),
                 f64::from(u8::from(fsw_tm.target_visible)),
                 fsw_tm.nav_mode as u8 as f64,
+                truth.state.q_bi[0],
+                truth.state.q_bi[1],
+                truth.state.q_bi[2],
+                truth.state.q_bi[3],
+                truth.r_gcrf_m.x,
+                truth.r_gcrf_m.y,
+                truth.r_gcrf_m.z,
+                truth.v_gcrf_m_s.x,
+                truth.v_gcrf_m_s.y,
+                truth.v_gcrf_m_s.z,
+                sun_gcrf.x,
+                sun_gcrf.y,
+                sun_gcrf.z,
+                truth.env.c_itrf_gcrf[(0, 1)].atan2(truth.env.c_itrf_gcrf[(0, 0)]),
             ];
             row[..head.len()].copy_from_slice(&head);
             let out = fsw.output();
