@@ -1,0 +1,126 @@
+//! Building a run from a scenario: the orbit, the targets and their pass
+//! schedule, the flight software on its nominal model, and the truth side
+//! starting on the first target.
+
+use heliotrope_dynamics::State;
+use heliotrope_env::geodetic::Geodetic;
+use heliotrope_env::orbit::sso::sso_tle;
+use heliotrope_env::orbit::tle::Tle;
+use heliotrope_env::targets::Target as EnvTarget;
+use heliotrope_env::time::EarthOrientation;
+use heliotrope_env::EnvError;
+use heliotrope_fsw::align_constrain;
+use heliotrope_fsw::config::FswConfig;
+use heliotrope_fsw::flight::Fsw;
+use heliotrope_fsw::guidance::Target as FswTarget;
+use heliotrope_hw::{DriveMode, Hw};
+use nalgebra::Vector3;
+
+use super::{config_error, MissionError};
+use crate::onboard::{EnvEphemeris, TleOrbit};
+use crate::scenario::{ArraysCase, OrbitSpec, Scenario};
+use crate::targets::{plan_passes, scatter, Pass};
+use crate::truth::{EarthRotationTable, Truth};
+
+/// The target scatter and the pass schedule the flight software flies.
+pub struct Plan {
+    pub targets: Vec<Geodetic>,
+    pub passes: Vec<Pass>,
+    /// Site of each pass's target, ITRF [m] (pass order: the FSW's target index).
+    pub pass_sites_itrf_m: Vec<Vector3<f64>>,
+}
+
+/// Builds the ephemeris orbit of the scenario.
+fn orbit_tle(s: &Scenario) -> Result<Tle, EnvError> {
+    match &s.orbit {
+        OrbitSpec::Sso { alt_m, ltan_h } => {
+            let (l1, l2) = sso_tle(*alt_m, *ltan_h, s.epoch)?;
+            Tle::from_lines(&l1, &l2)
+        }
+        OrbitSpec::Tle { line1, line2 } => Tle::from_lines(line1, line2),
+    }
+}
+
+/// The orbit, the plan, the flight software and the truth of a run of `duration_s`.
+pub fn build(s: &Scenario, duration_s: f64) -> Result<(Plan, Fsw, Truth), MissionError> {
+    let eop = EarthOrientation::default();
+    let tle = orbit_tle(s)?;
+    let targets = scatter(s.targets.count, s.targets.max_lat_rad, s.targets.seed);
+    let env_targets: Vec<EnvTarget> = targets.iter().map(|g| EnvTarget::new(*g)).collect::<Result<_, _>>()?;
+    let earth = EarthRotationTable::new(s.epoch, duration_s, 600.0, &eop);
+    let r_itrf_of = |e: heliotrope_env::Epoch| {
+        let t_s = (e - s.epoch).to_seconds();
+        tle.state_teme_m((e - tle.epoch()).to_seconds() / 60.0).map(|(r, _)| earth.at(t_s) * (earth.gcrf_teme(t_s) * r))
+    };
+    let passes = plan_passes(&env_targets, s.epoch, duration_s, s.targets.mask_rad, s.targets.gap_s, s.targets.min_pass_s, r_itrf_of)?;
+    if passes.is_empty() {
+        return Err(config_error("targets", "no target is visible during the run: nothing to schedule"));
+    }
+    let pass_sites_itrf_m = passes.iter().map(|p| env_targets[p.target].site.to_itrf_m()).collect();
+    let fsw = flight_software(s, &passes, &targets, &tle)?;
+    let theta0: Vec<f64> = match (s.arrays, &s.initial.theta_rad) {
+        (_, Some(t)) => t.clone(),
+        (ArraysCase::Fixed { angle_rad }, None) => vec![angle_rad; s.spacecraft.n_joints()],
+        (ArraysCase::SunTrack, None) => vec![0.0; s.spacecraft.n_joints()],
+    };
+    let truth = truth_on_first_target(s, tle, earth, theta0, env_targets[passes[0].target].site.to_itrf_m())?;
+    Ok((Plan { targets, passes, pass_sites_itrf_m }, fsw, truth))
+}
+
+/// The flight software on its nominal model, its cycle at `rates.fsw_hz`,
+/// its targets the planned passes, its array mode the scenario's case.
+fn flight_software(s: &Scenario, passes: &[Pass], targets: &[Geodetic], tle: &Tle) -> Result<Fsw, MissionError> {
+    let mut cfg = FswConfig::from_value(&s.fsw, "fsw")?;
+    // The scheduler calls the flight software every `rates.fsw_hz`; its
+    // cycle (held torques, drive feedforward) is that period.
+    cfg.cycle_hz = 1e9 / s.rates.fsw_ns as f64;
+    // Targets are tracked while above the scenario's mask (the passes are
+    // planned with it) unless [fsw.guidance] sets its own.
+    if s.fsw.get("guidance").and_then(|g| g.get("elevation_mask_deg")).is_none() {
+        cfg.guidance.elevation_mask_rad = s.targets.mask_rad;
+    }
+    cfg.targets = passes
+        .iter()
+        .map(|p| {
+            let g = targets[p.target];
+            FswTarget::from_geodetic(format!("t{}", p.target), g.lat_rad, g.lon_rad, g.alt_m)
+        })
+        .collect();
+    match s.arrays {
+        ArraysCase::Fixed { angle_rad } => {
+            cfg.articulation.sun_track = false;
+            cfg.articulation.fixed_angle_rad = angle_rad;
+        }
+        ArraysCase::SunTrack => cfg.articulation.sun_track = true,
+    }
+    let ephem = EnvEphemeris::new(s.epoch)?;
+    Fsw::new(s.fsw_spacecraft.clone(), cfg, Box::new(ephem), Some(Box::new(TleOrbit::new(tle.clone(), s.epoch)))).map_err(|e| MissionError::Fsw(e.to_string()))
+}
+
+/// The truth side at the epoch: hardware built (drives locked for fixed
+/// arrays), joints at `theta0`, attitude on the first target with +Y toward
+/// the Sun unless the scenario gives one.
+fn truth_on_first_target(s: &Scenario, tle: Tle, earth: EarthRotationTable, theta0: Vec<f64>, first_site_itrf_m: Vector3<f64>) -> Result<Truth, MissionError> {
+    let sc = s.spacecraft.clone();
+    let mut hw = Hw::new(&s.hw, &sc, s.seed, &theta0);
+    if let ArraysCase::Fixed { .. } = s.arrays {
+        for (_, d) in hw.array_drives.iter_mut() {
+            d.set_mode(DriveMode::Locked);
+        }
+    }
+    let mut state = State::rest(&sc);
+    state.theta = theta0;
+    state.omega_b = s.initial.omega_b_rad_s;
+    if let Some(w) = &s.initial.wheel_speed_rad_s {
+        state.wheel_speed = w.clone();
+    }
+    let mut truth = Truth::new(sc, state, tle, s.epoch, earth, hw)?;
+    let los = truth.env.c_itrf_gcrf.transpose() * first_site_itrf_m - truth.r_gcrf_m;
+    let sun = truth.env.sun_gcrf_m - truth.r_gcrf_m;
+    let q0 = match s.initial.q_bi {
+        Some(q) => q,
+        None => align_constrain(&Vector3::z(), &los, &Vector3::y(), &sun).map_err(|e| MissionError::Fsw(e.to_string()))?,
+    };
+    truth.set_attitude(q0);
+    Ok(truth)
+}

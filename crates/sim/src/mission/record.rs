@@ -1,0 +1,244 @@
+//! The record stage: what the truth and the flight software did at one
+//! instant, into running metrics (every step) and telemetry (at its rate),
+//! and the `summary.json` metrics at the end.
+
+use heliotrope_env::geodetic::Geodetic;
+use heliotrope_fsw::flight::{Fsw, NavMode};
+use heliotrope_fsw::guidance::Mode;
+use heliotrope_model::attitude::error_rotation_vector;
+use heliotrope_model::{Poses, Spacecraft};
+use nalgebra::Vector3;
+
+use super::build::Plan;
+use super::sense::Geometry;
+use crate::power::kelly_cosine;
+use crate::telemetry::{percentile, Telemetry};
+use crate::truth::Truth;
+
+/// Telemetry channels (see the report contract); `_j` channels repeat per joint.
+/// Truth unless the name says `_est`. Flags are 0/1; `mode` is the guidance
+/// mode (0 detumble, 1 Sun-pointing safe, 2 target, 3 slew); `nav_mode` the
+/// filter's update this cycle (0 uninitialised, 1 star tracker, 2 Sun +
+/// magnetometer, 3 gyro propagation only); `target_id` indexes the target
+/// table (-1: none). `q_bi_*` is the true attitude (scalar last, inertial to
+/// body), `r_gcrf_*_m`, `v_gcrf_*_m_s` the true orbit, `sun_gcrf_*` the unit
+/// Sun direction from the spacecraft, `earth_rotation_angle_rad` the angle
+/// `a` of `C_ITRF,GCRF ~ R3(a)` (atan2 of its first row).
+const HEAD: [&str; 33] = [
+    "t_s", "body_rate_deg_s", "pointing_error_deg", "payload_op", "slewing", "target_id", "mode", "knowledge_error_deg",
+    "est_3sigma_ok", "power_coeff", "illumination", "power_w", "dod", "lat_deg", "lon_deg", "wheel_momentum_nms",
+    "pointing_error_est_deg", "target_visible_est", "nav_mode", "q_bi_e1", "q_bi_e2", "q_bi_e3", "q_bi_eta",
+    "r_gcrf_x_m", "r_gcrf_y_m", "r_gcrf_z_m", "v_gcrf_x_m_s", "v_gcrf_y_m_s", "v_gcrf_z_m_s", "sun_gcrf_x", "sun_gcrf_y",
+    "sun_gcrf_z", "earth_rotation_angle_rad",
+];
+const PER_JOINT: [&str; 4] = ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg"];
+
+fn channel_names(n_joints: usize) -> Vec<String> {
+    let mut v: Vec<String> = HEAD.map(String::from).to_vec();
+    for j in 0..n_joints {
+        v.extend(PER_JOINT.iter().map(|base| format!("{base}_{j}")));
+    }
+    v
+}
+
+/// Running extrema and sums for the summary.
+#[derive(Debug, Default)]
+struct Metrics {
+    pointing_ops_deg: Vec<f64>,
+    knowledge_deg: Vec<f64>,
+    contained: u64,
+    contained_n: u64,
+    sun_angle_sum_deg: f64,
+    sun_angle_n: u64,
+    power_coeff_sum: f64,
+    sunlit_n: u64,
+    energy_wh: f64,
+    dod_max: f64,
+    dod_min: f64,
+    payload_steps: u64,
+    steps: u64,
+    max_rate: f64,
+    max_slew_rate: f64,
+    h_wheel_max: f64,
+}
+
+/// Metrics and telemetry of a run.
+pub struct Recorder {
+    sc: Spacecraft,
+    poses: Poses,
+    p_max_w: f64,
+    mask_rad: f64,
+    telemetry_ns: i64,
+    metrics: Metrics,
+    pub telemetry: Telemetry,
+    row: Vec<f64>,
+}
+
+impl Recorder {
+    /// For `sc` flown for `duration_s`, telemetry every `telemetry_ns`; `p_max_w`
+    /// is one array's power at normal incidence, `mask_rad` the payload's elevation mask.
+    pub fn new(sc: &Spacecraft, duration_s: f64, telemetry_ns: i64, p_max_w: f64, mask_rad: f64, initial_dod: f64) -> Self {
+        let names = channel_names(sc.n_joints());
+        let capacity = (duration_s / (telemetry_ns as f64 * 1e-9)) as usize + 2;
+        Recorder {
+            poses: Poses::new(sc),
+            sc: sc.clone(),
+            p_max_w,
+            mask_rad,
+            telemetry_ns,
+            metrics: Metrics { dod_min: initial_dod, dod_max: initial_dod, ..Default::default() },
+            row: vec![0.0; names.len()],
+            telemetry: Telemetry::new(&names, capacity),
+        }
+    }
+
+    /// Records the instant `t_ns` (before the step); returns the array power generated [W].
+    pub fn observe(&mut self, t_ns: i64, truth: &Truth, geo: &Geometry, fsw: &Fsw, plan: &Plan, dod: f64) -> f64 {
+        let m = &mut self.metrics;
+        let fsw_tm = fsw.output().telemetry;
+        let rate_deg_s = truth.state.omega_b.norm().to_degrees();
+        m.max_rate = m.max_rate.max(rate_deg_s);
+        let slewing = fsw_tm.mode == Mode::Slew;
+        if slewing {
+            m.max_slew_rate = m.max_slew_rate.max(rate_deg_s);
+        }
+        // Power: the Kelly cosine of each array's true incidence angle.
+        self.poses.update(&self.sc, &truth.state.theta);
+        let nj = self.sc.n_joints();
+        let sunlit = truth.env.illumination > 0.0;
+        let (mut gen_w, mut coeff_sum) = (0.0, 0.0);
+        let tm_joint0 = HEAD.len();
+        for j in 0..nj {
+            let normal_b = self.poses.bodies[j + 1].c_bk * Vector3::z();
+            let beta = normal_b.angle(&geo.sun_b);
+            let g = kelly_cosine(beta) * truth.env.illumination;
+            coeff_sum += g;
+            gen_w += g * self.p_max_w;
+            let angle = if sunlit { beta.to_degrees() } else { f64::NAN };
+            if sunlit {
+                m.sun_angle_sum_deg += angle;
+                m.sun_angle_n += 1;
+            }
+            self.row[tm_joint0 + PER_JOINT.len() * j + 3] = angle;
+        }
+        let power_coeff = if nj > 0 { coeff_sum / nj as f64 } else { 0.0 };
+        if sunlit {
+            m.power_coeff_sum += power_coeff;
+            m.sunlit_n += 1;
+        }
+        // Pointing: the payload axis against the true direction to the current target.
+        let target = fsw_tm.target;
+        let (pointing_deg, visible) = match target {
+            Some(k) if k < plan.pass_sites_itrf_m.len() => {
+                let site = truth.env.c_itrf_gcrf.transpose() * plan.pass_sites_itrf_m[k];
+                let los = site - truth.r_gcrf_m;
+                // Elevation of the spacecraft seen from the site (spherical
+                // up): the site-to-spacecraft direction is -los.
+                let elevation = (-los.normalize().dot(&site.normalize())).asin();
+                ((geo.c_bi.transpose() * Vector3::z()).angle(&los).to_degrees(), elevation >= self.mask_rad)
+            }
+            _ => (f64::NAN, false),
+        };
+        let payload_op = fsw_tm.payload_operation && visible;
+        m.payload_steps += u64::from(payload_op);
+        let err_b = error_rotation_vector(&fsw_tm.q_bi_est, &truth.state.q_bi);
+        let knowledge_deg = err_b.norm().to_degrees();
+        let contained = (0..3).all(|i| err_b[i].abs() <= fsw_tm.attitude_3sigma_b_rad[i]);
+        let h_wheel = fsw_tm.wheel_momentum_b_nms.norm();
+        m.h_wheel_max = m.h_wheel_max.max(h_wheel);
+        m.steps += 1;
+        if t_ns % self.telemetry_ns != 0 {
+            return gen_w;
+        }
+        if payload_op {
+            m.pointing_ops_deg.push(pointing_deg);
+        }
+        if fsw_tm.nav_mode != NavMode::Uninitialised {
+            m.knowledge_deg.push(knowledge_deg);
+            m.contained += u64::from(contained);
+            m.contained_n += 1;
+        }
+        let geo_pos = Geodetic::from_itrf_m(&geo.r_itrf_m);
+        let sun_gcrf = (truth.env.sun_gcrf_m - truth.r_gcrf_m).normalize();
+        let (q, r, v, c) = (truth.state.q_bi, truth.r_gcrf_m, truth.v_gcrf_m_s, truth.env.c_itrf_gcrf);
+        let head: [f64; HEAD.len()] = [
+            t_ns as f64 * 1e-9,
+            rate_deg_s,
+            pointing_deg,
+            f64::from(u8::from(payload_op)),
+            f64::from(u8::from(slewing)),
+            target.map_or(-1.0, |k| plan.passes.get(k).map_or(-1.0, |p| p.target as f64)),
+            fsw_tm.mode as u8 as f64,
+            knowledge_deg,
+            f64::from(u8::from(contained)),
+            power_coeff,
+            truth.env.illumination,
+            gen_w,
+            dod,
+            geo_pos.lat_rad.to_degrees(),
+            geo_pos.lon_rad.to_degrees(),
+            h_wheel,
+            fsw_tm.pointing_error_est_rad.to_degrees(),
+            f64::from(u8::from(fsw_tm.target_visible)),
+            fsw_tm.nav_mode as u8 as f64,
+            q[0],
+            q[1],
+            q[2],
+            q[3],
+            r.x,
+            r.y,
+            r.z,
+            v.x,
+            v.y,
+            v.z,
+            sun_gcrf.x,
+            sun_gcrf.y,
+            sun_gcrf.z,
+            c[(0, 1)].atan2(c[(0, 0)]),
+        ];
+        self.row[..HEAD.len()].copy_from_slice(&head);
+        let out = fsw.output();
+        for j in 0..nj {
+            let c = tm_joint0 + PER_JOINT.len() * j;
+            self.row[c] = truth.state.theta[j].to_degrees();
+            self.row[c + 1] = out.array[j].desired_rad.to_degrees();
+            self.row[c + 2] = out.array[j].error_rad.to_degrees();
+        }
+        self.telemetry.record(&self.row);
+        gen_w
+    }
+
+    /// Accounts one step of `dt_s` at `gen_w` that left the battery at `dod`.
+    pub fn power_step(&mut self, gen_w: f64, dt_s: f64, dod: f64) {
+        let m = &mut self.metrics;
+        m.energy_wh += gen_w * dt_s / 3600.0;
+        m.dod_max = m.dod_max.max(dod);
+        m.dod_min = m.dod_min.min(dod);
+    }
+
+    /// The `summary.json` metrics, in contract order.
+    pub fn summary(&self, fsw: &Fsw, array_steps: u64, st_samples: u64, st_valid: u64) -> Vec<(&'static str, f64)> {
+        let m = &self.metrics;
+        let mut ops = m.pointing_ops_deg.clone();
+        let mut know = m.knowledge_deg.clone();
+        vec![
+            ("pointing_error_2sigma_deg", percentile(&mut ops, 95.45)),
+            ("pointing_error_max_deg", ops.iter().copied().fold(f64::NAN, f64::max)),
+            ("array_sun_angle_mean_deg", m.sun_angle_sum_deg / m.sun_angle_n.max(1) as f64),
+            ("power_coefficient_mean_sunlit", m.power_coeff_sum / m.sunlit_n.max(1) as f64),
+            ("energy_generated_wh", m.energy_wh),
+            ("dod_max", m.dod_max),
+            ("dod_min", m.dod_min),
+            ("payload_duty_cycle", m.payload_steps as f64 / m.steps.max(1) as f64),
+            ("slew_count", fsw.output().telemetry.slew_count as f64),
+            ("max_body_rate_deg_s", m.max_rate),
+            ("max_slew_rate_deg_s", m.max_slew_rate),
+            ("attitude_knowledge_error_2sigma_deg", percentile(&mut know, 95.45)),
+            ("estimator_3sigma_containment", m.contained as f64 / m.contained_n.max(1) as f64),
+            ("array_steps", array_steps as f64),
+            ("wheel_momentum_max_nms", m.h_wheel_max),
+            ("star_tracker_valid_fraction", st_valid as f64 / st_samples.max(1) as f64),
+            ("sim_duration_s", self.telemetry.column("t_s").and_then(|t| t.last().copied()).unwrap_or(0.0)),
+        ]
+    }
+}

@@ -1,0 +1,116 @@
+//! The sense stage: every sensor at its own period, from the truth at the
+//! step's start, into the flight software's measurement buffer. Outputs with
+//! latency are held until they are available; the gyro reports the mean rate
+//! since its previous sample, from the truth attitude increment.
+
+use heliotrope_fsw::flight::{GyroSample, MagnetometerSample, Measurements, StarTrackerSample};
+use heliotrope_fsw::nav::GpsFix;
+use heliotrope_hw::{GpsMeasurement, StarTrackerMeasurement, StarTrackerTruth};
+use nalgebra::{Matrix3, Vector3};
+
+use crate::truth::Truth;
+
+/// Truth geometry at one instant, in the bus frame B unless named otherwise.
+#[derive(Debug, Clone, Copy)]
+pub struct Geometry {
+    pub c_bi: Matrix3<f64>,
+    /// Unit directions to the Sun, the Moon and the Earth's centre.
+    pub sun_b: Vector3<f64>,
+    pub moon_b: Vector3<f64>,
+    pub nadir_b: Vector3<f64>,
+    /// Angular radius of the Earth disc [rad].
+    pub earth_radius_rad: f64,
+    /// Geomagnetic field [T].
+    pub b_b_t: Vector3<f64>,
+    /// Position and velocity in the Earth-fixed frame [m, m/s].
+    pub r_itrf_m: Vector3<f64>,
+    pub v_itrf_m_s: Vector3<f64>,
+}
+
+impl Geometry {
+    pub fn of(truth: &Truth) -> Self {
+        let c_bi = heliotrope_model::attitude::dcm_from_quat(&truth.state.q_bi);
+        let (sun_b, moon_b, nadir_b, earth_radius_rad) = truth.geometry_b();
+        let c = truth.env.c_itrf_gcrf;
+        let r = c * truth.r_gcrf_m;
+        let w = Vector3::new(0.0, 0.0, heliotrope_fsw::earth::OMEGA_EARTH_RAD_S);
+        Geometry { c_bi, sun_b, moon_b, nadir_b, earth_radius_rad, b_b_t: truth.b_field_b_t(), r_itrf_m: r, v_itrf_m_s: c * truth.v_gcrf_m_s - w.cross(&r) }
+    }
+}
+
+/// Sensor outputs in flight (latency) and availability counts.
+#[derive(Debug, Default)]
+pub struct Sensing {
+    pending_st: Option<StarTrackerMeasurement>,
+    pending_gps: Option<GpsMeasurement>,
+    /// Star-tracker outputs delivered and, of those, valid.
+    pub st_samples: u64,
+    pub st_valid: u64,
+}
+
+impl Sensing {
+    /// Samples every sensor due at `t_ns` into `meas`.
+    pub fn sample(&mut self, t_ns: i64, truth: &mut Truth, geo: &Geometry, meas: &mut Measurements) {
+        let (q_bi, omega_b, theta) = (truth.state.q_bi, truth.state.omega_b, &truth.state.theta);
+        let illumination = truth.env.illumination;
+        let hw = &mut truth.hw;
+        for g in hw.gyros.iter_mut().take(1) {
+            if t_ns % g.period_ns() == 0 {
+                let x = g.sample_attitude(t_ns, &q_bi, &omega_b);
+                meas.gyro = Some(GyroSample { t_ns: x.t_ns, omega_b_rad_s: x.omega_b });
+            }
+        }
+        for st in hw.star_trackers.iter_mut().take(1) {
+            if t_ns % st.period_ns() == 0 {
+                let tr = StarTrackerTruth { q_bi, omega_b, sun_b: geo.sun_b, nadir_b: geo.nadir_b, earth_angular_radius_rad: geo.earth_radius_rad, moon_b: Some(geo.moon_b) };
+                self.pending_st = Some(st.sample(t_ns, &tr));
+            }
+        }
+        if let Some(x) = self.pending_st.filter(|x| x.available_ns <= t_ns) {
+            self.st_samples += 1;
+            self.st_valid += u64::from(x.valid);
+            if x.valid {
+                meas.star_tracker = Some(StarTrackerSample { t_ns: x.t_ns, q_bi: x.q_bi });
+            }
+            self.pending_st = None;
+        }
+        for css in hw.coarse_sun_sensors.iter_mut().take(1) {
+            if t_ns % css.period_ns() == 0 {
+                let x = css.sample(t_ns, &geo.sun_b, illumination);
+                let n = meas.css_currents.len().min(x.currents().len());
+                meas.css_currents[..n].copy_from_slice(&x.currents()[..n]);
+                meas.css_valid = true;
+            }
+        }
+        for fss in hw.fine_sun_sensors.iter_mut().take(1) {
+            if t_ns % fss.period_ns() == 0 {
+                let x = fss.sample(t_ns, &geo.sun_b, illumination);
+                meas.fine_sun_b = x.valid.then_some(x.sun_b);
+            }
+        }
+        let mtq_b = hw.magnetorquers.as_ref().map_or(Vector3::zeros(), |q| q.dipole_b_am2());
+        for mag in hw.magnetometers.iter_mut().take(1) {
+            if t_ns % mag.period_ns() == 0 {
+                let x = mag.sample(t_ns, &geo.b_b_t, &mtq_b);
+                meas.magnetometer = x.valid.then_some(MagnetometerSample { t_ns: x.t_ns, b_b_t: x.b_b_t });
+            }
+        }
+        for gps in hw.gps.iter_mut().take(1) {
+            if t_ns % gps.period_ns() == 0 {
+                self.pending_gps = Some(gps.sample(t_ns, &geo.r_itrf_m, &geo.v_itrf_m_s));
+            }
+        }
+        if let Some(x) = self.pending_gps.filter(|x| x.available_ns <= t_ns) {
+            if x.valid {
+                meas.gps = Some(GpsFix { t_ns: x.t_ns, r_ecef_m: x.r_m, v_ecef_m_s: x.v_m_s });
+            }
+            self.pending_gps = None;
+        }
+        for (j, enc) in hw.encoders.iter_mut() {
+            if t_ns % enc.period_ns() == 0 {
+                meas.encoder_rad[*j] = Some(enc.sample(t_ns, theta[*j]).angle_rad);
+            }
+        }
+        meas.wheel_speed_rad_s.copy_from_slice(&truth.state.wheel_speed);
+    }
+}
