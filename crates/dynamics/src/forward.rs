@@ -63,6 +63,36 @@ pub struct JointWrench {
     pub moment_b: Vector3<f64>,
 }
 
+/// The joint-space dynamics with the bus eliminated ([`Multibody::joint_coupling`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct JointCoupling {
+    /// Joint inertia with the bus free, row-major n x n [kg m^2].
+    pub s: Vec<f64>,
+    /// Joint forces at zero joint acceleration with the bus free [N m].
+    pub h: Vec<f64>,
+    /// Bus angular acceleration at zero joint acceleration, B [rad/s^2].
+    pub bus_free_omega_dot_b: Vector3<f64>,
+    /// Bus-joint coupling column `K_wj` of each joint and `K_ww^-1 K_wj`.
+    pub k_wj: Vec<Vector3<f64>>,
+    pub x: Vec<Vector3<f64>>,
+}
+
+impl JointCoupling {
+    fn resize(&mut self, n: usize) {
+        if self.h.len() != n {
+            self.s = vec![0.0; n * n];
+            self.h = vec![0.0; n];
+            self.k_wj = vec![Vector3::zeros(); n];
+            self.x = vec![Vector3::zeros(); n];
+        }
+    }
+
+    /// Bus angular acceleration for joint accelerations `theta_ddot`, B [rad/s^2].
+    pub fn bus_omega_dot_b(&self, theta_ddot: &[f64]) -> Vector3<f64> {
+        self.bus_free_omega_dot_b - self.x.iter().zip(theta_ddot).map(|(x, a)| x * *a).sum::<Vector3<f64>>()
+    }
+}
+
 /// A spacecraft plus preallocated scratch for repeated evaluations.
 /// Nothing is cached between calls: every result is returned explicitly.
 #[derive(Debug, Clone)]
@@ -251,6 +281,41 @@ impl Multibody {
 
     /// As [`Self::forward_dynamics`], writing into `out` (no allocation).
     pub fn forward_dynamics_into(&mut self, state: &State, loads: &Loads, out: &mut Accelerations) -> Result<(), DynamicsError> {
+        self.assemble(state, loads, true);
+        let nj = self.sc.n_joints();
+        for j in 0..nj {
+            out.joint_torque[j] = loads.joint_torque[j];
+        }
+        if loads.prescribed_theta_ddot.iter().all(Option::is_none) {
+            if !cholesky_solve_in_place(self.k.as_mut_slice(), self.rhs.as_mut_slice()) {
+                return Err(DynamicsError::SingularMassMatrix);
+            }
+        } else {
+            self.solve_with_prescribed(loads, out)?;
+        }
+
+        let (m, s) = (self.sub_m[0], self.sub_s[0]);
+        let inv_m = 1.0 / m;
+        let wdot = Vector3::new(self.rhs[0], self.rhs[1], self.rhs[2]);
+        let mut x_v = -self.sub_f[0] + s.cross(&wdot); // H_vw = -s^x
+        for j in 1..=nj {
+            out.theta_ddot[j - 1] = self.rhs[2 + j];
+            x_v -= self.w[j] * self.rhs[2 + j];
+        }
+        x_v *= inv_m;
+        let c_ib = dcm_from_quat(&state.q_bi).transpose();
+        out.omega_dot_b = wdot;
+        out.a_i = c_ib * x_v;
+        for (iw, wheel) in self.sc.wheels.iter().enumerate() {
+            out.wheel_accel[iw] = loads.wheel_torque[iw] / wheel.spin_inertia_kg_m2 - wheel.axis_b.dot(&wdot);
+        }
+        Ok(())
+    }
+
+    /// Assembles the reduced system `K x = rhs`, `x = [omega_dot_b; theta_ddot]`
+    /// (bus translation and wheel spins eliminated; lower triangle of K),
+    /// with the joints' own spring-dampers in the joint rows unless `with_springs` is false.
+    fn assemble(&mut self, state: &State, loads: &Loads, with_springs: bool) {
         let nb = self.sc.bodies.len();
         let nj = nb - 1;
         self.kinematics(state);
@@ -290,7 +355,8 @@ impl Multibody {
             // e_j . (moment about the joint point) = e.n_O - e.(p x f) = e.n_O + (p x e).f
             let pose_e = self.poses.bodies[j].axis_b;
             let gen = pose_e.dot(&self.sub_n[j]) + self.s_lin[j].dot(&self.sub_f[j]);
-            self.rhs[2 + j] = loads.joint_torque[j - 1] - gen - self.w[j].dot(&rhs_v) * inv_m;
+            let spring = if with_springs { self.sc.joint(j).spring_torque_nm(state.theta[j - 1], state.theta_dot[j - 1]) } else { 0.0 };
+            self.rhs[2 + j] = loads.joint_torque[j - 1] + spring - gen - self.w[j].dot(&rhs_v) * inv_m;
             // Translation coupling for every pair, then S_i^T IC_sub(j) S_j
             // for i ancestor-or-self of j (other pairs have no H^B entry).
             for i in 1..=j {
@@ -302,30 +368,39 @@ impl Multibody {
                 i = self.parent[i];
             }
         }
-        for j in 0..nj {
-            out.joint_torque[j] = loads.joint_torque[j];
-        }
-        if loads.prescribed_theta_ddot.iter().all(Option::is_none) {
-            if !cholesky_solve_in_place(self.k.as_mut_slice(), self.rhs.as_mut_slice()) {
-                return Err(DynamicsError::SingularMassMatrix);
-            }
-        } else {
-            self.solve_with_prescribed(loads, out)?;
-        }
+    }
 
-        let wdot = Vector3::new(self.rhs[0], self.rhs[1], self.rhs[2]);
-        let mut x_v = rhs_v + s.cross(&wdot); // H_vw = -s^x
-        for j in 1..nb {
-            out.theta_ddot[j - 1] = self.rhs[2 + j];
-            x_v -= self.w[j] * self.rhs[2 + j];
+    /// The joint-space dynamics with the bus rotation eliminated, at `state`
+    /// under `loads` (the joints' spring-dampers left out):
+    /// `S theta_ddot = h + tau`, where `tau` are joint torques on top of
+    /// `loads.joint_torque`. `S = K_jj - K_jw K_ww^-1 K_wj` is each joint's
+    /// inertia with the bus free (the Schur complement of the bus block),
+    /// `h` the joint forces of the velocity products, the applied loads and
+    /// the wheel torques with the bus free. Frozen over a step, it lets the
+    /// fast joint states be sub-stepped alone ([`crate::substep`]).
+    pub fn joint_coupling(&mut self, state: &State, loads: &Loads, out: &mut JointCoupling) -> Result<(), DynamicsError> {
+        self.assemble(state, loads, false);
+        let nj = self.sc.n_joints();
+        let n = 3 + nj;
+        let kd = self.k.as_slice();
+        let at = |r: usize, c: usize| if r >= c { kd[c * n + r] } else { kd[r * n + c] };
+        let k_ww = Matrix3::from_fn(|r, c| at(r, c));
+        let chol = k_ww.cholesky().ok_or(DynamicsError::SingularMassMatrix)?;
+        let y = chol.solve(&Vector3::new(self.rhs[0], self.rhs[1], self.rhs[2]));
+        out.resize(nj);
+        for j in 0..nj {
+            out.k_wj[j] = Vector3::new(at(0, 3 + j), at(1, 3 + j), at(2, 3 + j));
+            out.x[j] = chol.solve(&out.k_wj[j]);
         }
-        x_v *= inv_m;
-        let c_ib = dcm_from_quat(&state.q_bi).transpose();
-        out.omega_dot_b = wdot;
-        out.a_i = c_ib * x_v;
-        for (iw, wheel) in self.sc.wheels.iter().enumerate() {
-            out.wheel_accel[iw] = loads.wheel_torque[iw] / wheel.spin_inertia_kg_m2 - wheel.axis_b.dot(&wdot);
+        for i in 0..nj {
+            out.h[i] = self.rhs[3 + i] - out.k_wj[i].dot(&y);
+            for j in 0..=i {
+                let v = at(3 + i, 3 + j) - out.k_wj[i].dot(&out.x[j]);
+                out.s[i * nj + j] = v;
+                out.s[j * nj + i] = v;
+            }
         }
+        out.bus_free_omega_dot_b = y;
         Ok(())
     }
 

@@ -79,30 +79,54 @@ pub struct Rk4 {
     k: [Vec<f64>; 4],
     tmp: Vec<f64>,
     scratch: (State, Accelerations),
+    /// The loads of the step, with the stage values of prescribed joints.
+    stage_loads: Option<Loads>,
 }
 
 impl Rk4 {
     pub fn new(mb: &Multibody) -> Self {
         let n = State::packed_len(mb.spacecraft());
-        Rk4 { k: std::array::from_fn(|_| vec![0.0; n]), tmp: vec![0.0; n], scratch: scratch_for(mb) }
+        Rk4 { k: std::array::from_fn(|_| vec![0.0; n]), tmp: vec![0.0; n], scratch: scratch_for(mb), stage_loads: None }
     }
 
     /// Advances packed `y` by `dt_s` under constant `loads`; renormalises the quaternion.
     pub fn step(&mut self, mb: &mut Multibody, loads: &Loads, y: &mut [f64], dt_s: f64) -> Result<(), DynamicsError> {
+        self.step_profiled(mb, loads, &[], y, dt_s)
+    }
+
+    /// As [`Self::step`], with each joint `j` whose `profile[j]` is
+    /// `Some((a, b))` prescribed `theta_ddot = a + b t` (t from the step's
+    /// start; RK4 integrates it exactly); other joints as in `loads`.
+    pub fn step_profiled(&mut self, mb: &mut Multibody, loads: &Loads, profile: &[Option<(f64, f64)>], y: &mut [f64], dt_s: f64) -> Result<(), DynamicsError> {
+        let stage = self.stage_loads.get_or_insert_with(|| loads.clone());
+        stage.clone_from(loads);
+        if !profile.is_empty() {
+            stage.prescribed_theta_ddot.resize(mb.spacecraft().n_joints(), None);
+        }
+        let set = |stage: &mut Loads, t: f64| {
+            for (p, prof) in stage.prescribed_theta_ddot.iter_mut().zip(profile) {
+                if let Some((a, b)) = prof {
+                    *p = Some(a + b * t);
+                }
+            }
+        };
         let [k1, k2, k3, k4] = &mut self.k;
-        derivative(mb, loads, &mut self.scratch, y, k1)?;
+        set(stage, 0.0);
+        derivative(mb, stage, &mut self.scratch, y, k1)?;
+        set(stage, 0.5 * dt_s);
         for (t, (yi, ki)) in self.tmp.iter_mut().zip(y.iter().zip(k1.iter())) {
             *t = yi + 0.5 * dt_s * ki;
         }
-        derivative(mb, loads, &mut self.scratch, &self.tmp, k2)?;
+        derivative(mb, stage, &mut self.scratch, &self.tmp, k2)?;
         for (t, (yi, ki)) in self.tmp.iter_mut().zip(y.iter().zip(k2.iter())) {
             *t = yi + 0.5 * dt_s * ki;
         }
-        derivative(mb, loads, &mut self.scratch, &self.tmp, k3)?;
+        derivative(mb, stage, &mut self.scratch, &self.tmp, k3)?;
+        set(stage, dt_s);
         for (t, (yi, ki)) in self.tmp.iter_mut().zip(y.iter().zip(k3.iter())) {
             *t = yi + dt_s * ki;
         }
-        derivative(mb, loads, &mut self.scratch, &self.tmp, k4)?;
+        derivative(mb, stage, &mut self.scratch, &self.tmp, k4)?;
         for i in 0..y.len() {
             y[i] += dt_s / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }

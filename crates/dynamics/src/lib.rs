@@ -11,10 +11,11 @@ pub mod loads;
 pub mod momentum;
 pub mod noc;
 pub mod state;
+pub mod substep;
 
 mod forward;
 
-pub use forward::{Accelerations, DynamicsError, JointWrench, Multibody};
+pub use forward::{Accelerations, DynamicsError, JointCoupling, JointWrench, Multibody};
 pub use integrate::{propagate, IntegrationError, Method, PropagateOptions};
 pub use loads::Loads;
 pub use momentum::{momentum, Momentum};

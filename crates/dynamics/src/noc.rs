@@ -157,7 +157,8 @@ pub fn noc_terms(sc: &Spacecraft, state: &State, loads: &Loads) -> NocTerms {
     };
     add(0, c_ib * loads.torque_b, c_ib * loads.force_b);
     for k in 1..nb {
-        let tau = e[k] * loads.joint_torque[k - 1];
+        // Motor torque plus the joint's own spring-damper (a flexible hinge).
+        let tau = e[k] * (loads.joint_torque[k - 1] + sc.joint(k).spring_torque_nm(state.theta[k - 1], state.theta_dot[k - 1]));
         add(k, tau, Vector3::zeros());
         // The reaction on the parent is a pure couple, the same about any point.
         add(sc.joint(k).parent, -tau, Vector3::zeros());

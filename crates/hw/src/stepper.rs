@@ -24,6 +24,21 @@
 //!   that count (truth-side diagnostic); an encoder sees the resulting angle.
 //!   Pull-out torque is taken equal to `T_h` at all step rates (array drives
 //!   step at tens of full steps per second, far below the motor's corner speed).
+//! * **Gearbox.** A torsional stiffness `k_g` (`gear_stiffness_nm_rad`; 0
+//!   means rigid) in series with the magnetic stiffness, and a backlash
+//!   (total free play `b`, `backlash_deg`) inside which no torque passes.
+//!   The rotor's inertia is reflected into the joint (below), so the rotor
+//!   angle is quasi-static: for the joint's lead `d` over the field (less
+//!   half the backlash) the chain carries the torque `T` with
+//!   `T_h sin((pi/2) d_m / d_f) = k_g (d - d_m)`, solved by Newton on the
+//!   stable branch `|d_m| <= d_f`; the small-angle stiffness is
+//!   `k k_g / (k + k_g)`. When the gear demands more than `T_h` the rotor
+//!   slips one electrical cycle (4 full steps) toward the joint: the drive
+//!   keeps that count (`StepperOutput::slip_full_steps`). With a rigid gear
+//!   the joint itself sits on the torque-angle curve (below).
+//! * **Joint friction and harness**: Coulomb `T_c tanh(theta_dot / v_s)`
+//!   (smoothed over `v_s`) plus viscous `c_v theta_dot` at the output, and a
+//!   cable-harness spring `-k_h (theta - theta_h)`, in every mode.
 //! * Unpowered: detent torque `-T_d sin(2 pi theta / d_f)` (period one full step) plus the same damping.
 //! * Locked (the fixed-array case): powered hold at the angle where the lock
 //!   was engaged; commands are refused.
@@ -33,9 +48,12 @@
 //!   for the joint-rate term and overstates the rotor's coupling to bus rates
 //!   (by `(N^2 - N) J_r` on the cross term, `(N^2 - 1) J_r` on the bus axis).
 //!
-//! The torque is held constant between calls (zero-order hold), so the
-//! simulation must call the drive at a rate well above the holding-mode
-//! natural frequency; [`ArrayDrive::recommended_dt_s`] gives `0.1 / omega_n`.
+//! [`ArrayDrive::torque_at`] evaluates the torque at any state without
+//! changing the drive (an integrator's trial stages); [`ArrayDrive::commit`]
+//! then advances the driver and the slip count to an accepted state.
+//! [`ArrayDrive::torque`] does both, for a caller that holds the torque
+//! between calls: it must call at a rate well above the holding-mode
+//! natural frequency ([`ArrayDrive::recommended_dt_s`] gives `0.1 / omega_n`).
 
 use heliotrope_model::config::{Fields, Problems};
 use heliotrope_model::Spacecraft;
@@ -51,6 +69,16 @@ pub enum DriveMode {
     Locked,
     /// Windings off: detent torque only.
     Unpowered,
+}
+
+/// How the mission integrates a drive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DriveModel {
+    /// The drive applies its torque to the joint (the default).
+    Compliant,
+    /// The joint follows the smooth rate profile exactly (perfectly stiff
+    /// drive, torque an output): an explicit simplification for ablations.
+    Kinematic,
 }
 
 /// Array drive parameters. Defaults: a 1.8 deg hybrid stepper behind a 100:1
@@ -82,6 +110,22 @@ pub struct ArrayDriveSpec {
     pub accel_deg_s2: f64,
     /// Initial mode: "stepping" (default), "locked" or "unpowered".
     pub mode: DriveMode,
+    /// Gearbox torsional stiffness at the output [N m/rad] (default 0: rigid).
+    pub gear_stiffness_nm_rad: f64,
+    /// Gearbox backlash, total free play at the output [deg] (default 0).
+    pub backlash_deg: f64,
+    /// Joint Coulomb friction at the output [N m] (default 0).
+    pub friction_coulomb_nm: f64,
+    /// Speed over which the Coulomb friction is smoothed [deg/s] (default 0.1).
+    pub friction_smoothing_deg_s: f64,
+    /// Joint viscous friction [N m s/rad] (default 0).
+    pub friction_viscous_nm_s_rad: f64,
+    /// Cable-harness torsional stiffness across the joint [N m/rad] (default 0: slip rings).
+    pub harness_stiffness_nm_rad: f64,
+    /// Joint angle at which the harness is relaxed [deg] (default 0).
+    pub harness_rest_deg: f64,
+    /// "compliant" (default) or "kinematic".
+    pub drive_model: DriveModel,
 }
 
 impl Default for ArrayDriveSpec {
@@ -98,6 +142,14 @@ impl Default for ArrayDriveSpec {
             max_rate_deg_s: 1.0,
             accel_deg_s2: 2.0,
             mode: DriveMode::Stepping,
+            gear_stiffness_nm_rad: 0.0,
+            backlash_deg: 0.0,
+            friction_coulomb_nm: 0.0,
+            friction_smoothing_deg_s: 0.1,
+            friction_viscous_nm_s_rad: 0.0,
+            harness_stiffness_nm_rad: 0.0,
+            harness_rest_deg: 0.0,
+            drive_model: DriveModel::Compliant,
         }
     }
 }
@@ -114,6 +166,14 @@ impl ArrayDriveSpec {
                 DriveMode::Stepping
             }
         };
+        let drive_model = match t.opt_str("drive_model", errs) {
+            None | Some("compliant") => DriveModel::Compliant,
+            Some("kinematic") => DriveModel::Kinematic,
+            Some(other) => {
+                errs.push(t.key_path("drive_model"), format!("unknown drive model '{other}' (expected \"compliant\" or \"kinematic\")"));
+                DriveModel::Compliant
+            }
+        };
         ArrayDriveSpec {
             joint: t.str("joint", errs).unwrap_or_default().to_string(),
             motor_step_deg: spec::num(t, "motor_step_deg", d.motor_step_deg, Range::Within(1e-6, 90.0), errs),
@@ -126,6 +186,14 @@ impl ArrayDriveSpec {
             max_rate_deg_s: spec::num(t, "max_rate_deg_s", d.max_rate_deg_s, Range::Positive, errs),
             accel_deg_s2: spec::num(t, "accel_deg_s2", d.accel_deg_s2, Range::NonNegative, errs),
             mode,
+            gear_stiffness_nm_rad: spec::num(t, "gear_stiffness_nm_rad", d.gear_stiffness_nm_rad, Range::NonNegative, errs),
+            backlash_deg: spec::num(t, "backlash_deg", d.backlash_deg, Range::Within(0.0, 10.0), errs),
+            friction_coulomb_nm: spec::num(t, "friction_coulomb_nm", d.friction_coulomb_nm, Range::NonNegative, errs),
+            friction_smoothing_deg_s: spec::num(t, "friction_smoothing_deg_s", d.friction_smoothing_deg_s, Range::Positive, errs),
+            friction_viscous_nm_s_rad: spec::num(t, "friction_viscous_nm_s_rad", d.friction_viscous_nm_s_rad, Range::NonNegative, errs),
+            harness_stiffness_nm_rad: spec::num(t, "harness_stiffness_nm_rad", d.harness_stiffness_nm_rad, Range::NonNegative, errs),
+            harness_rest_deg: spec::num(t, "harness_rest_deg", d.harness_rest_deg, Range::Any, errs),
+            drive_model,
         }
     }
 
@@ -139,9 +207,27 @@ impl ArrayDriveSpec {
         self.full_step_rad() / self.microsteps as f64
     }
 
-    /// Small-angle holding stiffness at the output [N m/rad].
-    pub fn stiffness_nm_rad(&self) -> f64 {
+    /// Small-angle magnetic holding stiffness at the output [N m/rad].
+    pub fn magnetic_stiffness_nm_rad(&self) -> f64 {
         self.holding_torque_nm * std::f64::consts::FRAC_PI_2 / self.full_step_rad()
+    }
+
+    /// Small-angle stiffness of the whole chain (magnet in series with the gear) [N m/rad].
+    pub fn stiffness_nm_rad(&self) -> f64 {
+        let k = self.magnetic_stiffness_nm_rad();
+        match self.gear_stiffness_nm_rad {
+            g if g > 0.0 => k * g / (k + g),
+            _ => k,
+        }
+    }
+
+    /// Damping-like slope of the torque in the joint rate at `theta_dot_rad_s`
+    /// [N m s/rad]: driver damping, viscous friction and the smoothed Coulomb
+    /// friction (steepest at rest: `T_c / v_s`).
+    pub fn damping_slope_nm_s_rad(&self, theta_dot_rad_s: f64) -> f64 {
+        let vs = self.friction_smoothing_deg_s * DEG;
+        let sech = 1.0 / (theta_dot_rad_s / vs).cosh();
+        self.damping_nm_s_rad + self.friction_viscous_nm_s_rad + self.friction_coulomb_nm / vs * sech * sech
     }
 
     /// `N^2 J_r` [kg m^2].
@@ -251,17 +337,29 @@ pub struct RigidMotion {
     pub moving: bool,
 }
 
-/// The drive: spec, driver state (field position, active and pending move, mode).
+/// The driver's bookkeeping: field position and the active and pending moves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Driver {
+    n: i64,
+    active: Option<Move>,
+    pending: Option<i64>,
+    /// When the last move ended (None while one is in progress or before any).
+    idle_since_ns: Option<i64>,
+}
+
+/// The drive: spec, driver state (field position, active and pending move,
+/// mode) and the rotor's slip count.
 #[derive(Debug, Clone)]
 pub struct ArrayDrive {
     spec: ArrayDriveSpec,
     d_f: f64,
     d_m: f64,
     mode: DriveMode,
-    n: i64,
+    driver: Driver,
     target_n: i64,
-    active: Option<Move>,
-    pending: Option<i64>,
+    /// Electrical cycles the rotor sits ahead of the field (quasi-static
+    /// rotor behind a compliant gear; always 0 with a rigid gear).
+    well: i64,
 }
 
 impl ArrayDrive {
@@ -270,7 +368,7 @@ impl ArrayDrive {
         let d_f = spec.full_step_rad();
         let d_m = spec.step_rad();
         let n = (theta0_rad / d_m).round() as i64;
-        ArrayDrive { mode: spec.mode, d_f, d_m, n, target_n: n, active: None, pending: None, spec }
+        ArrayDrive { mode: spec.mode, d_f, d_m, driver: Driver { n, active: None, pending: None, idle_since_ns: None }, target_n: n, well: 0, spec }
     }
 
     pub fn spec(&self) -> &ArrayDriveSpec {
@@ -285,16 +383,16 @@ impl ArrayDrive {
     /// field stays where it is).
     pub fn set_mode(&mut self, mode: DriveMode) {
         if mode != DriveMode::Stepping {
-            self.active = None;
-            self.pending = None;
-            self.target_n = self.n;
+            self.driver.active = None;
+            self.driver.pending = None;
+            self.target_n = self.driver.n;
         }
         self.mode = mode;
     }
 
     /// The field angle the driver believes the joint is at [rad].
     pub fn field_angle_rad(&self) -> f64 {
-        self.n as f64 * self.d_m
+        self.driver.n as f64 * self.d_m
     }
 
     /// The latest commanded target [rad] (quantised).
@@ -303,7 +401,16 @@ impl ArrayDrive {
     }
 
     pub fn is_moving(&self) -> bool {
-        self.active.is_some() || self.pending.is_some()
+        self.driver.active.is_some() || self.driver.pending.is_some()
+    }
+
+    /// When the last move ended, if the drive is at rest [ns].
+    pub fn idle_since_ns(&self) -> Option<i64> {
+        if self.is_moving() {
+            None
+        } else {
+            self.driver.idle_since_ns
+        }
     }
 
     /// Holding-mode natural frequency for a joint inertia (appendage about
@@ -320,7 +427,7 @@ impl ArrayDrive {
     /// Settling time after a move for a joint inertia: the ringing envelope
     /// `exp(-c t / 2J)` falls to `exp(-4)` (1.8 %) in `8 J / c` [s].
     pub fn settle_time_s(&self, joint_inertia_kg_m2: f64) -> f64 {
-        8.0 * joint_inertia_kg_m2 / self.spec.damping_nm_s_rad
+        8.0 * joint_inertia_kg_m2 / self.spec.damping_slope_nm_s_rad(0.0)
     }
 
     /// Adds the reflected rotor inertia `N^2 J_r e e^T` to the driven
@@ -340,12 +447,13 @@ impl ArrayDrive {
         if self.mode != DriveMode::Stepping {
             return false;
         }
+        self.driver = self.driver_at(t_ns);
         let target = (target_rad / self.d_m).round() as i64;
         self.target_n = target;
-        if self.active.is_some() {
-            self.pending = Some(target);
+        if self.driver.active.is_some() {
+            self.driver.pending = Some(target);
         } else {
-            self.start_move(t_ns, target);
+            self.driver.active = self.move_from(t_ns, self.driver.n, target);
         }
         true
     }
@@ -356,68 +464,177 @@ impl ArrayDrive {
         self.command_angle(t_ns, target)
     }
 
-    fn start_move(&mut self, t_ns: i64, target: i64) {
-        let steps = (target - self.n).abs();
+    /// The move from field position `n0` to `target` starting at `t_ns` (None if already there).
+    fn move_from(&self, t_ns: i64, n0: i64, target: i64) -> Option<Move> {
+        let steps = (target - n0).abs();
         if steps == 0 {
-            self.active = None;
-            return;
+            return None;
         }
         let profile = Profile::new(steps as f64 * self.d_m, self.spec.max_rate_deg_s * DEG, self.spec.accel_deg_s2 * DEG);
-        self.active = Some(Move { start_ns: t_ns, end_ns: t_ns + spec::s_to_ns(profile.duration_s), n0: self.n, steps, dir: (target - self.n).signum(), profile });
+        Some(Move { start_ns: t_ns, end_ns: t_ns + spec::s_to_ns(profile.duration_s), n0, steps, dir: (target - n0).signum(), profile })
+    }
+
+    /// The driver at `t_ns` (at or after its last update): moves that ended
+    /// are finished and a pending one started at their end; the field
+    /// position follows the active move's profile in whole microsteps.
+    fn driver_at(&self, t_ns: i64) -> Driver {
+        let mut d = self.driver;
+        while let Some(mv) = d.active {
+            if t_ns >= mv.end_ns {
+                d.n = mv.n0 + mv.dir * mv.steps;
+                d.active = d.pending.take().and_then(|next| self.move_from(mv.end_ns, d.n, next));
+                if d.active.is_none() {
+                    d.idle_since_ns = Some(mv.end_ns);
+                }
+                continue;
+            }
+            let (p, _) = mv.profile.at(spec::ns_to_s(t_ns - mv.start_ns));
+            let k = ((p / self.d_m) + 1e-9).floor() as i64;
+            d.n = mv.n0 + mv.dir * k.min(mv.steps);
+            break;
+        }
+        d
+    }
+
+    /// The move in progress at `t_ns` and the time into it [s].
+    fn move_at(d: &Driver, t_ns: i64) -> Option<(Move, f64)> {
+        d.active.map(|mv| (mv, spec::ns_to_s(t_ns - mv.start_ns)))
     }
 
     /// Advances the driver to `t_ns` and returns the motion of a perfectly
     /// stiff drive: the joint on the smooth trapezoidal profile, without the
-    /// microstep staircase and the holding compliance of [`Self::torque`].
-    /// For long runs, where resolving the ~80 rad/s holding mode would need
-    /// millisecond steps, the simulation prescribes this motion and checks
-    /// the torque it takes against the holding torque.
+    /// microstep staircase and the holding compliance of [`Self::torque`]
+    /// (the `"kinematic"` drive model).
     pub fn rigid_motion(&mut self, t_ns: i64) -> RigidMotion {
-        match self.advance(t_ns) {
+        self.driver = self.driver_at(t_ns);
+        match Self::move_at(&self.driver, t_ns) {
             Some((mv, t)) => {
                 let (p, v) = mv.profile.at(t);
                 let dir = mv.dir as f64;
                 RigidMotion { theta_rad: mv.n0 as f64 * self.d_m + dir * p, theta_dot_rad_s: dir * v, theta_ddot_rad_s2: dir * mv.profile.accel_at(t), moving: true }
             }
-            None => RigidMotion { theta_rad: self.n as f64 * self.d_m, theta_dot_rad_s: 0.0, theta_ddot_rad_s2: 0.0, moving: false },
+            None => RigidMotion { theta_rad: self.field_angle_rad(), theta_dot_rad_s: 0.0, theta_ddot_rad_s2: 0.0, moving: false },
         }
     }
 
-    /// Moves the driver's field position to `t_ns`, finishing moves (and
-    /// starting a pending one) on the way; returns the move in progress and
-    /// the time into it [s].
-    fn advance(&mut self, t_ns: i64) -> Option<(Move, f64)> {
-        while let Some(mv) = self.active {
-            if t_ns >= mv.end_ns {
-                self.n = mv.n0 + mv.dir * mv.steps;
-                self.active = None;
-                if let Some(next) = self.pending.take() {
-                    self.start_move(mv.end_ns, next);
-                }
-                continue;
+    /// Field angle and profile rate at `t_ns` without changing the drive:
+    /// the microstep staircase, or with `smooth` its running mean (the
+    /// smooth profile).
+    fn field_at(&self, t_ns: i64, smooth: bool) -> (f64, f64) {
+        let d = self.driver_at(t_ns);
+        match Self::move_at(&d, t_ns) {
+            Some((mv, t)) => {
+                let (p, v) = mv.profile.at(t);
+                let dir = mv.dir as f64;
+                (if smooth { mv.n0 as f64 * self.d_m + dir * p } else { d.n as f64 * self.d_m }, dir * v)
             }
-            let t = spec::ns_to_s(t_ns - mv.start_ns);
-            let (p, _) = mv.profile.at(t);
-            let k = ((p / self.d_m) + 1e-9).floor() as i64;
-            self.n = mv.n0 + mv.dir * k.min(mv.steps);
-            return Some((mv, t));
+            None => (d.n as f64 * self.d_m, 0.0),
         }
-        None
     }
 
-    /// Advances the driver to `t_ns` and returns the joint torque for the
-    /// coming interval, given the true joint angle and rate.
-    pub fn torque(&mut self, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> StepperOutput {
-        let rate = self.advance(t_ns).map_or(0.0, |(mv, t)| mv.dir as f64 * mv.profile.at(t).1);
-        let theta_e = self.field_angle_rad();
+    /// Lead of the joint over the rotor's stable equilibrium, less half the
+    /// backlash (0 inside it) [rad].
+    fn lead(&self, theta_e: f64, theta_rad: f64) -> f64 {
+        let d = theta_rad - theta_e - 4.0 * self.d_f * self.well as f64;
+        let half = 0.5 * self.spec.backlash_deg * DEG;
+        d.signum() * (d.abs() - half).max(0.0)
+    }
+
+    /// Torque of the magnet-gear chain on the joint for a lead `d` [N m].
+    fn chain_torque(&self, d: f64) -> f64 {
+        let (th, kg) = (self.spec.holding_torque_nm, self.spec.gear_stiffness_nm_rad);
+        let c = std::f64::consts::FRAC_PI_2 / self.d_f;
+        if kg <= 0.0 {
+            return -th * (c * d).sin();
+        }
+        // Quasi-static rotor: T_h sin(c d_m) = k_g (d - d_m) on |d_m| <= d_f.
+        let km = th * c;
+        let mut dm = (d * kg / (km + kg)).clamp(-self.d_f, self.d_f);
+        for _ in 0..4 {
+            let (s, co) = (c * dm).sin_cos();
+            let r = th * s - kg * (d - dm);
+            dm = (dm - r / (th * c * co + kg)).clamp(-self.d_f, self.d_f);
+        }
+        -th * (c * dm).sin()
+    }
+
+    /// Friction and harness torque on the joint [N m].
+    fn passive_torque(&self, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
         let s = &self.spec;
-        let torque = match self.mode {
-            DriveMode::Stepping | DriveMode::Locked => {
-                -s.holding_torque_nm * (std::f64::consts::FRAC_PI_2 * (theta_rad - theta_e) / self.d_f).sin() - s.damping_nm_s_rad * (theta_dot_rad_s - rate)
-            }
+        -s.friction_viscous_nm_s_rad * theta_dot_rad_s - s.friction_coulomb_nm * (theta_dot_rad_s / (s.friction_smoothing_deg_s * DEG)).tanh()
+            - s.harness_stiffness_nm_rad * (theta_rad - s.harness_rest_deg * DEG)
+    }
+
+    /// Torque of the drive assembly on the joint (about +e_j, reaction on
+    /// the parent) at `t_ns` for the joint at `theta_rad`, `theta_dot_rad_s`,
+    /// without changing the drive [N m].
+    pub fn torque_at(&self, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
+        let (theta_e, rate) = self.field_at(t_ns, false);
+        self.torque_given(theta_e, rate, theta_rad, theta_dot_rad_s)
+    }
+
+    /// As [`Self::torque_at`] with the field's microstep staircase replaced
+    /// by its running mean, the smooth rate profile. The staircase forces
+    /// the joint at the microstep rate `omega_p / d_m`; where that is well
+    /// above the holding-mode frequency the joint filters it (by
+    /// `(omega_n d_m / omega_p)^2`), and an integrator may then take steps
+    /// longer than a microstep. The joint then lags the staircase's mean by
+    /// nothing instead of about half a microstep.
+    pub fn torque_at_smooth(&self, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
+        let (theta_e, rate) = self.field_at(t_ns, true);
+        self.torque_given(theta_e, rate, theta_rad, theta_dot_rad_s)
+    }
+
+    fn torque_given(&self, theta_e: f64, rate: f64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
+        let s = &self.spec;
+        let drive = match self.mode {
+            DriveMode::Stepping | DriveMode::Locked => self.chain_torque(self.lead(theta_e, theta_rad)) - s.damping_nm_s_rad * (theta_dot_rad_s - rate),
             DriveMode::Unpowered => -s.detent_torque_nm * (std::f64::consts::TAU * theta_rad / self.d_f).sin() - s.damping_nm_s_rad * theta_dot_rad_s,
         };
-        let cycles = ((theta_e - theta_rad) / (4.0 * self.d_f)).round() as i64;
-        StepperOutput { torque_nm: torque, field_angle_rad: theta_e, profile_rate_rad_s: rate, moving: self.active.is_some(), slip_full_steps: 4 * cycles }
+        drive + self.passive_torque(theta_rad, theta_dot_rad_s)
+    }
+
+    /// Advances the driver to `t_ns` with the joint at `theta_rad`: moves
+    /// end, and a rotor pulled past its pull-out point (compliant gear) slips
+    /// one electrical cycle toward the joint, as often as needed.
+    pub fn commit(&mut self, t_ns: i64, theta_rad: f64) {
+        self.driver = self.driver_at(t_ns);
+        let kg = self.spec.gear_stiffness_nm_rad;
+        if kg <= 0.0 || self.mode == DriveMode::Unpowered {
+            return;
+        }
+        let pull_out = self.d_f + self.spec.holding_torque_nm / kg;
+        let theta_e = self.field_at(t_ns, true).0;
+        let d = self.lead(theta_e, theta_rad);
+        if d.is_finite() && d.abs() > pull_out {
+            // Whole cycles past pull-out, toward the joint.
+            self.well += d.signum() as i64 * ((d.abs() - pull_out) / (4.0 * self.d_f)).ceil() as i64;
+        }
+    }
+
+    /// Full steps the joint lags the field, in whole electrical cycles (positive: behind in +theta).
+    /// With a compliant gear the rotor's slips are counted; with a rigid one
+    /// the joint itself sits in the well nearest it.
+    pub fn slip_full_steps(&self, theta_rad: f64) -> i64 {
+        if self.spec.gear_stiffness_nm_rad > 0.0 {
+            -4 * self.well
+        } else {
+            4 * ((self.field_angle_rad() - theta_rad) / (4.0 * self.d_f)).round() as i64
+        }
+    }
+
+    /// Advances the driver to `t_ns` ([`Self::commit`]) and returns the
+    /// joint torque for the coming interval, given the true joint angle and rate.
+    pub fn torque(&mut self, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> StepperOutput {
+        self.commit(t_ns, theta_rad);
+        let rate = Self::move_at(&self.driver, t_ns).map_or(0.0, |(mv, t)| mv.dir as f64 * mv.profile.at(t).1);
+        let theta_e = self.field_angle_rad();
+        StepperOutput {
+            torque_nm: self.torque_given(theta_e, rate, theta_rad, theta_dot_rad_s),
+            field_angle_rad: theta_e,
+            profile_rate_rad_s: rate,
+            moving: self.driver.active.is_some(),
+            slip_full_steps: self.slip_full_steps(theta_rad),
+        }
     }
 }

@@ -4,7 +4,7 @@
 //! Each key of `[hw]` holds one table or an array of tables of one kind:
 //! `gyro`, `star_tracker`, `coarse_sun_sensors`, `fine_sun_sensor`,
 //! `magnetometer`, `gps`, `encoder`, `reaction_wheel`, `magnetorquers`,
-//! `array_drive`. A component's `name` (default: the key for a single table,
+//! `array_drive`, and `payload` (the payload's true line of sight). A component's `name` (default: the key for a single table,
 //! `key[i]` in an array; reaction wheels use the spacecraft's wheel names)
 //! seeds its random stream and must be unique.
 
@@ -17,6 +17,7 @@ use crate::gps::{Gps, GpsSpec};
 use crate::gyro::{Gyro, GyroSpec};
 use crate::magnetometer::{Magnetometer, MagnetometerSpec};
 use crate::magnetorquer::{MagnetorquerSpec, Magnetorquers};
+use crate::payload::PayloadSpec;
 use crate::star_tracker::{StarTracker, StarTrackerSpec};
 use crate::stepper::{ArrayDrive, ArrayDriveSpec};
 use crate::sun_sensor::{CoarseSunSensors, CoarseSunSpec, FineSunSensor, FineSunSpec};
@@ -36,6 +37,8 @@ pub struct HwSpec {
     pub reaction_wheels: Vec<WheelSpec>,
     pub magnetorquers: Option<MagnetorquerSpec>,
     pub array_drives: Vec<(String, ArrayDriveSpec)>,
+    /// The payload's true line of sight (`[hw.payload]`).
+    pub payload: PayloadSpec,
 }
 
 /// The tables under `key`: one table or an array of tables, with default names.
@@ -80,7 +83,17 @@ impl HwSpec {
             reaction_wheels: Vec::new(),
             magnetorquers: None,
             array_drives: read_all(t, "array_drive", errs, ArrayDriveSpec::read),
+            payload: PayloadSpec::default(),
         };
+        match t.raw("payload") {
+            Some(Value::Table(_)) => {
+                let mut f = t.opt_table("payload", errs).expect("a table");
+                s.payload = PayloadSpec::read(&mut f, errs);
+                f.finish(errs);
+            }
+            Some(_) => errs.push(t.key_path("payload"), "expected a table"),
+            None => {}
+        }
         for (_, mut f) in entries(t, "reaction_wheel", errs) {
             let w = WheelSpec::read(&mut f, errs);
             f.finish(errs);

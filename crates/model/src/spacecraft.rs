@@ -20,6 +20,26 @@ pub struct Joint {
     pub position_m: Vector3<f64>,
     /// Child centre of mass from the joint point, in the child frame [m].
     pub child_com_m: Vector3<f64>,
+    /// Torsional spring and damper acting across the joint (a flexible
+    /// hinge: a panel's first mode as a hinged sub-body). The torque on the
+    /// child about +axis is `-stiffness (theta - rest) - damping theta_dot`,
+    /// with the reaction on the parent; both zero for a free joint.
+    pub stiffness_nm_rad: f64,
+    pub damping_nm_s_rad: f64,
+    pub rest_angle_rad: f64,
+}
+
+impl Joint {
+    /// The spring-damper torque on the child about +axis at `theta_rad`, `theta_dot_rad_s` [N m].
+    #[inline]
+    pub fn spring_torque_nm(&self, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
+        -self.stiffness_nm_rad * (theta_rad - self.rest_angle_rad) - self.damping_nm_s_rad * theta_dot_rad_s
+    }
+
+    /// Whether the joint carries a spring or a damper.
+    pub fn is_flexible(&self) -> bool {
+        self.stiffness_nm_rad > 0.0 || self.damping_nm_s_rad > 0.0
+    }
 }
 
 /// A flat surface element of a body for disturbance torques (drag, solar
@@ -324,8 +344,26 @@ fn read_joint<'a>(t: &mut Fields<'a>, errs: &mut Problems) -> RawJoint<'a> {
     let axis = t.vec3("axis", errs).and_then(|a| unit_axis(a, &t.key_path("axis"), errs));
     let position_m = t.vec3("position_m", errs);
     let child_com_m = t.vec3("child_com_m", errs);
-    let joint = match (axis, position_m, child_com_m) {
-        (Some(axis), Some(position_m), Some(child_com_m)) => Some(Joint { parent: usize::MAX, axis, position_m, child_com_m }),
+    let mut nonneg = |key: &str, errs: &mut Problems| match t.opt_f64(key, errs) {
+        Some(x) if !(x >= 0.0 && x.is_finite()) => {
+            errs.push(t.key_path(key), format!("must be finite and >= 0, found {x}"));
+            None
+        }
+        x => Some(x.unwrap_or(0.0)),
+    };
+    let stiffness = nonneg("stiffness_nm_rad", errs);
+    let damping = nonneg("damping_nm_s_rad", errs);
+    let rest = match t.opt_f64("rest_angle_deg", errs) {
+        Some(x) if !x.is_finite() => {
+            errs.push(t.key_path("rest_angle_deg"), format!("must be finite, found {x}"));
+            None
+        }
+        x => Some(x.unwrap_or(0.0).to_radians()),
+    };
+    let joint = match (axis, position_m, child_com_m, stiffness, damping, rest) {
+        (Some(axis), Some(position_m), Some(child_com_m), Some(stiffness_nm_rad), Some(damping_nm_s_rad), Some(rest_angle_rad)) => {
+            Some(Joint { parent: usize::MAX, axis, position_m, child_com_m, stiffness_nm_rad, damping_nm_s_rad, rest_angle_rad })
+        }
         _ => None,
     };
     RawJoint { parent, parent_path, joint }

@@ -1,10 +1,12 @@
 //! Mission simulation: joins the truth side (dynamics, environment, hardware)
 //! and the flight software into one multi-rate run.
 
+pub mod arrays;
 pub mod power;
 pub mod schedule;
 pub mod targets;
 pub mod scenario;
+pub mod joints;
 pub mod truth;
 pub mod telemetry;
 pub mod onboard;

@@ -130,19 +130,7 @@ impl Scenario {
                 None
             }
         };
-        let fsw_spacecraft = match top.opt_table("fsw_spacecraft", &mut errs) {
-            Some(mut t) => {
-                let sc = Spacecraft::read(&mut t, &mut errs);
-                t.finish(&mut errs);
-                sc
-            }
-            None => spacecraft.clone(),
-        };
-        if let (Some(truth), Some(model)) = (&spacecraft, &fsw_spacecraft) {
-            if truth.n_joints() != model.n_joints() || truth.n_wheels() != model.n_wheels() {
-                errs.push("fsw_spacecraft", "must have the same joints and wheels as [spacecraft]");
-            }
-        }
+        let fsw_spacecraft = read_fsw_spacecraft(&mut top, spacecraft.as_ref(), &mut errs);
         // `[[dispersion]]` tables belong to Monte Carlo campaigns (heliotrope.mc), which
         // validate and apply them before a run; a single run ignores them.
         let _ = top.raw("dispersion");
@@ -180,6 +168,44 @@ impl Scenario {
     pub fn with_arrays(&self, arrays: ArraysCase) -> Self {
         Scenario { arrays, ..self.clone() }
     }
+}
+
+/// The flight software's own model of the craft: a `[fsw_spacecraft]` table
+/// (required: its nominal mass properties), or `fsw_spacecraft = "truth"`
+/// (the ablation that hands it the truth). Its appendages are arrays named
+/// as truth appendages (the truth may add flexible hinges outboard of
+/// them); its wheels are the truth's, by name and order.
+fn read_fsw_spacecraft(top: &mut Fields<'_>, truth: Option<&Spacecraft>, errs: &mut Problems) -> Option<Spacecraft> {
+    let model = match top.raw("fsw_spacecraft") {
+        Some(Value::String(s)) if s == "truth" => return truth.cloned(),
+        Some(Value::Table(_)) => {
+            let mut t = top.opt_table("fsw_spacecraft", errs)?;
+            let sc = Spacecraft::read(&mut t, errs);
+            t.finish(errs);
+            sc?
+        }
+        Some(_) => {
+            errs.push("fsw_spacecraft", "expected a [fsw_spacecraft] table (the flight software's nominal model) or \"truth\"");
+            return None;
+        }
+        None => {
+            errs.push(
+                "fsw_spacecraft",
+                "missing field: the flight software's own model of the craft, a [fsw_spacecraft] table with its nominal mass properties (or fsw_spacecraft = \"truth\" to give it the truth, an ablation)",
+            );
+            return None;
+        }
+    };
+    if let Some(truth) = truth {
+        if let Err(e) = crate::arrays::Arrays::new(truth, &model) {
+            errs.push("fsw_spacecraft", e);
+        }
+        let names = |sc: &Spacecraft| sc.wheels.iter().map(|w| w.name.clone()).collect::<Vec<_>>();
+        if names(truth) != names(&model) {
+            errs.push("fsw_spacecraft.wheel", format!("must name the wheels of [spacecraft] in the same order ({})", names(truth).join(", ")));
+        }
+    }
+    Some(model)
 }
 
 /// Reads an optional top-level table with `read` (absent: an empty table, so defaults apply).

@@ -4,9 +4,9 @@
 //! The orbit is SGP4 truth; the NOC multibody carries attitude, joint and
 //! wheel motion (its own translation is not used). Environment quantities
 //! (Sun, Moon, field, density, frame rotations, disturbance wrenches) are
-//! refreshed at the environment rate and held in between; the array drives
-//! are treated as perfectly stiff ([`heliotrope_hw::ArrayDrive::rigid_motion`]),
-//! so their joints are prescribed and the drive torque is an output.
+//! refreshed at the environment rate and held in between. The joints (drive
+//! chains, flexible hinges) move through each step as [`crate::joints`]
+//! describes.
 
 use heliotrope_dynamics::integrate::Rk4;
 use heliotrope_dynamics::{Accelerations, Loads, Multibody, State};
@@ -23,6 +23,8 @@ use heliotrope_env::{atmosphere, EnvError, Epoch};
 use heliotrope_hw::Hw;
 use heliotrope_model::attitude::dcm_from_quat;
 use heliotrope_model::{Poses, Spacecraft};
+
+use crate::joints::Joints;
 use nalgebra::{Matrix3, Vector3};
 
 /// Environment at one refresh, GCRF unless named otherwise.
@@ -108,6 +110,8 @@ pub struct Truth {
     poses: Poses,
     /// Disturbance torque on the bus about its CoM and on each appendage (B) [N m].
     pub disturbance_b_nm: Vector3<f64>,
+    /// The joints' integration state.
+    pub joints: Joints,
 }
 
 impl Truth {
@@ -123,6 +127,7 @@ impl Truth {
             })
             .collect::<Result<Vec<_>, _>>()?;
         let mb = Multibody::new(sc.clone());
+        let joints = Joints::new(&sc, &hw.array_drives.iter().map(|(j, _)| *j).collect::<Vec<_>>());
         let rk = Rk4::new(&mb);
         let mut y = vec![0.0; State::packed_len(&sc)];
         state.pack(&mut y);
@@ -144,6 +149,7 @@ impl Truth {
             v_gcrf_m_s: Vector3::zeros(),
             disturbance_b_nm: Vector3::zeros(),
             poses: Poses::new(&sc),
+            joints,
             sc,
             mb,
             rk,
@@ -249,11 +255,39 @@ impl Truth {
         dcm_from_quat(&self.state.q_bi) * self.env.b_gcrf_t
     }
 
-    /// Advances the multibody by `dt_s` with the loads set by the caller
-    /// (wheel torques, magnetorquer torque in `loads.torque_b`, prescribed joints).
-    pub fn step_dynamics(&mut self, dt_s: f64) -> Result<(), heliotrope_dynamics::DynamicsError> {
-        self.rk.step(&mut self.mb, &self.loads, &mut self.y, dt_s)?;
+    /// Advances the multibody over `[t_ns, t_ns + dt_ns]` with the loads set by
+    /// the caller (wheel torques, bus torque): the joints first
+    /// ([`Joints::plan`], [`Joints::integrate`] against the coupling frozen at
+    /// the step's start), then the whole craft with their motion prescribed;
+    /// the drives then advance to the step's end.
+    pub fn step_dynamics(&mut self, t_ns: i64, dt_ns: i64) -> Result<(), heliotrope_dynamics::DynamicsError> {
+        let dt_s = dt_ns as f64 * 1e-9;
+        self.joints.plan(t_ns, dt_ns, &mut self.hw.array_drives, &self.state.theta_dot);
+        let n = self.sc.n_joints();
+        self.mb.joint_coupling(&self.state, &self.loads, &mut self.joints.coupling)?;
+        for j in 0..n {
+            if self.joints.newly_held[j] && self.state.theta_dot[j] != 0.0 {
+                // The catch: the joint stops, the bus and the wheels take up its momentum.
+                let d_omega = self.joints.catch_impulse_b(j, self.state.theta_dot[j]);
+                self.state.omega_b += d_omega;
+                for (w, wheel) in self.sc.wheels.iter().enumerate() {
+                    self.state.wheel_speed[w] -= wheel.axis_b.dot(&d_omega);
+                }
+                self.state.theta_dot[j] = 0.0;
+                self.state.pack(&mut self.y);
+            }
+        }
+        self.joints.integrate(t_ns, dt_s, &self.sc, &self.hw.array_drives, &self.state.theta, &self.state.theta_dot)?;
+        self.rk.step_profiled(&mut self.mb, &self.loads, &self.joints.profile, &mut self.y, dt_s)?;
         self.state.unpack_from(&self.y);
+        for j in 0..n {
+            if let Some((theta, theta_dot)) = self.joints.end_state(j) {
+                self.set_joint(j, theta, theta_dot);
+            }
+        }
+        for (j, drive) in self.hw.array_drives.iter_mut() {
+            drive.commit(t_ns + dt_ns, self.state.theta[*j]);
+        }
         Ok(())
     }
 
@@ -264,7 +298,7 @@ impl Truth {
         self.disturbances();
     }
 
-    /// Overwrites joint `j`'s angle and rate (a stiff drive's kinematic snap to its profile).
+    /// Overwrites joint `j`'s angle and rate.
     pub fn set_joint(&mut self, j: usize, theta_rad: f64, theta_dot_rad_s: f64) {
         let n = self.sc.n_joints();
         self.y[13 + j] = theta_rad;

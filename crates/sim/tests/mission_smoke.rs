@@ -56,3 +56,16 @@ fn dump_csv() {
         println!("pass target {} {:.0}..{:.0}", p.target, p.start_s, p.end_s);
     }
 }
+
+#[test]
+#[ignore]
+fn drive_chain_cost() {
+    let s = Scenario::from_toml_str(SAMPLE_MISSION_TOML).unwrap();
+    let minutes: f64 = std::env::var("MINUTES").ok().and_then(|h| h.parse().ok()).unwrap_or(10.0);
+    let t0 = std::time::Instant::now();
+    let out = run(&s, Some(60.0 * minutes), &mut |_| true).unwrap();
+    println!("wall {:.2} s", t0.elapsed().as_secs_f64());
+    for (k, v) in &out.summary {
+        println!("{k:40} {v:.5}");
+    }
+}

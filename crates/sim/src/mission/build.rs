@@ -17,6 +17,7 @@ use heliotrope_hw::{DriveMode, Hw};
 use nalgebra::Vector3;
 
 use super::{config_error, MissionError};
+use crate::arrays::Arrays;
 use crate::onboard::{EnvEphemeris, TleOrbit};
 use crate::scenario::{ArraysCase, OrbitSpec, Scenario};
 use crate::targets::{plan_passes, scatter, Pass};
@@ -28,6 +29,8 @@ pub struct Plan {
     pub passes: Vec<Pass>,
     /// Site of each pass's target, ITRF [m] (pass order: the FSW's target index).
     pub pass_sites_itrf_m: Vec<Vector3<f64>>,
+    /// The arrays the flight software flies, as the truth models them.
+    pub arrays: Arrays,
 }
 
 /// Builds the ephemeris orbit of the scenario.
@@ -58,13 +61,22 @@ pub fn build(s: &Scenario, duration_s: f64) -> Result<(Plan, Fsw, Truth), Missio
     }
     let pass_sites_itrf_m = passes.iter().map(|p| env_targets[p.target].site.to_itrf_m()).collect();
     let fsw = flight_software(s, &passes, &targets, &tle)?;
-    let theta0: Vec<f64> = match (s.arrays, &s.initial.theta_rad) {
-        (_, Some(t)) => t.clone(),
-        (ArraysCase::Fixed { angle_rad }, None) => vec![angle_rad; s.spacecraft.n_joints()],
-        (ArraysCase::SunTrack, None) => vec![0.0; s.spacecraft.n_joints()],
+    let arrays = Arrays::new(&s.spacecraft, &s.fsw_spacecraft).map_err(|e| config_error("fsw_spacecraft", e))?;
+    // Unless given: flexible hinges at rest, drive joints at the case's angle.
+    let theta0: Vec<f64> = match &s.initial.theta_rad {
+        Some(t) => t.clone(),
+        None => {
+            let mut t: Vec<f64> = (1..=s.spacecraft.n_joints()).map(|k| s.spacecraft.joint(k).rest_angle_rad).collect();
+            if let ArraysCase::Fixed { angle_rad } = s.arrays {
+                for a in &arrays.arrays {
+                    t[a.drive_joint] = angle_rad;
+                }
+            }
+            t
+        }
     };
     let truth = truth_on_first_target(s, tle, earth, theta0, env_targets[passes[0].target].site.to_itrf_m())?;
-    Ok((Plan { targets, passes, pass_sites_itrf_m }, fsw, truth))
+    Ok((Plan { targets, passes, pass_sites_itrf_m, arrays }, fsw, truth))
 }
 
 /// The flight software on its nominal model, its cycle at `rates.fsw_hz`,
@@ -101,8 +113,12 @@ fn flight_software(s: &Scenario, passes: &[Pass], targets: &[Geodetic], tle: &Tl
 /// arrays), joints at `theta0`, attitude on the first target with +Y toward
 /// the Sun unless the scenario gives one.
 fn truth_on_first_target(s: &Scenario, tle: Tle, earth: EarthRotationTable, theta0: Vec<f64>, first_site_itrf_m: Vector3<f64>) -> Result<Truth, MissionError> {
-    let sc = s.spacecraft.clone();
+    let mut sc = s.spacecraft.clone();
     let mut hw = Hw::new(&s.hw, &sc, s.seed, &theta0);
+    // The drives' rotors turn with their joints, geared up: their reflected inertia is the joint's.
+    for (_, d) in &hw.array_drives {
+        d.apply_reflected_inertia(&mut sc).map_err(|e| MissionError::Fsw(e))?;
+    }
     if let ArraysCase::Fixed { .. } = s.arrays {
         for (_, d) in hw.array_drives.iter_mut() {
             d.set_mode(DriveMode::Locked);

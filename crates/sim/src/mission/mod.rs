@@ -23,7 +23,7 @@ use crate::power::Battery;
 use crate::scenario::Scenario;
 use crate::targets::Pass;
 use crate::telemetry::Telemetry;
-use actuate::{actuate, Commands, Snaps};
+use actuate::{actuate, Commands};
 use record::Recorder;
 use sense::{Geometry, Sensing};
 
@@ -72,9 +72,8 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
     let mut meas = Measurements::new(&fsw);
     let mut sensing = Sensing::default();
     let mut cmd = Commands::new(s.spacecraft.n_wheels());
-    let mut snaps: Snaps = Vec::with_capacity(s.spacecraft.n_joints());
     let mut battery = Battery::new(s.battery.clone());
-    let mut rec = Recorder::new(&s.spacecraft, duration_s, s.rates.telemetry_ns, s.array_power.p_max_w(), s.targets.mask_rad, battery.dod);
+    let mut rec = Recorder::new(&s.spacecraft, &plan.arrays, duration_s, s.rates.telemetry_ns, s.array_power.p_max_w(), s.targets.mask_rad, s.hw.payload.axis_b(), battery.dod);
     let n_steps = (duration_s / dt_s).round() as i64;
     let progress_every = (60.0 / dt_s).max(1.0) as i64;
     let mut interrupted = false;
@@ -91,26 +90,22 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
             truth.update_orbit(t_ns)?;
         }
         let geo = Geometry::of(&truth);
-        sensing.sample(t_ns, &mut truth, &geo, &mut meas);
+        sensing.sample(t_ns, &mut truth, &geo, &plan.arrays.fsw_joint_of, &mut meas);
         if t_ns % s.rates.fsw_ns == 0 {
             fsw.step(t_ns, &meas);
             meas.clear();
-            cmd.latch(t_ns, fsw.output(), &mut truth);
+            cmd.latch(t_ns, fsw.output(), &plan.arrays.fsw_joint_of, &mut truth);
         }
-        actuate(t_ns, dt_ns, &cmd, &geo.b_b_t, &mut truth, &mut snaps);
+        actuate(t_ns, &cmd, &geo.b_b_t, &mut truth);
         let gen_w = rec.observe(t_ns, &truth, &geo, &fsw, &plan, battery.dod);
         if step == n_steps {
             break;
         }
-        // Dynamics, then the stiff drives' kinematic snap to their profile.
-        truth.step_dynamics(dt_s)?;
-        for &(j, th, thd) in &snaps {
-            truth.set_joint(j, th, thd);
-        }
+        truth.step_dynamics(t_ns, dt_ns)?;
         let dod = battery.step(gen_w, dt_s);
         rec.power_step(gen_w, dt_s, dod);
     }
 
-    let summary = rec.summary(&fsw, cmd.array_steps, sensing.st_samples, sensing.st_valid);
+    let summary = rec.summary(&fsw, &truth, cmd.array_steps, sensing.st_samples, sensing.st_valid);
     Ok(MissionOutput { case: s.arrays.name(), telemetry: rec.telemetry, summary, targets: plan.targets, passes: plan.passes, interrupted })
 }

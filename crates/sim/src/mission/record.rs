@@ -10,6 +10,7 @@ use heliotrope_model::{Poses, Spacecraft};
 use nalgebra::Vector3;
 
 use super::build::Plan;
+use crate::arrays::Arrays;
 use super::sense::Geometry;
 use crate::power::kelly_cosine;
 use crate::telemetry::{percentile, Telemetry};
@@ -31,11 +32,14 @@ const HEAD: [&str; 33] = [
     "r_gcrf_x_m", "r_gcrf_y_m", "r_gcrf_z_m", "v_gcrf_x_m_s", "v_gcrf_y_m_s", "v_gcrf_z_m_s", "sun_gcrf_x", "sun_gcrf_y",
     "sun_gcrf_z", "earth_rotation_angle_rad",
 ];
-const PER_JOINT: [&str; 4] = ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg"];
+/// Per array `j` (the flight software's appendage order): its drive joint's
+/// angle, the desired angle and the error, the Sun angle of its power face
+/// (NaN in eclipse), and the deflection of its flexible hinges.
+const PER_JOINT: [&str; 5] = ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg", "flex_deflection_deg"];
 
-fn channel_names(n_joints: usize) -> Vec<String> {
+fn channel_names(n_arrays: usize) -> Vec<String> {
     let mut v: Vec<String> = HEAD.map(String::from).to_vec();
-    for j in 0..n_joints {
+    for j in 0..n_arrays {
         v.extend(PER_JOINT.iter().map(|base| format!("{base}_{j}")));
     }
     v
@@ -65,9 +69,12 @@ struct Metrics {
 /// Metrics and telemetry of a run.
 pub struct Recorder {
     sc: Spacecraft,
+    arrays: Arrays,
     poses: Poses,
     p_max_w: f64,
     mask_rad: f64,
+    /// The payload's true line of sight, B (unit).
+    payload_axis_b: Vector3<f64>,
     telemetry_ns: i64,
     metrics: Metrics,
     pub telemetry: Telemetry,
@@ -76,15 +83,19 @@ pub struct Recorder {
 
 impl Recorder {
     /// For `sc` flown for `duration_s`, telemetry every `telemetry_ns`; `p_max_w`
-    /// is one array's power at normal incidence, `mask_rad` the payload's elevation mask.
-    pub fn new(sc: &Spacecraft, duration_s: f64, telemetry_ns: i64, p_max_w: f64, mask_rad: f64, initial_dod: f64) -> Self {
-        let names = channel_names(sc.n_joints());
+    /// is one array's power at normal incidence, `mask_rad` the payload's
+    /// elevation mask, `payload_axis_b` its true line of sight.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(sc: &Spacecraft, arrays: &Arrays, duration_s: f64, telemetry_ns: i64, p_max_w: f64, mask_rad: f64, payload_axis_b: Vector3<f64>, initial_dod: f64) -> Self {
+        let names = channel_names(arrays.len());
         let capacity = (duration_s / (telemetry_ns as f64 * 1e-9)) as usize + 2;
         Recorder {
             poses: Poses::new(sc),
             sc: sc.clone(),
+            arrays: arrays.clone(),
             p_max_w,
             mask_rad,
+            payload_axis_b,
             telemetry_ns,
             metrics: Metrics { dod_min: initial_dod, dod_max: initial_dod, ..Default::default() },
             row: vec![0.0; names.len()],
@@ -104,12 +115,12 @@ impl Recorder {
         }
         // Power: the Kelly cosine of each array's true incidence angle.
         self.poses.update(&self.sc, &truth.state.theta);
-        let nj = self.sc.n_joints();
+        let nj = self.arrays.len();
         let sunlit = truth.env.illumination > 0.0;
         let (mut gen_w, mut coeff_sum) = (0.0, 0.0);
         let tm_joint0 = HEAD.len();
         for j in 0..nj {
-            let normal_b = self.poses.bodies[j + 1].c_bk * Vector3::z();
+            let normal_b = self.poses.bodies[self.arrays.arrays[j].panel_body].c_bk * Vector3::z();
             let beta = normal_b.angle(&geo.sun_b);
             let g = kelly_cosine(beta) * truth.env.illumination;
             coeff_sum += g;
@@ -135,7 +146,7 @@ impl Recorder {
                 // Elevation of the spacecraft seen from the site (spherical
                 // up): the site-to-spacecraft direction is -los.
                 let elevation = (-los.normalize().dot(&site.normalize())).asin();
-                ((geo.c_bi.transpose() * Vector3::z()).angle(&los).to_degrees(), elevation >= self.mask_rad)
+                ((geo.c_bi.transpose() * self.payload_axis_b).angle(&los).to_degrees(), elevation >= self.mask_rad)
             }
             _ => (f64::NAN, false),
         };
@@ -200,9 +211,10 @@ impl Recorder {
         let out = fsw.output();
         for j in 0..nj {
             let c = tm_joint0 + PER_JOINT.len() * j;
-            self.row[c] = truth.state.theta[j].to_degrees();
+            self.row[c] = truth.state.theta[self.arrays.arrays[j].drive_joint].to_degrees();
             self.row[c + 1] = out.array[j].desired_rad.to_degrees();
             self.row[c + 2] = out.array[j].error_rad.to_degrees();
+            self.row[c + 4] = self.arrays.flex_deflection_rad(j, &self.sc, &truth.state.theta).to_degrees();
         }
         self.telemetry.record(&self.row);
         gen_w
@@ -217,7 +229,7 @@ impl Recorder {
     }
 
     /// The `summary.json` metrics, in contract order.
-    pub fn summary(&self, fsw: &Fsw, array_steps: u64, st_samples: u64, st_valid: u64) -> Vec<(&'static str, f64)> {
+    pub fn summary(&self, fsw: &Fsw, truth: &Truth, array_steps: u64, st_samples: u64, st_valid: u64) -> Vec<(&'static str, f64)> {
         let m = &self.metrics;
         let mut ops = m.pointing_ops_deg.clone();
         let mut know = m.knowledge_deg.clone();
@@ -239,6 +251,8 @@ impl Recorder {
             ("wheel_momentum_max_nms", m.h_wheel_max),
             ("star_tracker_valid_fraction", st_valid as f64 / st_samples.max(1) as f64),
             ("sim_duration_s", self.telemetry.column("t_s").and_then(|t| t.last().copied()).unwrap_or(0.0)),
+            ("joint_substeps_mean", truth.joints.substeps_total as f64 / truth.joints.steps_total.max(1) as f64),
+            ("joint_held_fraction", truth.joints.held_steps.iter().sum::<u64>() as f64 / (truth.joints.steps_total.max(1) * truth.joints.held_steps.len().max(1) as u64) as f64),
         ]
     }
 }

@@ -50,7 +50,8 @@ pub struct Sensing {
 
 impl Sensing {
     /// Samples every sensor due at `t_ns` into `meas`.
-    pub fn sample(&mut self, t_ns: i64, truth: &mut Truth, geo: &Geometry, meas: &mut Measurements) {
+    /// `fsw_joint_of` maps each truth joint to the flight software's (encoders read truth joints).
+    pub fn sample(&mut self, t_ns: i64, truth: &mut Truth, geo: &Geometry, fsw_joint_of: &[Option<usize>], meas: &mut Measurements) {
         let (q_bi, omega_b, theta) = (truth.state.q_bi, truth.state.omega_b, &truth.state.theta);
         let illumination = truth.env.illumination;
         let hw = &mut truth.hw;
@@ -107,8 +108,8 @@ impl Sensing {
             self.pending_gps = None;
         }
         for (j, enc) in hw.encoders.iter_mut() {
-            if t_ns % enc.period_ns() == 0 {
-                meas.encoder_rad[*j] = Some(enc.sample(t_ns, theta[*j]).angle_rad);
+            if let (Some(f), true) = (fsw_joint_of[*j], t_ns % enc.period_ns() == 0) {
+                meas.encoder_rad[f] = Some(enc.sample(t_ns, theta[*j]).angle_rad);
             }
         }
         meas.wheel_speed_rad_s.copy_from_slice(&truth.state.wheel_speed);
