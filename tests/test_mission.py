@@ -49,7 +49,8 @@ def test_fixed_case_never_steps():
     assert r.summary["array_steps"] == 0
     # Locked at the drive's nearest microstep to the configured angle.
     theta = r.telemetry["theta_deg_0"]
-    assert theta.max() - theta.min() < 1e-9 and abs(theta.iloc[-1] + 90.0) < 0.01
+    # The compliant drive chain deflects by microradians under the harness and the bus's motion.
+    assert theta.max() - theta.min() < 0.005 and abs(theta.iloc[-1] + 90.0) < 0.01
 
 
 def test_compare_writes_every_output(tmp_path):

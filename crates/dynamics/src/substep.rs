@@ -10,10 +10,10 @@
 //! bus rate, which move by a fraction of a degree), so:
 //! 1. [`crate::Multibody::joint_coupling`] gives `S theta_ddot = h_j + tau`
 //!    with the bus free; `S` and `h_j` are frozen over the step;
-//! 2. [`FastJoints::integrate`] sub-steps the fast joints (classical RK4,
-//!    `n_sub` equal steps) under their own torques `tau(t, theta, theta_dot)`
-//!    (springs, drives, friction), joints not in the fast set moving with a
-//!    given acceleration;
+//! 2. [`FastJoints::integrate`] sub-steps the fast joints (`n_sub` equal
+//!    steps of the trapezoidal rule, below) under their own torques
+//!    `tau(t, theta, theta_dot)` (springs, drives, friction), joints not in
+//!    the fast set moving with a given acceleration;
 //! 3. the joint motion over the step is summarised as the linear
 //!    acceleration `theta_ddot(t) = a + b t` that reproduces its angle and
 //!    rate increments exactly; the base RK4 step with those prescribed
@@ -26,6 +26,18 @@
 //! What is not resolved is the bus motion *within* a base step at the fast
 //! joints' frequencies; sensors sample at base steps (a rate-integrating
 //! gyro sees the attitude increment, which is right).
+//!
+//! **The sub-step** is the trapezoidal rule (Newmark's average acceleration,
+//! the structural-dynamics integrator), linearly implicit: with `f(t, q, v)
+//! = g + tau(t, q, v)` and the torques' stiffness `K = -d tau / d q` and
+//! damping `C = -d tau / d v` (diagonal, given per step),
+//! `(S + h/2 C + h^2/4 K) (v1 - v0) = h/2 (f(t0, q0, v0) + f(t1, q0 + h v0, v0))`,
+//! `q1 = q0 + h/2 (v0 + v1)`. For a linear system it is the exact
+//! trapezoidal rule: unconditionally stable and without numerical damping
+//! (a 1 % damped panel mode keeps its damping), its period lengthened by
+//! `(omega h)^2 / 12`. Stiff modes the step does not resolve (a stepper's
+//! chain mode, tens of rad/s, damped by its driver) stay bounded and damped
+//! by their own damping; the caller resolves the modes that matter.
 
 use crate::forward::{DynamicsError, JointCoupling};
 
@@ -34,13 +46,14 @@ use crate::forward::{DynamicsError, JointCoupling};
 pub struct FastJoints {
     /// Joint indices sub-stepped this base step.
     fast: Vec<usize>,
-    /// `S_FF^-1`, row-major.
+    /// `S_FF`, row-major.
+    s_ff: Vec<f64>,
+    /// `S_FF^-1` after [`Self::freeze`], then the implicit matrix's inverse.
     m_inv: Vec<f64>,
     /// `h_F - S_FP theta_ddot_P`.
     g: Vec<f64>,
     chol: Vec<f64>,
     x: Vec<f64>,
-    k: [Vec<f64>; 4],
     tmp: Vec<f64>,
     tau: Vec<f64>,
     acc: Vec<f64>,
@@ -76,7 +89,7 @@ impl FastJoints {
         &self.fast
     }
 
-    /// `S_FF^-1` of the frozen sub-system, row-major (after [`Self::freeze`]).
+    /// `S_FF^-1` of the frozen sub-system, row-major (after [`Self::freeze`], before [`Self::integrate`]).
     pub fn inertia_inverse(&self) -> &[f64] {
         &self.m_inv
     }
@@ -91,11 +104,9 @@ impl FastJoints {
         for v in [&mut self.g, &mut self.x, &mut self.tmp, &mut self.tau, &mut self.acc] {
             v.resize(2 * nf, 0.0);
         }
-        for k in self.k.iter_mut() {
-            k.resize(2 * nf, 0.0);
-        }
         self.chol.resize(nf * nf, 0.0);
         self.m_inv.resize(nf * nf, 0.0);
+        self.s_ff.resize(nf * nf, 0.0);
         for (a, &i) in fast.iter().enumerate() {
             let mut g = c.h[i];
             for j in 0..n {
@@ -105,66 +116,71 @@ impl FastJoints {
             }
             self.g[a] = g;
             for (b, &j) in fast.iter().enumerate() {
-                self.chol[a * nf + b] = c.s[i * n + j];
+                self.s_ff[a * nf + b] = c.s[i * n + j];
             }
         }
+        self.chol.copy_from_slice(&self.s_ff);
         invert_spd(&mut self.chol, &mut self.m_inv, nf).then_some(()).ok_or(DynamicsError::SingularMassMatrix)
     }
 
     /// Sub-steps the fast joints from `theta0`, `theta_dot0` (fast-joint
-    /// order) over `h_s` in `n_sub` RK4 steps. `torque(t, theta, theta_dot, out)`
-    /// writes each fast joint's own torque at `t` seconds into the step.
-    /// Writes each joint's motion into `out` (fast-joint order).
-    pub fn integrate(&mut self, theta0: &[f64], theta_dot0: &[f64], h_s: f64, n_sub: usize, torque: &mut dyn FnMut(f64, &[f64], &[f64], &mut [f64]), out: &mut [JointMotion]) {
+    /// order) over `h_s` in `n_sub` trapezoidal steps. `torque(t, theta,
+    /// theta_dot, out)` writes each fast joint's own torque at `t` seconds
+    /// into the step; `stiffness` and `damping` are its slopes
+    /// `-d tau / d theta`, `-d tau / d theta_dot` (fast-joint order, >= 0).
+    /// Writes each joint's motion into `out`. `Err` if the implicit matrix
+    /// is not positive definite.
+    #[allow(clippy::too_many_arguments)]
+    pub fn integrate(
+        &mut self,
+        theta0: &[f64],
+        theta_dot0: &[f64],
+        h_s: f64,
+        n_sub: usize,
+        stiffness: &[f64],
+        damping: &[f64],
+        torque: &mut dyn FnMut(f64, &[f64], &[f64], &mut [f64]),
+        out: &mut [JointMotion],
+    ) -> Result<(), DynamicsError> {
         let nf = self.fast.len();
         if nf == 0 {
-            return;
+            return Ok(());
         }
-        self.x[..nf].copy_from_slice(theta0);
-        self.x[nf..].copy_from_slice(theta_dot0);
-        let dt = h_s / n_sub.max(1) as f64;
-        for step in 0..n_sub.max(1) {
+        let n_sub = n_sub.max(1);
+        let dt = h_s / n_sub as f64;
+        // A = S + dt/2 C + dt^2/4 K, inverted once for the step.
+        for a in 0..nf {
+            for b in 0..nf {
+                self.chol[a * nf + b] = self.s_ff[a * nf + b] + if a == b { 0.5 * dt * damping[a] + 0.25 * dt * dt * stiffness[a] } else { 0.0 };
+            }
+        }
+        if !invert_spd(&mut self.chol, &mut self.m_inv, nf) {
+            return Err(DynamicsError::SingularMassMatrix);
+        }
+        let (q, v) = self.x.split_at_mut(nf);
+        q.copy_from_slice(theta0);
+        v.copy_from_slice(theta_dot0);
+        for step in 0..n_sub {
             let t0 = step as f64 * dt;
-            self.rhs(t0, torque, 0);
-            self.stage_state(0, 0.5 * dt);
-            self.rhs(t0 + 0.5 * dt, torque, 1);
-            self.stage_state(1, 0.5 * dt);
-            self.rhs(t0 + 0.5 * dt, torque, 2);
-            self.stage_state(2, dt);
-            self.rhs(t0 + dt, torque, 3);
-            let [k1, k2, k3, k4] = &self.k;
-            for i in 0..2 * nf {
-                self.x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            torque(t0, q, v, &mut self.tau[..nf]);
+            for a in 0..nf {
+                self.acc[a] = 2.0 * self.g[a] + self.tau[a];
+                self.tmp[a] = q[a] + dt * v[a];
+            }
+            torque(t0 + dt, &self.tmp[..nf], v, &mut self.tau[..nf]);
+            for a in 0..nf {
+                self.acc[a] += self.tau[a];
+            }
+            for a in 0..nf {
+                let dv: f64 = 0.5 * dt * (0..nf).map(|b| self.m_inv[a * nf + b] * self.acc[b]).sum::<f64>();
+                q[a] += dt * (v[a] + 0.5 * dv);
+                v[a] += dv;
             }
         }
         for a in 0..nf {
             out[a] = JointMotion::fit(theta0[a], theta_dot0[a], self.x[a], self.x[nf + a], h_s);
         }
-    }
-
-    /// `tmp = x + c k_stage`.
-    fn stage_state(&mut self, stage: usize, c: f64) {
-        for i in 0..self.x.len() {
-            self.tmp[i] = self.x[i] + c * self.k[stage][i];
-        }
-    }
-
-    /// `k_stage = f(t, tmp)` (the first stage reads `x`).
-    fn rhs(&mut self, t: f64, torque: &mut dyn FnMut(f64, &[f64], &[f64], &mut [f64]), stage: usize) {
-        let nf = self.fast.len();
-        if stage == 0 {
-            self.tmp.copy_from_slice(&self.x);
-        }
-        let (theta, theta_dot) = self.tmp.split_at(nf);
-        torque(t, theta, theta_dot, &mut self.tau[..nf]);
-        for a in 0..nf {
-            self.acc[a] = self.g[a] + self.tau[a];
-        }
-        let k = &mut self.k[stage];
-        for a in 0..nf {
-            k[a] = self.tmp[nf + a];
-            k[nf + a] = (0..nf).map(|b| self.m_inv[a * nf + b] * self.acc[b]).sum();
-        }
+        Ok(())
     }
 }
 

@@ -5,6 +5,8 @@
 use heliotrope_model::attitude::frame_rotation;
 use nalgebra::{Unit, Vector3};
 
+use crate::drive_id::DriveIdentifier;
+
 /// Below this `|s_perp|` (Sun component normal to the joint axis, for a unit
 /// Sun vector) the Sun is taken to lie along the joint axis and the command is held.
 pub const SUN_ALONG_AXIS_TOL: f64 = 1e-9;
@@ -165,8 +167,11 @@ pub struct ArrayChannel {
     pub normal0_b: Vector3<f64>,
     pub mode: ArrayMode,
     step_threshold_rad: f64,
-    drive_rate_rad_s: f64,
-    drive_accel_rad_s2: f64,
+    /// The drive's rate profile as the flight software knows it (nominal,
+    /// then identified from the encoder when `identify` is set).
+    pub drive: DriveIdentifier,
+    /// Refine the drive model from each clean move's encoder samples.
+    pub identify: bool,
     target_rad: f64,
     active: Option<MoveProfile>,
     pending: Option<f64>,
@@ -184,7 +189,22 @@ pub struct ArrayChannel {
 
 impl ArrayChannel {
     pub fn new(axis_b: Unit<Vector3<f64>>, normal0_b: Vector3<f64>, mode: ArrayMode, step_threshold_rad: f64, drive_rate_rad_s: f64, drive_accel_rad_s2: f64) -> Self {
-        ArrayChannel { axis_b, normal0_b, mode, step_threshold_rad, drive_rate_rad_s, drive_accel_rad_s2, target_rad: 0.0, active: None, pending: None, initialised: false, steps_commanded: 0, ff_interval_s: 0.0, step_lead_fraction: 0.0, desired_at_step: None }
+        ArrayChannel {
+            axis_b,
+            normal0_b,
+            mode,
+            step_threshold_rad,
+            drive: DriveIdentifier::new(drive_rate_rad_s, drive_accel_rad_s2, 0.0),
+            identify: false,
+            target_rad: 0.0,
+            active: None,
+            pending: None,
+            initialised: false,
+            steps_commanded: 0,
+            ff_interval_s: 0.0,
+            step_lead_fraction: 0.0,
+            desired_at_step: None,
+        }
     }
 
     /// The latest commanded target [rad].
@@ -192,12 +212,30 @@ impl ArrayChannel {
         self.target_rad
     }
 
+    /// The nominal (or identified) profile of a move.
+    fn profile(&self, start_s: f64, from_rad: f64, to_rad: f64) -> MoveProfile {
+        MoveProfile::new(start_s, from_rad, to_rad, self.drive.rate_rad_s, self.drive.accel_rad_s2)
+    }
+
+    /// An encoder angle at `t_s` (for the drive identification).
+    pub fn observe_encoder(&mut self, t_s: f64, angle_rad: f64) {
+        if self.identify {
+            self.drive.sample(t_s, angle_rad);
+        }
+    }
+
     fn issue(&mut self, t_s: f64, target: f64) {
         match self.active {
-            Some(m) if t_s < m.end_s() => self.pending = Some(target),
+            Some(m) if t_s < m.end_s() => {
+                self.pending = Some(target);
+                self.drive.abandon();
+            }
             _ => {
-                self.active = Some(MoveProfile::new(t_s, self.target_rad, target, self.drive_rate_rad_s, self.drive_accel_rad_s2));
+                self.active = Some(self.profile(t_s, self.target_rad, target));
                 self.pending = None;
+                if self.identify {
+                    self.drive.start(t_s, self.target_rad, target);
+                }
             }
         }
         self.target_rad = target;
@@ -212,7 +250,7 @@ impl ArrayChannel {
                 return m.at(t_s);
             }
             match self.pending.take() {
-                Some(next) => self.active = Some(MoveProfile::new(m.end_s(), m.to_rad, next, self.drive_rate_rad_s, self.drive_accel_rad_s2)),
+                Some(next) => self.active = Some(self.profile(m.end_s(), m.to_rad, next)),
                 None => {
                     self.active = None;
                     return (m.to_rad, 0.0, 0.0);
@@ -229,7 +267,7 @@ impl ArrayChannel {
             return m.at(t_s);
         }
         match self.pending {
-            Some(next) => MoveProfile::new(m.end_s(), m.to_rad, next, self.drive_rate_rad_s, self.drive_accel_rad_s2).at(t_s),
+            Some(next) => self.profile(m.end_s(), m.to_rad, next).at(t_s),
             None => (m.to_rad, 0.0, 0.0),
         }
     }

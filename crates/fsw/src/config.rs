@@ -77,6 +77,8 @@
 //! drive_accel_deg_s2 = 2.0
 //! step_lead_fraction = 0.0         # step ahead by this fraction of the threshold (0.5: centred error)
 //! power_normal_a = [0, 0, 1]       # power-face normal in the array frame
+//! identify_drive = true            # refine the drive profile from the encoder (drive_id.rs)
+//! encoder_sigma_deg = 0.0063       # encoder error, 1 sigma (14-bit: 360/16384/sqrt(12))
 //! ```
 
 use heliotrope_model::config::{parse_toml, read_vec3, ConfigError, Fields, Problems};
@@ -143,6 +145,10 @@ pub struct ArticulationConfig {
     /// Step lead as a fraction of the threshold, in [0, 1) (see `ArrayChannel::update`).
     pub step_lead_fraction: f64,
     pub power_normal_a: Vector3<f64>,
+    /// Refine the drive profile from each clean move's encoder samples.
+    pub identify_drive: bool,
+    /// The encoders' error, 1 sigma [rad].
+    pub encoder_sigma_rad: f64,
 }
 
 /// The whole flight-software configuration.
@@ -189,6 +195,8 @@ impl Default for FswConfig {
                 drive_accel_rad_s2: 2.0 * DEG,
                 step_lead_fraction: 0.0,
                 power_normal_a: Vector3::z(),
+                identify_drive: true,
+                encoder_sigma_rad: std::f64::consts::TAU / 16384.0 / 12f64.sqrt(),
             },
         }
     }
@@ -428,6 +436,8 @@ impl FswConfig {
                 drive_accel_rad_s2: num(&mut a, "drive_accel_deg_s2", da.drive_accel_rad_s2, DEG, Check::NonNegative, errs),
                 step_lead_fraction: num(&mut a, "step_lead_fraction", da.step_lead_fraction, 1.0, Check::BelowOne, errs),
                 power_normal_a: axis(&mut a, "power_normal_a", da.power_normal_a, errs),
+                identify_drive: flag(&mut a, "identify_drive", da.identify_drive, errs),
+                encoder_sigma_rad: num(&mut a, "encoder_sigma_deg", da.encoder_sigma_rad, DEG, Check::Positive, errs),
             };
             a.finish(errs);
         }

@@ -201,6 +201,8 @@ impl Fsw {
                 // The coupling torque is held for one cycle: feed forward the drive's mean motion over it.
                 ch.ff_interval_s = 1.0 / cfg.cycle_hz;
                 ch.step_lead_fraction = a.step_lead_fraction;
+                ch.identify = a.identify_drive;
+                ch.drive = crate::drive_id::DriveIdentifier::new(a.drive_rate_rad_s, a.drive_accel_rad_s2, a.encoder_sigma_rad);
                 ch
             })
             .collect();
@@ -303,6 +305,11 @@ impl Fsw {
         &self.out
     }
 
+    /// The articulation channel of appendage `j` (its step logic and drive model).
+    pub fn articulation(&self, j: usize) -> &ArrayChannel {
+        &self.arrays[j]
+    }
+
     pub fn allocator(&self) -> &WheelAllocator {
         &self.alloc
     }
@@ -338,6 +345,7 @@ impl Fsw {
         for (j, est) in self.joints.iter_mut().enumerate() {
             if let Some(a) = m.encoder_rad[j] {
                 est.update(t_ns, a);
+                self.arrays[j].observe_encoder(t_ns as f64 * 1e-9, a);
             }
             self.theta[j] = est.theta_rad;
         }

@@ -550,6 +550,10 @@ impl ArrayDrive {
         // Quasi-static rotor: T_h sin(c d_m) = k_g (d - d_m) on |d_m| <= d_f.
         let km = th * c;
         let mut dm = (d * kg / (km + kg)).clamp(-self.d_f, self.d_f);
+        if (c * dm).abs() < 1e-2 {
+            // Linear to 2e-5 relative (sin x = x (1 - x^2 / 6)).
+            return -d * km * kg / (km + kg);
+        }
         for _ in 0..4 {
             let (s, co) = (c * dm).sin_cos();
             let r = th * s - kg * (d - dm);
@@ -592,6 +596,15 @@ impl ArrayDrive {
             DriveMode::Unpowered => -s.detent_torque_nm * (std::f64::consts::TAU * theta_rad / self.d_f).sin() - s.damping_nm_s_rad * theta_dot_rad_s,
         };
         drive + self.passive_torque(theta_rad, theta_dot_rad_s)
+    }
+
+    /// The joint's lead over the smooth field at `t_ns` as a fraction of the
+    /// pull-out distance (1: the torque-angle curve's peak; beyond it the
+    /// rotor slips). A rigid gear's pull-out distance is one full step.
+    pub fn lead_fraction(&self, t_ns: i64, theta_rad: f64) -> f64 {
+        let kg = self.spec.gear_stiffness_nm_rad;
+        let pull_out = self.d_f + if kg > 0.0 { self.spec.holding_torque_nm / kg } else { 0.0 };
+        self.lead(self.field_at(t_ns, true).0, theta_rad).abs() / pull_out
     }
 
     /// Advances the driver to `t_ns` with the joint at `theta_rad`: moves

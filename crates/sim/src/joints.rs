@@ -1,45 +1,38 @@
 //! The truth side's joints through one base step: compliant stepper drive
 //! chains, flexible hinges (joint springs) and free joints sub-stepped
 //! against the frozen rest of the craft ([`heliotrope_dynamics::substep`]),
-//! kinematic drives on their rate profile, and settled drives held.
+//! kinematic drives on their rate profile.
 //!
 //! Per joint and step, one of:
 //! * **fast**: sub-stepped under its own torques — the drive chain of
-//!   [`heliotrope_hw::ArrayDrive::torque_at`] (magnet and gear, driver
-//!   damping, friction, harness) and the joint's spring-damper;
+//!   [`heliotrope_hw::ArrayDrive::torque_at_smooth`] (magnet and gear,
+//!   driver damping, friction, harness) and the joint's spring-damper;
 //! * **kinematic**: a `drive_model = "kinematic"` drive, on its smooth
-//!   profile (constant acceleration over the step, snapped to the profile);
-//! * **held**: a compliant drive at rest that has settled (no move for its
-//!   settling time `8 S / c`, rate below [`HOLD_RATE_RAD_S`]) is held at its
-//!   angle while the torque it takes stays below [`HOLD_TORQUE_FRACTION`] of
-//!   its holding torque: the holding mode (tens of rad/s) is then not
-//!   excited, and resolving it would cost sub-steps for nothing; the joint's
-//!   residual rate is stopped as an inelastic catch (the bus and wheel rates
-//!   take up its momentum: [`Joints::catch_impulse_b`]). A move, or a load
-//!   approaching pull-out, releases it. Physically the output's Coulomb
-//!   friction and the magnet's stiffness hold it: the panel's ringing puts
-//!   hundredths of a newton metre through it, the holding mode's deflection
-//!   under that is a few microradians.
+//!   profile (constant acceleration over the step, snapped to the profile).
 //!
-//! The number of sub-steps is chosen each step from a bound on the fastest
-//! mode of the frozen sub-system (Gershgorin on `S^-1 K` and `S^-1 C` with
-//! each joint's own stiffness and damping slope): `omega h / n <= 0.5` (RK4
-//! then loses under 2e-4 of an oscillation's amplitude per sub-step, far
-//! below the 1 % of critical damping of a panel mode).
+//! The sub-steps (linearly implicit trapezoidal rule) resolve the modes that
+//! matter for the bus: `omega h / n <= 0.3` (period error under 0.8 %) for a
+//! bound on the fastest mode of the joint springs and harnesses (Gershgorin
+//! on `S^-1 K`), and on a drive chain's own mode too while the drive is
+//! active: moving, ringing after a move (for its settling time `8 S / c`),
+//! or leading its field by more than half its pull-out distance (where the
+//! torque-angle curve bends and steps may be missed). The chain's transient
+//! carries the drive's reaction on the bus at a move's corners; an idle,
+//! settled drive's chain mode (tens of rad/s, damped by its driver to about
+//! 30 % of critical) is left to the implicit step, which keeps it bounded
+//! and damped.
 
 use heliotrope_dynamics::substep::{FastJoints, JointMotion};
 use heliotrope_dynamics::{DynamicsError, JointCoupling};
-use heliotrope_hw::{ArrayDrive, DriveMode, DriveModel};
+use heliotrope_hw::{ArrayDrive, DriveModel};
 use heliotrope_model::Spacecraft;
 
-/// A held drive is released when the torque it takes reaches this fraction of its holding torque.
-pub const HOLD_TORQUE_FRACTION: f64 = 0.5;
-/// A drive is held only once its joint rate is below this [rad/s] (0.06 deg/s).
-pub const HOLD_RATE_RAD_S: f64 = 1e-3;
-/// Largest `omega h` per sub-step.
-const OMEGA_H_MAX: f64 = 0.5;
+/// Largest `omega h` per sub-step for the resolved modes.
+const OMEGA_H_MAX: f64 = 0.3;
 /// Sub-steps per base step at most.
 const MAX_SUBSTEPS: usize = 2000;
+/// A drive's chain mode is resolved while its lead passes this fraction of its pull-out distance.
+const NONLINEAR_LEAD: f64 = 0.5;
 
 /// How a joint moves through the coming step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,7 +40,6 @@ pub enum JointRole {
     Fast,
     /// Prescribed constant acceleration [rad/s^2], then snapped to `(theta, theta_dot)`.
     Kinematic { theta_ddot: f64, theta_end: f64, theta_dot_end: f64 },
-    Held,
 }
 
 /// Per-run state of the joint integration, with preallocated scratch.
@@ -56,27 +48,22 @@ pub struct Joints {
     /// Drive index (into the hardware's drive list) of each joint.
     drive_of: Vec<Option<usize>>,
     pub roles: Vec<JointRole>,
-    held: Vec<bool>,
-    /// Joints held from this step on (their rate is caught).
-    pub newly_held: Vec<bool>,
     pub coupling: JointCoupling,
     fast: FastJoints,
     fast_idx: Vec<usize>,
     theta_ddot_other: Vec<f64>,
     stiffness: Vec<f64>,
     damping: Vec<f64>,
+    resolved: Vec<f64>,
     theta0: Vec<f64>,
     theta_dot0: Vec<f64>,
     motions: Vec<JointMotion>,
     pub profile: Vec<Option<(f64, f64)>>,
     /// Largest |drive torque| over the sub-steps of the last step, per drive [N m].
     pub drive_torque_peak_nm: Vec<f64>,
-    /// Sub-steps taken in the last step.
-    pub substeps: usize,
-    /// Base steps and sub-steps since the start, and base steps each joint was held.
+    /// Base steps and sub-steps since the start.
     pub steps_total: u64,
     pub substeps_total: u64,
-    pub held_steps: Vec<u64>,
 }
 
 impl Joints {
@@ -90,29 +77,26 @@ impl Joints {
         Joints {
             drive_of,
             roles: vec![JointRole::Fast; n],
-            held: vec![false; n],
-            newly_held: vec![false; n],
             coupling: JointCoupling::default(),
             fast: FastJoints::default(),
             fast_idx: Vec::with_capacity(n),
             theta_ddot_other: vec![0.0; n],
             stiffness: Vec::with_capacity(n),
             damping: Vec::with_capacity(n),
+            resolved: Vec::with_capacity(n),
             theta0: Vec::with_capacity(n),
             theta_dot0: Vec::with_capacity(n),
             motions: vec![JointMotion::default(); n],
             profile: vec![None; n],
             drive_torque_peak_nm: vec![0.0; drive_joints.len()],
-            substeps: 0,
             steps_total: 0,
             substeps_total: 0,
-            held_steps: vec![0; n],
         }
     }
 
-    /// Decides each joint's role for the step `[t_ns, t_ns + dt_ns]` (kinematic
-    /// drives advance to both ends). `theta_dot` are the joint rates now.
-    pub fn plan(&mut self, t_ns: i64, dt_ns: i64, drives: &mut [(usize, ArrayDrive)], theta_dot: &[f64]) {
+    /// Decides each joint's role for the step `[t_ns, t_ns + dt_ns]`
+    /// (kinematic drives advance to both ends).
+    pub fn plan(&mut self, t_ns: i64, dt_ns: i64, drives: &mut [(usize, ArrayDrive)]) {
         let dt_s = dt_ns as f64 * 1e-9;
         for j in 0..self.roles.len() {
             self.roles[j] = match self.drive_of[j].map(|d| &mut drives[d].1) {
@@ -121,44 +105,14 @@ impl Joints {
                     let m1 = drive.rigid_motion(t_ns + dt_ns);
                     JointRole::Kinematic { theta_ddot: (m1.theta_dot_rad_s - m0.theta_dot_rad_s) / dt_s, theta_end: m1.theta_rad, theta_dot_end: m1.theta_dot_rad_s }
                 }
-                Some(drive) => {
-                    self.newly_held[j] = false;
-                    if self.held[j] && drive.is_moving() {
-                        self.held[j] = false;
-                    }
-                    if !self.held[j] && drive.mode() != DriveMode::Unpowered && theta_dot[j].abs() < HOLD_RATE_RAD_S {
-                        let settle_ns = (drive.settle_time_s(self.inertia(j).unwrap_or(0.0)) * 1e9) as i64;
-                        self.held[j] = drive.idle_since_ns().map_or(!drive.is_moving(), |t| t_ns - t >= settle_ns);
-                        self.newly_held[j] = self.held[j];
-                    }
-                    if self.held[j] {
-                        JointRole::Held
-                    } else {
-                        JointRole::Fast
-                    }
-                }
-                None => JointRole::Fast,
+                _ => JointRole::Fast,
             };
         }
     }
 
-    /// The bus rate change that stops joint `j` moving at `theta_dot_rad_s`
-    /// with the system's momentum kept (an impulse in the joint alone):
-    /// `K_ww d_omega = K_wj theta_dot`, from the coupling at the step's start;
-    /// the wheels' relative rates change by `-e . d_omega` [rad/s].
-    pub fn catch_impulse_b(&self, j: usize, theta_dot_rad_s: f64) -> nalgebra::Vector3<f64> {
-        self.coupling.x[j] * theta_dot_rad_s
-    }
-
-    /// The frozen inertia of joint `j` with the bus free, once a coupling is known [kg m^2].
-    fn inertia(&self, j: usize) -> Option<f64> {
-        let n = self.coupling.h.len();
-        (n > j).then(|| self.coupling.s[j * n + j])
-    }
-
     /// Integrates the fast joints over `dt_s` after [`Self::plan`], with
-    /// `self.coupling` computed at the step's start. Fills `self.profile`
-    /// for the base step and returns each joint's angle and rate at its end.
+    /// `self.coupling` computed at the step's start, and fills `self.profile`
+    /// for the base step.
     pub fn integrate(&mut self, t_ns: i64, dt_s: f64, sc: &Spacecraft, drives: &[(usize, ArrayDrive)], theta: &[f64], theta_dot: &[f64]) -> Result<(), DynamicsError> {
         self.fast_idx.clear();
         self.theta0.clear();
@@ -171,36 +125,39 @@ impl Joints {
                     self.theta_dot0.push(theta_dot[j]);
                 }
                 JointRole::Kinematic { theta_ddot, .. } => self.theta_ddot_other[j] = theta_ddot,
-                JointRole::Held => self.theta_ddot_other[j] = 0.0,
             }
         }
         self.fast.freeze(&self.coupling, &self.fast_idx, &self.theta_ddot_other)?;
-        // Sub-steps from a bound on the fastest mode of the frozen sub-system
-        // `M q'' = -K q - C q'` (K, C diagonal: each joint's own stiffness and
-        // damping slope): Gershgorin on M^-1 K and M^-1 C.
+        // Each fast joint's torque slopes, and the stiffness of the modes to resolve.
         self.stiffness.clear();
         self.damping.clear();
+        self.resolved.clear();
         for &j in &self.fast_idx {
             let joint = sc.joint(j + 1);
-            let (mut k, mut c) = (joint.stiffness_nm_rad, joint.damping_nm_s_rad);
+            let (mut k, mut c, mut resolve) = (joint.stiffness_nm_rad, joint.damping_nm_s_rad, joint.stiffness_nm_rad);
             if let Some(d) = self.drive_of[j] {
-                let spec = drives[d].1.spec();
-                k += spec.stiffness_nm_rad() + spec.harness_stiffness_nm_rad;
+                let (drive, spec) = (&drives[d].1, drives[d].1.spec());
+                let chain = spec.stiffness_nm_rad();
+                k += chain + spec.harness_stiffness_nm_rad;
                 c += spec.damping_slope_nm_s_rad(theta_dot[j]);
+                resolve += spec.harness_stiffness_nm_rad;
+                let s_jj = self.coupling.s[j * self.coupling.h.len() + j];
+                let settle_ns = (drive.settle_time_s(s_jj) * 1e9) as i64;
+                let ringing = drive.idle_since_ns().map_or(drive.is_moving(), |t| t_ns - t < settle_ns);
+                if ringing || drive.lead_fraction(t_ns, theta[j]) > NONLINEAR_LEAD {
+                    resolve += chain;
+                }
             }
             self.stiffness.push(k);
             self.damping.push(c);
+            self.resolved.push(resolve);
         }
         let m_inv = self.fast.inertia_inverse();
         let nf = self.fast_idx.len();
-        let row_bound = |g: &[f64], a: usize| (0..nf).map(|b| m_inv[a * nf + b].abs() * g[b]).sum::<f64>();
-        let rate_max = (0..nf).map(|a| row_bound(&self.stiffness, a).sqrt().max(row_bound(&self.damping, a))).fold(0.0, f64::max);
-        self.substeps = ((rate_max * dt_s / OMEGA_H_MAX).ceil() as usize).clamp(1, MAX_SUBSTEPS);
+        let omega_max = (0..nf).map(|a| (0..nf).map(|b| m_inv[a * nf + b].abs() * self.resolved[b]).sum::<f64>().sqrt()).fold(0.0, f64::max);
+        let substeps = ((omega_max * dt_s / OMEGA_H_MAX).ceil() as usize).clamp(1, MAX_SUBSTEPS);
         self.steps_total += 1;
-        self.substeps_total += self.substeps as u64;
-        for (h, r) in self.held_steps.iter_mut().zip(&self.roles) {
-            *h += u64::from(*r == JointRole::Held);
-        }
+        self.substeps_total += substeps as u64;
         for p in self.drive_torque_peak_nm.iter_mut() {
             *p = 0.0;
         }
@@ -217,48 +174,27 @@ impl Joints {
                 out[a] = tau;
             }
         };
-        self.fast.integrate(&self.theta0, &self.theta_dot0, dt_s, self.substeps, &mut torque, &mut self.motions[..nf]);
+        self.fast.integrate(&self.theta0, &self.theta_dot0, dt_s, substeps, &self.stiffness, &self.damping, &mut torque, &mut self.motions[..nf])?;
         for (j, role) in self.roles.iter().enumerate() {
-            self.profile[j] = match *role {
-                JointRole::Fast => None,
-                JointRole::Kinematic { theta_ddot, .. } => Some((theta_ddot, 0.0)),
-                JointRole::Held => Some((0.0, 0.0)),
-            };
+            if let JointRole::Kinematic { theta_ddot, .. } = *role {
+                self.profile[j] = Some((theta_ddot, 0.0));
+            }
         }
         for (a, &j) in self.fast_idx.iter().enumerate() {
             self.profile[j] = Some((self.motions[a].a, self.motions[a].b));
-        }
-        // Held drives: the torque they take, from the coupling and the mean accelerations.
-        let n = self.coupling.h.len();
-        for (j, role) in self.roles.iter().enumerate() {
-            if *role != JointRole::Held {
-                continue;
-            }
-            let mean_acc = |i: usize| match self.profile[i] {
-                Some((a, b)) => a + 0.5 * b * dt_s,
-                None => 0.0,
-            };
-            let required = (0..n).map(|i| self.coupling.s[j * n + i] * mean_acc(i)).sum::<f64>() - self.coupling.h[j] - sc.joint(j + 1).spring_torque_nm(theta[j], 0.0);
-            if let Some(d) = self.drive_of[j] {
-                let spec = drives[d].1.spec();
-                let harness = -spec.harness_stiffness_nm_rad * (theta[j] - spec.harness_rest_deg.to_radians());
-                let drive = required - harness;
-                self.drive_torque_peak_nm[d] = drive.abs();
-                if drive.abs() > HOLD_TORQUE_FRACTION * spec.holding_torque_nm {
-                    self.held[j] = false;
-                }
-            }
         }
         Ok(())
     }
 
     /// The angle and rate of joint `j` at the end of the step: the fast
-    /// solution or the kinematic profile; `None` for a held joint (it keeps its angle, at rest).
-    pub fn end_state(&self, j: usize) -> Option<(f64, f64)> {
+    /// solution or the kinematic profile.
+    pub fn end_state(&self, j: usize) -> (f64, f64) {
         match self.roles[j] {
-            JointRole::Fast => self.fast_idx.iter().position(|&i| i == j).map(|a| (self.motions[a].theta_rad, self.motions[a].theta_dot_rad_s)),
-            JointRole::Kinematic { theta_end, theta_dot_end, .. } => Some((theta_end, theta_dot_end)),
-            JointRole::Held => None,
+            JointRole::Fast => {
+                let a = self.fast_idx.iter().position(|&i| i == j).expect("fast joints are listed");
+                (self.motions[a].theta_rad, self.motions[a].theta_dot_rad_s)
+            }
+            JointRole::Kinematic { theta_end, theta_dot_end, .. } => (theta_end, theta_dot_end),
         }
     }
 }

@@ -172,12 +172,21 @@ impl Scenario {
 
 /// The flight software's own model of the craft: a `[fsw_spacecraft]` table
 /// (required: its nominal mass properties), or `fsw_spacecraft = "truth"`
-/// (the ablation that hands it the truth). Its appendages are arrays named
+/// (the ablation that hands it the truth's mass properties, flexible hinges
+/// frozen: [`Spacecraft::rigidized`]). Its appendages are arrays named
 /// as truth appendages (the truth may add flexible hinges outboard of
 /// them); its wheels are the truth's, by name and order.
 fn read_fsw_spacecraft(top: &mut Fields<'_>, truth: Option<&Spacecraft>, errs: &mut Problems) -> Option<Spacecraft> {
     let model = match top.raw("fsw_spacecraft") {
-        Some(Value::String(s)) if s == "truth" => return truth.cloned(),
+        Some(Value::String(s)) if s == "truth" => {
+            return truth.and_then(|t| match t.rigidized() {
+                Ok(sc) => Some(sc),
+                Err(e) => {
+                    errs.push("fsw_spacecraft", e);
+                    None
+                }
+            })
+        }
         Some(Value::Table(_)) => {
             let mut t = top.opt_table("fsw_spacecraft", errs)?;
             let sc = Spacecraft::read(&mut t, errs);

@@ -262,28 +262,14 @@ impl Truth {
     /// the drives then advance to the step's end.
     pub fn step_dynamics(&mut self, t_ns: i64, dt_ns: i64) -> Result<(), heliotrope_dynamics::DynamicsError> {
         let dt_s = dt_ns as f64 * 1e-9;
-        self.joints.plan(t_ns, dt_ns, &mut self.hw.array_drives, &self.state.theta_dot);
-        let n = self.sc.n_joints();
+        self.joints.plan(t_ns, dt_ns, &mut self.hw.array_drives);
         self.mb.joint_coupling(&self.state, &self.loads, &mut self.joints.coupling)?;
-        for j in 0..n {
-            if self.joints.newly_held[j] && self.state.theta_dot[j] != 0.0 {
-                // The catch: the joint stops, the bus and the wheels take up its momentum.
-                let d_omega = self.joints.catch_impulse_b(j, self.state.theta_dot[j]);
-                self.state.omega_b += d_omega;
-                for (w, wheel) in self.sc.wheels.iter().enumerate() {
-                    self.state.wheel_speed[w] -= wheel.axis_b.dot(&d_omega);
-                }
-                self.state.theta_dot[j] = 0.0;
-                self.state.pack(&mut self.y);
-            }
-        }
         self.joints.integrate(t_ns, dt_s, &self.sc, &self.hw.array_drives, &self.state.theta, &self.state.theta_dot)?;
         self.rk.step_profiled(&mut self.mb, &self.loads, &self.joints.profile, &mut self.y, dt_s)?;
         self.state.unpack_from(&self.y);
-        for j in 0..n {
-            if let Some((theta, theta_dot)) = self.joints.end_state(j) {
-                self.set_joint(j, theta, theta_dot);
-            }
+        for j in 0..self.sc.n_joints() {
+            let (theta, theta_dot) = self.joints.end_state(j);
+            self.set_joint(j, theta, theta_dot);
         }
         for (j, drive) in self.hw.array_drives.iter_mut() {
             drive.commit(t_ns + dt_ns, self.state.theta[*j]);
@@ -295,6 +281,19 @@ impl Truth {
     pub fn set_attitude(&mut self, q_bi: nalgebra::Vector4<f64>) {
         self.state.q_bi = q_bi / q_bi.norm();
         self.state.pack(&mut self.y);
+        self.disturbances();
+    }
+
+    /// Sets every joint angle (at rest) and synchronises the drives to them (initial conditions).
+    pub fn set_joint_angles(&mut self, theta_rad: &[f64]) {
+        for (j, &theta) in theta_rad.iter().enumerate() {
+            self.set_joint(j, theta, 0.0);
+        }
+        for (j, drive) in self.hw.array_drives.iter_mut() {
+            let mode = drive.mode();
+            *drive = heliotrope_hw::ArrayDrive::new(drive.spec().clone(), theta_rad[*j]);
+            drive.set_mode(mode);
+        }
         self.disturbances();
     }
 

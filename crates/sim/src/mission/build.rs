@@ -9,7 +9,8 @@ use heliotrope_env::orbit::tle::Tle;
 use heliotrope_env::targets::Target as EnvTarget;
 use heliotrope_env::time::EarthOrientation;
 use heliotrope_env::EnvError;
-use heliotrope_fsw::align_constrain;
+use heliotrope_fsw::{align_constrain, sun_tracking_angle_axis};
+use heliotrope_model::attitude::dcm_from_quat;
 use heliotrope_fsw::config::FswConfig;
 use heliotrope_fsw::flight::Fsw;
 use heliotrope_fsw::guidance::Target as FswTarget;
@@ -62,20 +63,7 @@ pub fn build(s: &Scenario, duration_s: f64) -> Result<(Plan, Fsw, Truth), Missio
     let pass_sites_itrf_m = passes.iter().map(|p| env_targets[p.target].site.to_itrf_m()).collect();
     let fsw = flight_software(s, &passes, &targets, &tle)?;
     let arrays = Arrays::new(&s.spacecraft, &s.fsw_spacecraft).map_err(|e| config_error("fsw_spacecraft", e))?;
-    // Unless given: flexible hinges at rest, drive joints at the case's angle.
-    let theta0: Vec<f64> = match &s.initial.theta_rad {
-        Some(t) => t.clone(),
-        None => {
-            let mut t: Vec<f64> = (1..=s.spacecraft.n_joints()).map(|k| s.spacecraft.joint(k).rest_angle_rad).collect();
-            if let ArraysCase::Fixed { angle_rad } = s.arrays {
-                for a in &arrays.arrays {
-                    t[a.drive_joint] = angle_rad;
-                }
-            }
-            t
-        }
-    };
-    let truth = truth_on_first_target(s, tle, earth, theta0, env_targets[passes[0].target].site.to_itrf_m())?;
+    let truth = truth_on_first_target(s, tle, earth, &arrays, env_targets[passes[0].target].site.to_itrf_m())?;
     Ok((Plan { targets, passes, pass_sites_itrf_m, arrays }, fsw, truth))
 }
 
@@ -110,9 +98,21 @@ fn flight_software(s: &Scenario, passes: &[Pass], targets: &[Geodetic], tle: &Tl
 }
 
 /// The truth side at the epoch: hardware built (drives locked for fixed
-/// arrays), joints at `theta0`, attitude on the first target with +Y toward
-/// the Sun unless the scenario gives one.
-fn truth_on_first_target(s: &Scenario, tle: Tle, earth: EarthRotationTable, theta0: Vec<f64>, first_site_itrf_m: Vector3<f64>) -> Result<Truth, MissionError> {
+/// arrays), attitude on the first target with +Y toward the Sun, joints at
+/// `initial.theta_deg` when the scenario gives them; else the flexible
+/// hinges at rest and the drives at the case's angle: the fixed angle, or
+/// for Sun tracking the angle facing the Sun (a mission starts in its
+/// nominal state, not with a half-turn of the arrays to make).
+fn truth_on_first_target(s: &Scenario, tle: Tle, earth: EarthRotationTable, arrays: &Arrays, first_site_itrf_m: Vector3<f64>) -> Result<Truth, MissionError> {
+    let mut theta0: Vec<f64> = match &s.initial.theta_rad {
+        Some(t) => t.clone(),
+        None => (1..=s.spacecraft.n_joints()).map(|k| s.spacecraft.joint(k).rest_angle_rad).collect(),
+    };
+    if let (None, ArraysCase::Fixed { angle_rad }) = (&s.initial.theta_rad, s.arrays) {
+        for a in &arrays.arrays {
+            theta0[a.drive_joint] = angle_rad;
+        }
+    }
     let mut sc = s.spacecraft.clone();
     let mut hw = Hw::new(&s.hw, &sc, s.seed, &theta0);
     // The drives' rotors turn with their joints, geared up: their reflected inertia is the joint's.
@@ -125,7 +125,7 @@ fn truth_on_first_target(s: &Scenario, tle: Tle, earth: EarthRotationTable, thet
         }
     }
     let mut state = State::rest(&sc);
-    state.theta = theta0;
+    state.theta = theta0.clone();
     state.omega_b = s.initial.omega_b_rad_s;
     if let Some(w) = &s.initial.wheel_speed_rad_s {
         state.wheel_speed = w.clone();
@@ -138,5 +138,17 @@ fn truth_on_first_target(s: &Scenario, tle: Tle, earth: EarthRotationTable, thet
         None => align_constrain(&Vector3::z(), &los, &Vector3::y(), &sun).map_err(|e| MissionError::Fsw(e.to_string()))?,
     };
     truth.set_attitude(q0);
+    if let (None, ArraysCase::SunTrack) = (&s.initial.theta_rad, s.arrays) {
+        let sun_b = dcm_from_quat(&q0) * sun;
+        let poses = heliotrope_model::Poses::at(&truth.sc, &truth.state.theta);
+        for a in &arrays.arrays {
+            let (k, pose) = (a.drive_joint + 1, &poses.bodies[a.drive_joint + 1]);
+            let normal0_b = poses.bodies[truth.sc.joint(k).parent].c_bk * Vector3::z();
+            if let Some(angle) = sun_tracking_angle_axis(&nalgebra::Unit::new_normalize(pose.axis_b), &normal0_b, &sun_b, 0.0) {
+                theta0[a.drive_joint] = angle;
+            }
+        }
+        truth.set_joint_angles(&theta0);
+    }
     Ok(truth)
 }

@@ -14,6 +14,8 @@ mod build;
 mod record;
 mod sense;
 
+pub use build::{build, Plan};
+
 use heliotrope_env::geodetic::Geodetic;
 use heliotrope_env::EnvError;
 use heliotrope_fsw::flight::Measurements;

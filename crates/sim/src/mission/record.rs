@@ -34,8 +34,9 @@ const HEAD: [&str; 33] = [
 ];
 /// Per array `j` (the flight software's appendage order): its drive joint's
 /// angle, the desired angle and the error, the Sun angle of its power face
-/// (NaN in eclipse), and the deflection of its flexible hinges.
-const PER_JOINT: [&str; 5] = ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg", "flex_deflection_deg"];
+/// (NaN in eclipse), the deflection of its flexible hinges, and the drive's
+/// rate limit and acceleration as the flight software knows them (identified).
+const PER_JOINT: [&str; 7] = ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg", "flex_deflection_deg", "drive_rate_fsw_deg_s", "drive_accel_fsw_deg_s2"];
 
 fn channel_names(n_arrays: usize) -> Vec<String> {
     let mut v: Vec<String> = HEAD.map(String::from).to_vec();
@@ -215,6 +216,9 @@ impl Recorder {
             self.row[c + 1] = out.array[j].desired_rad.to_degrees();
             self.row[c + 2] = out.array[j].error_rad.to_degrees();
             self.row[c + 4] = self.arrays.flex_deflection_rad(j, &self.sc, &truth.state.theta).to_degrees();
+            let drive = &fsw.articulation(j).drive;
+            self.row[c + 5] = drive.rate_rad_s.to_degrees();
+            self.row[c + 6] = drive.accel_rad_s2.to_degrees();
         }
         self.telemetry.record(&self.row);
         gen_w
@@ -252,7 +256,6 @@ impl Recorder {
             ("star_tracker_valid_fraction", st_valid as f64 / st_samples.max(1) as f64),
             ("sim_duration_s", self.telemetry.column("t_s").and_then(|t| t.last().copied()).unwrap_or(0.0)),
             ("joint_substeps_mean", truth.joints.substeps_total as f64 / truth.joints.steps_total.max(1) as f64),
-            ("joint_held_fraction", truth.joints.held_steps.iter().sum::<u64>() as f64 / (truth.joints.steps_total.max(1) * truth.joints.held_steps.len().max(1) as u64) as f64),
         ]
     }
 }

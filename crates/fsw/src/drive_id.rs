@@ -1,0 +1,198 @@
+//! Onboard identification of an array drive's rate profile from its encoder.
+//!
+//! The coupling feedforward cancels the torque the moving array puts on the
+//! bus, so it needs the drive's motion: the flight software knows what it
+//! commanded, not how fast the drive really ramps and slews (firmware ramp
+//! tables, clocks, load). Each clean move (commanded from rest, not
+//! interrupted by a further command) is fitted, from the encoder samples
+//! taken during it, by the trapezoidal profile
+//! `theta(t) = b + dir P(t - t0; D, a, v)` with unknown acceleration `a`,
+//! rate limit `v` and offset `b` (Gauss-Newton, a few iterations), and the
+//! fitted `(a, v)` with their information `J^T J / sigma^2` (the offset
+//! marginalised out) is added to a running information estimate that starts
+//! from the nominal values and forgets old moves slowly. A move too short to
+//! reach the rate limit tells nothing about `v`: its information on `v` is
+//! zero, and `v` keeps its earlier estimate.
+
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+
+use crate::articulation::MoveProfile;
+
+/// Encoder samples kept per move (10 Hz: 100 s of motion).
+const WINDOW: usize = 1024;
+/// Information kept from earlier moves per new move.
+const FORGET: f64 = 0.98;
+/// Prior information, in moves' worth of a typical fit (relative 1 sigma of the nominal values).
+const PRIOR_REL_SIGMA: f64 = 0.3;
+
+/// One move being watched.
+#[derive(Debug, Clone)]
+struct Window {
+    t0_s: f64,
+    from_rad: f64,
+    to_rad: f64,
+    n: usize,
+    t: [f64; WINDOW],
+    theta: [f64; WINDOW],
+}
+
+/// The drive's identified profile parameters.
+#[derive(Debug, Clone)]
+pub struct DriveIdentifier {
+    /// Current estimates [rad/s], [rad/s^2].
+    pub rate_rad_s: f64,
+    pub accel_rad_s2: f64,
+    /// Moves fitted so far.
+    pub moves_fitted: u64,
+    /// Encoder measurement variance (quantisation and noise) [rad^2].
+    sigma2: f64,
+    info: Matrix2<f64>,
+    info_x: Vector2<f64>,
+    /// The move being watched (`n == usize::MAX`: none).
+    window: Box<Window>,
+}
+
+impl DriveIdentifier {
+    /// Starting from the nominal `rate`, `accel`; `encoder_sigma_rad` is the
+    /// encoder's 1-sigma error (quantisation and noise).
+    pub fn new(rate_rad_s: f64, accel_rad_s2: f64, encoder_sigma_rad: f64) -> Self {
+        let p = Vector2::new(accel_rad_s2, rate_rad_s);
+        let info = Matrix2::from_diagonal(&Vector2::new(1.0 / (PRIOR_REL_SIGMA * accel_rad_s2.max(1e-9)).powi(2), 1.0 / (PRIOR_REL_SIGMA * rate_rad_s).powi(2)));
+        // The window is allocated here, once: the cycle allocates nothing.
+        let window = Box::new(Window { t0_s: 0.0, from_rad: 0.0, to_rad: 0.0, n: usize::MAX, t: [0.0; WINDOW], theta: [0.0; WINDOW] });
+        DriveIdentifier { rate_rad_s, accel_rad_s2, moves_fitted: 0, sigma2: encoder_sigma_rad.powi(2).max(1e-16), info, info_x: info * p, window }
+    }
+
+    /// A move from rest commanded at `t0_s` from `from_rad` to `to_rad`.
+    pub fn start(&mut self, t0_s: f64, from_rad: f64, to_rad: f64) {
+        let w = &mut self.window;
+        (w.t0_s, w.from_rad, w.to_rad, w.n) = (t0_s, from_rad, to_rad, 0);
+    }
+
+    /// The move being watched was disturbed (a further command): it is not fitted.
+    pub fn abandon(&mut self) {
+        self.window.n = usize::MAX;
+    }
+
+    /// An encoder angle at `t_s`. A watched move whose predicted end (with
+    /// the current estimates) lies a second behind is fitted.
+    pub fn sample(&mut self, t_s: f64, angle_rad: f64) {
+        let w = &mut self.window;
+        if w.n == usize::MAX {
+            return;
+        }
+        if w.n < WINDOW {
+            w.t[w.n] = t_s;
+            w.theta[w.n] = angle_rad;
+            w.n += 1;
+        }
+        let end = w.t0_s + MoveProfile::new(0.0, w.from_rad, w.to_rad, self.rate_rad_s, self.accel_rad_s2).duration_s;
+        if t_s > end + 1.0 {
+            self.fit();
+            self.window.n = usize::MAX;
+        }
+    }
+
+    /// Residual of sample `k` of the watched move for acceleration `a`, rate limit `v`, offset `b`.
+    fn residual(w: &Window, a: f64, v: f64, b: f64, k: usize) -> f64 {
+        let m = MoveProfile::new(w.t0_s, w.from_rad, w.to_rad, v, a);
+        w.theta[k] - (m.at(w.t[k]).0 - w.from_rad + b)
+    }
+
+    /// Gauss-Newton over `(a, v, b)` (`v` held when `with_rate` is false):
+    /// the fitted values, the residual sum of squares and `J^T J`.
+    fn gauss_newton(w: &Window, n: usize, mut a: f64, mut v: f64, with_rate: bool) -> (f64, f64, f64, f64, Matrix3<f64>) {
+        let mut b = w.from_rad;
+        let mut jtj = Matrix3::zeros();
+        for _ in 0..8 {
+            let (ha, hv) = (1e-4 * a, 1e-4 * v);
+            jtj = Matrix3::zeros();
+            let mut jtr = Vector3::zeros();
+            for k in 0..n {
+                let r = Self::residual(w, a, v, b, k);
+                let dv = if with_rate { -(Self::residual(w, a, v + hv, b, k) - r) / hv } else { 0.0 };
+                let j = Vector3::new(-(Self::residual(w, a + ha, v, b, k) - r) / ha, dv, 1.0);
+                jtj += j * j.transpose();
+                jtr += j * r;
+            }
+            let mut m = jtj;
+            if !with_rate {
+                m[(1, 1)] = 1.0;
+            }
+            let Some(dx) = m.lu().solve(&jtr) else { break };
+            a = (a + dx[0]).max(1e-6);
+            if with_rate {
+                v = (v + dx[1]).max(1e-6);
+            }
+            b += dx[2];
+            if dx[0].abs() < 1e-9 * a && dx[1].abs() < 1e-9 * v {
+                break;
+            }
+        }
+        let rss = (0..n).map(|k| Self::residual(w, a, v, b, k).powi(2)).sum();
+        (a, v, b, rss, jtj)
+    }
+
+    /// Fits the watched move: as a triangle (the rate limit not reached:
+    /// only `a` is seen) unless a trapezoid with a rate limit below the
+    /// triangle's peak explains the samples clearly better (by 25 sigma^2).
+    fn fit(&mut self) {
+        let w = &*self.window;
+        let n = w.n.min(WINDOW);
+        if n < 8 {
+            return;
+        }
+        let d = (w.to_rad - w.from_rad).abs();
+        let tri = Self::gauss_newton(w, n, self.accel_rad_s2, f64::INFINITY, false);
+        let peak = (tri.0 * d).sqrt();
+        let trap = Self::gauss_newton(w, n, self.accel_rad_s2, self.rate_rad_s.min(0.999 * peak), true);
+        let use_trap = trap.1 < peak && tri.3 - trap.3 > 25.0 * self.sigma2;
+        let (a, v, _, _, jtj) = if use_trap { trap } else { tri };
+        // Information on (a, v) with the offset marginalised out.
+        let i_av = Matrix2::new(jtj[(0, 0)], jtj[(0, 1)], jtj[(1, 0)], jtj[(1, 1)]);
+        let c = Vector2::new(jtj[(0, 2)], jtj[(1, 2)]);
+        let i_m = (i_av - c * c.transpose() / jtj[(2, 2)]) / self.sigma2;
+        let i_m = (i_m + i_m.transpose()) * 0.5;
+        self.info = self.info * FORGET + i_m;
+        self.info_x = self.info_x * FORGET + i_m * Vector2::new(a, if use_trap { v } else { 0.0 });
+        if let Some(p) = self.info.cholesky().map(|c| c.solve(&self.info_x)) {
+            self.accel_rad_s2 = p[0].max(1e-6);
+            self.rate_rad_s = p[1].max(1e-6);
+            self.moves_fitted += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Moves of a drive 10 % faster in acceleration and 8.5 % in rate than
+    /// nominal, sampled by a 14-bit encoder at 10 Hz: the estimates converge
+    /// to the truth; short moves (that never reach the rate) leave the rate alone.
+    #[test]
+    fn converges_to_the_true_profile() {
+        let deg = std::f64::consts::PI / 180.0;
+        let (a_true, v_true) = (1.1 * deg, 2.17 * deg);
+        let q = std::f64::consts::TAU / 16384.0;
+        let mut id = DriveIdentifier::new(2.0 * deg, 1.0 * deg, q / 12f64.sqrt());
+        let mut theta = 0.0;
+        let mut t0 = 0.0;
+        for k in 0..40 {
+            // Alternate 4 deg steps with a 30 deg move every tenth.
+            let d = if k % 10 == 9 { 30.0 * deg } else { 4.0 * deg };
+            let m = MoveProfile::new(t0, theta, theta + d, v_true, a_true);
+            id.start(t0, theta, theta + d);
+            let mut t = t0;
+            while t < t0 + m.duration_s + 3.0 {
+                id.sample(t, (m.at(t).0 / q).round() * q);
+                t += 0.1;
+            }
+            theta += d;
+            t0 = t + 5.0;
+        }
+        assert!(id.moves_fitted >= 38, "{}", id.moves_fitted);
+        assert!((id.accel_rad_s2 / a_true - 1.0).abs() < 0.01, "accel {}", id.accel_rad_s2 / deg);
+        assert!((id.rate_rad_s / v_true - 1.0).abs() < 0.01, "rate {}", id.rate_rad_s / deg);
+    }
+}
