@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: demo test test-rust test-python bench develop clean
+.PHONY: demo test test-rust test-python bench bench-long bench-baseline bench-peers develop clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -32,10 +32,41 @@ test-python: develop
 
 test: develop test-rust test-python
 
+# Criterion micro-benchmarks, then the whole-run figures (python/heliotrope/bench.py); with the
+# baseline built (make bench-baseline), its mission loop against this one's too.
 bench: develop
 	cargo bench --workspace --bench '*' -- --noplot 2>&1 | grep -v -E '^(Benchmarking|Found|  [0-9]+ \(|Gnuplot|\s*$$)' | grep -B1 'time:'
-	$(PY) -m heliotrope bench
-	rm -rf out/mc-bench && $(PY) -m heliotrope mc examples/scenarios/monte_carlo.toml --runs 200 --hours 1 --out out/mc-bench --no-report | grep -i throughput
+	$(PY) -m heliotrope bench $(if $(wildcard $(BASELINE)/site/.built),--baseline $(BASELINE)/site)
+
+# A 30-day run: does it complete, and its peak memory against a 24 h run's (minutes).
+bench-long: develop
+	$(PY) -m heliotrope bench --only long
+
+# The mission loop of commit $(BASELINE_COMMIT), built once from `git archive` into $(BASELINE)
+# (its own cargo target folder: the first build takes as long as a clean one), against this build's.
+BASELINE_COMMIT ?= 5bad8bf
+BASELINE := out/bench-baseline/$(BASELINE_COMMIT)
+$(BASELINE)/site/.built: | $(STAMP)
+	rm -rf $(BASELINE) && mkdir -p $(BASELINE)/src
+	git archive $(BASELINE_COMMIT) | tar -x -C $(BASELINE)/src
+	cd $(BASELINE)/src && CARGO_TARGET_DIR=$(abspath $(BASELINE))/target $(abspath $(VENV))/bin/maturin build \
+		--release --quiet --interpreter $(abspath $(PY)) --out $(abspath $(BASELINE))/wheel
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --target $(BASELINE)/site $(BASELINE)/wheel/*.whl
+	touch $@
+
+bench-baseline: develop $(BASELINE)/site/.built
+	$(PY) -m heliotrope bench --only loop --baseline $(BASELINE)/site
+
+# heliotrope against Basilisk (bench/README.md); Basilisk lives in its own virtualenv.
+PEERS_VENV := .venv-peers
+PEERS_STAMP := $(PEERS_VENV)/.installed
+$(PEERS_STAMP): requirements/peers.txt
+	$(PYTHON) -m venv $(PEERS_VENV)
+	$(PEERS_VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements/peers.txt
+	touch $@
+
+bench-peers: develop $(PEERS_STAMP)
+	$(PY) bench/peers.py
 
 clean:
-	rm -rf $(VENV) target out
+	rm -rf $(VENV) $(PEERS_VENV) target out

@@ -161,25 +161,19 @@ def demo(hours: float = typer.Option(1.0, help="Simulated duration [h].")) -> No
 
 
 @app.command()
-def bench(repeats: int = typer.Option(3, help="Runs per figure (the median is printed).")) -> None:
-    """Wall-time benchmarks from Python: the 24 h articulating mission and a 24 h torque-free propagation."""
-    def median_wall(fn) -> float:
-        walls = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            fn()
-            walls.append(time.perf_counter() - t0)
-        return float(np.median(walls))
+def bench(repeats: int = typer.Option(3, min=1, help="Runs per figure (the median is printed)."),
+          only: Optional[list[str]] = typer.Option(None, "--only", help="Figure to measure (repeatable): "
+                                                   "loop, import, process, memory, mc, propagate, long."),
+          baseline: Optional[pathlib.Path] = typer.Option(None, "--baseline", help="site-packages folder of "
+                                                          "another build: its mission loop against this one's.")) -> None:
+    """Whole-run benchmarks: mission loop, import, whole process, peak memory, Monte Carlo throughput."""
+    from heliotrope import bench as _bench
 
-    scenario = mission.default_scenario()
-    r = scenario["rates"]
-    wall = median_wall(lambda: mission.run(scenario, case="sun_track"))
-    console.print(f"mission 24 h, sun_track, sample mission (dynamics {r['dynamics_hz']:g} Hz RK4, FSW {r['fsw_hz']:g} Hz, "
-                  f"environment {r['environment_hz']:g} Hz, telemetry {r['telemetry_hz']:g} Hz): median {wall:.2f} s wall")
-    sc = _reference()
-    wall = median_wall(lambda: heliotrope.dynamics.propagate(sc, _tumbling_state(), 86400.0, method="rk4", dt_s=0.1))
-    console.print(f"propagate 24 h torque-free, RK4 dt=0.1 s (864000 steps), reference craft: "
-                  f"median {wall:.3f} s wall, {wall / 864000 * 1e9:.0f} ns per step")
+    try:
+        _bench.main(only or _bench.DEFAULT_FIGURES, repeats, baseline)
+    except (_bench.BenchError, ValueError) as e:
+        console.print(f"[bold red]error[/]: {e}")
+        raise typer.Exit(1) from None
 
 
 def main() -> None:

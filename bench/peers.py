@@ -1,0 +1,192 @@
+"""``make bench-peers``: heliotrope against Basilisk on one configuration, loop against loop and
+process against process, from one invocation.
+
+    .venv/bin/python bench/peers.py [--scenario FILE] [--hours H] [--repeats N] [--basilisk-python PY]
+
+The configuration is a heliotrope scenario (default: the sample mission). This script derives the
+Basilisk side's inputs from it (bench/basilisk_peer.py builds the Basilisk simulation from them):
+the truth craft (hub, two single-axis arrays, four wheels with their limits), the FSW's nominal
+inertia, the orbit's initial GCRF state (heliotrope's own TLE at the epoch), heliotrope's Sun and
+Earth orientation at the epoch, the rates, the power parameters. Then it runs, interleaved,
+``repeats`` times each:
+
+- heliotrope: ``heliotrope run FILE --out DIR --hours H --no-figures`` (the mission loop's time is
+  ``wall_time_s`` in its summary.json; the process time includes start-up and the Parquet output);
+- Basilisk: ``basilisk_peer.py SPEC`` (the loop's time is ``ExecuteSimulation()``; the process
+  time includes importing Basilisk and building the simulation),
+
+and prints the medians and their ratios. See bench/README.md for what each side computes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+import tempfile
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+import heliotrope
+from heliotrope import bench, env, mission, model, orbit
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+DEFAULT_SCENARIO = ROOT / "examples" / "scenarios" / "sample_mission.toml"
+BASILISK_SCRIPT = ROOT / "bench" / "basilisk_peer.py"
+DEFAULT_BASILISK_PYTHON = ROOT / ".venv-peers" / "bin" / "python"
+# The one ground site Basilisk's locationPointing tracks all day (Boulder, CO); heliotrope schedules
+# its scenario's targets instead (see bench/README.md).
+PEER_SITE = {"lat_deg": 40.015, "lon_deg": -105.27, "alt_m": 1655.0}
+SUN_RATE_STEP_S = 600.0                  # central difference for the Sun's geocentric velocity
+
+
+class PeerSpecError(ValueError):
+    """The scenario lacks something the Basilisk side needs; names the key."""
+
+
+def _need(table: dict, path: str):
+    node = table
+    for key in path.split("."):
+        if not isinstance(node, dict) or key not in node:
+            raise PeerSpecError(f"bench-peers needs {path} in the scenario (the Basilisk side is built from it)")
+        node = node[key]
+    return node
+
+
+def _initial_orbit(scenario: dict) -> orbit.Tle:
+    o = _need(scenario, "orbit")
+    if "tle" in o:
+        return orbit.Tle(*o["tle"])
+    return orbit.sso_orbit(_need(scenario, "orbit.alt_km"), _need(scenario, "orbit.ltan_h"),
+                           _need(scenario, "mission.epoch"))
+
+
+def _axis_inertia(body: dict) -> float:
+    """Inertia of an array about its joint axis through the joint point [kg m^2]."""
+    e = np.asarray(body["joint"]["axis"], float)
+    e /= np.linalg.norm(e)
+    r = np.asarray(body["joint"]["child_com_m"], float)
+    i_joint = np.asarray(body["inertia_kg_m2"]) + body["mass_kg"] * (r @ r * np.eye(3) - np.outer(r, r))
+    return float(e @ i_joint @ e)
+
+
+def peer_spec(scenario: dict, hours: float) -> dict:
+    """The Basilisk side's inputs, all taken from ``scenario`` (SI units, GCRF)."""
+    epoch = _need(scenario, "mission.epoch")
+    r_km, v_km_s = _initial_orbit(scenario).state_eci(0.0)
+    sun = [np.asarray(env.sun_position_eci_km(env.Epoch(epoch) + dt)) * 1e3
+           for dt in (-SUN_RATE_STEP_S, 0.0, SUN_RATE_STEP_S)]
+    truth = heliotrope.Spacecraft.from_dict(_need(scenario, "spacecraft")).to_dict()
+    nominal = heliotrope.Spacecraft.from_dict(scenario.get("fsw_spacecraft", scenario["spacecraft"]))
+    bus, *arrays = truth["body"]
+    if len(arrays) != 2 or any(a["joint"]["parent"] != bus["name"] for a in arrays) or len(truth["wheel"]) != 4:
+        raise PeerSpecError("bench-peers compares a bus with two arrays on it and four wheels; "
+                            f"the scenario has {len(arrays)} appendages and {len(truth['wheel'])} wheels")
+    hw_wheels = {w["name"]: w for w in _need(scenario, "hw.reaction_wheel")}
+    speeds_rpm = _need(scenario, "initial.wheel_speed_rpm")
+    array_power = _need(scenario, "power.array")
+    battery = _need(scenario, "power.battery")
+    rates = _need(scenario, "rates")
+    capacity_j = battery["capacity_wh"] * 3600.0
+    return {
+        "duration_s": hours * 3600.0,
+        "dynamics_hz": rates["dynamics_hz"], "fsw_hz": rates["fsw_hz"], "environment_hz": rates["environment_hz"],
+        "r_eci_m": (np.asarray(r_km) * 1e3).tolist(), "v_eci_m_s": (np.asarray(v_km_s) * 1e3).tolist(),
+        "omega_b_rad_s": np.radians(_need(scenario, "initial.omega_b_deg_s")).tolist(),
+        "sun_eci_m": sun[1].tolist(), "sun_velocity_eci_m_s": ((sun[2] - sun[0]) / (2 * SUN_RATE_STEP_S)).tolist(),
+        "c_itrf_eci": np.asarray(env.c_itrf_eci(epoch)).tolist(),
+        "hub": {"mass_kg": bus["mass_kg"], "inertia_kg_m2": bus["inertia_kg_m2"]},
+        "arrays": [{"name": a["name"], "mass_kg": a["mass_kg"], "inertia_kg_m2": a["inertia_kg_m2"],
+                    "axis": a["joint"]["axis"], "position_m": a["joint"]["position_m"],
+                    "child_com_m": a["joint"]["child_com_m"], "power_face_normal_s": [0.0, 0.0, 1.0],
+                    "axis_inertia_kg_m2": _axis_inertia(a)} for a in arrays],
+        "wheels": [{"axis": w["axis"], "spin_inertia_kg_m2": w["spin_inertia_kg_m2"], "initial_speed_rpm": rpm,
+                    "max_speed_rpm": _need(hw_wheels, f"{w['name']}.max_speed_rpm"),
+                    "max_torque_nm": _need(hw_wheels, f"{w['name']}.max_torque_nm")}
+                   for w, rpm in zip(truth["wheel"], speeds_rpm)],
+        "system_inertia_kg_m2": np.asarray(model.lumped_inertia(nominal, [0.0, 0.0])[0]).tolist(),
+        "target": PEER_SITE | {"mask_deg": _need(scenario, "targets.mask_deg")},
+        "power": {"panel_area_m2": array_power["strings"] * array_power["cells_per_string"] * array_power["cell_area_m2"],
+                  "cell_efficiency": array_power["cell_efficiency"], "load_w": battery["load_w"],
+                  "capacity_j": capacity_j, "initial_charge_j": (1.0 - battery["initial_dod"]) * capacity_j},
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", type=pathlib.Path, default=DEFAULT_SCENARIO)
+    parser.add_argument("--hours", type=float, default=None, help="simulated duration (default: the scenario's)")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--basilisk-python", type=pathlib.Path, default=DEFAULT_BASILISK_PYTHON)
+    args = parser.parse_args(argv)
+    console = Console()
+    if args.repeats < 1 or (args.hours is not None and not args.hours > 0):
+        console.print("[bold red]error[/]: --repeats must be >= 1 and --hours > 0")
+        return 2
+    if not args.basilisk_python.exists():
+        console.print(f"[bold red]error[/]: {args.basilisk_python} not found (make bench-peers installs it)")
+        return 2
+    try:
+        scenario = mission.load_scenario(args.scenario)
+        hours = args.hours if args.hours is not None else _need(scenario, "mission.duration_h")
+        spec = peer_spec(scenario, hours)
+    except (heliotrope.ConfigError, PeerSpecError) as e:
+        console.print(f"[bold red]error[/]: {e}")
+        return 2
+
+    with tempfile.TemporaryDirectory(prefix="heliotrope-peers-") as tmp:
+        work = pathlib.Path(tmp)
+        spec_path = work / "basilisk_spec.json"
+        spec_path.write_text(json.dumps(spec, indent=1))
+        sides = {
+            "heliotrope": lambda: _heliotrope_once(args.scenario, work / "heliotrope", hours),
+            "Basilisk": lambda: _basilisk_once(args.basilisk_python, spec_path),
+        }
+        runs: dict[str, list[tuple[float, bench.Process]]] = {name: [] for name in sides}
+        console.print(f"bench-peers: {args.scenario.name}, {hours:g} h, RK4 at {spec['dynamics_hz']:g} Hz, "
+                      f"FSW {spec['fsw_hz']:g} Hz, environment {spec['environment_hz']:g} Hz; "
+                      f"{args.repeats} interleaved runs per side")
+        for i in range(args.repeats):
+            for name in (list(sides) if i % 2 == 0 else list(sides)[::-1]):
+                try:
+                    loop_s, process, note = sides[name]()
+                except bench.BenchError as e:
+                    console.print(f"[bold red]error[/]: {name} run failed: {e}")
+                    return 1
+                runs[name].append((loop_s, process))
+                console.print(f"  run {i + 1} {name}: loop {loop_s:.2f} s, process {process.wall_s:.2f} s "
+                              f"({process.cpu_s:.2f} s CPU)  {note}")
+
+    medians = {"mission loop, wall (s)": {n: bench.median(r[0] for r in v) for n, v in runs.items()},
+               "whole process, wall (s)": {n: bench.median(r[1].wall_s for r in v) for n, v in runs.items()},
+               "whole process, CPU (s)": {n: bench.median(r[1].cpu_s for r in v) for n, v in runs.items()}}
+    table = Table(title=f"heliotrope vs Basilisk, {hours:g} h simulated (medians of {args.repeats})")
+    for col in ("", "heliotrope", "Basilisk", "Basilisk / heliotrope"):
+        table.add_column(col, justify="right")
+    for row, m in medians.items():
+        table.add_row(row, f"{m['heliotrope']:.2f}", f"{m['Basilisk']:.2f}", f"{m['Basilisk'] / m['heliotrope']:.1f}x")
+    console.print(table)
+    console.print("loop: heliotrope's wall_time_s vs Basilisk's ExecuteSimulation(); process: each command from "
+                  "start to exit (imports, set-up, heliotrope's outputs); CPU: user + system time of the process")
+    return 0
+
+
+def _heliotrope_once(scenario: pathlib.Path, out: pathlib.Path, hours: float) -> tuple[float, bench.Process, str]:
+    p = bench.run_process(bench.run_command(scenario, out, hours))
+    s = bench.run_summary(out)
+    return s["wall_time_s"], p, (f"(pointing 2-sigma {s['pointing_error_2sigma_deg']:.3f} deg, "
+                                        f"{s['slew_count']:.0f} slews, {s['array_steps']:.0f} array steps)")
+
+
+def _basilisk_once(python: pathlib.Path, spec_path: pathlib.Path) -> tuple[float, bench.Process, str]:
+    p = bench.run_process([str(python), str(BASILISK_SCRIPT), str(spec_path)])
+    r = json.loads(p.stdout.splitlines()[-1])
+    return r["execute_s"], p, (f"(pointing error at the end {r['pointing_error_end_deg']:.3f} deg, "
+                                      f"battery {r['battery_wh_end']:.0f} Wh, altitude {r['altitude_end_km']:.0f} km)")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
