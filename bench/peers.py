@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import pathlib
 import sys
 import tempfile
@@ -109,7 +110,8 @@ def peer_spec(scenario: dict, hours: float) -> dict:
                    for w, rpm in zip(truth["wheel"], speeds_rpm)],
         "system_inertia_kg_m2": np.asarray(model.lumped_inertia(nominal, [0.0, 0.0])[0]).tolist(),
         "target": PEER_SITE | {"mask_deg": _need(scenario, "targets.mask_deg")},
-        "power": {"panel_area_m2": array_power["strings"] * array_power["cells_per_string"] * array_power["cell_area_m2"],
+        "power": {"panel_area_m2": (array_power["strings"] * array_power["cells_per_string"]
+                                    * array_power["cell_area_m2"]),
                   "cell_efficiency": array_power["cell_efficiency"], "load_w": battery["load_w"],
                   "capacity_j": capacity_j, "initial_charge_j": (1.0 - battery["initial_dod"]) * capacity_j},
     }
@@ -122,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--basilisk-python", type=pathlib.Path, default=DEFAULT_BASILISK_PYTHON)
     args = parser.parse_args(argv)
-    console = Console()
+    console = Console(width=None if sys.stdout.isatty() else 130)
     if args.repeats < 1 or (args.hours is not None and not args.hours > 0):
         console.print("[bold red]error[/]: --repeats must be >= 1 and --hours > 0")
         return 2
@@ -148,7 +150,8 @@ def main(argv: list[str] | None = None) -> int:
         runs: dict[str, list[tuple[float, bench.Process]]] = {name: [] for name in sides}
         console.print(f"bench-peers: {args.scenario.name}, {hours:g} h, RK4 at {spec['dynamics_hz']:g} Hz, "
                       f"FSW {spec['fsw_hz']:g} Hz, environment {spec['environment_hz']:g} Hz; "
-                      f"{args.repeats} interleaved runs per side")
+                      f"{args.repeats} interleaved runs per side (load average {os.getloadavg()[0]:.1f} "
+                      f"on {os.cpu_count()} cores)")
         for i in range(args.repeats):
             for name in (list(sides) if i % 2 == 0 else list(sides)[::-1]):
                 try:
@@ -169,6 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     for row, m in medians.items():
         table.add_row(row, f"{m['heliotrope']:.2f}", f"{m['Basilisk']:.2f}", f"{m['Basilisk'] / m['heliotrope']:.1f}x")
     console.print(table)
+    console.print(f"load average at the end: {os.getloadavg()[0]:.1f}")
     console.print("loop: heliotrope's wall_time_s vs Basilisk's ExecuteSimulation(); process: each command from "
                   "start to exit (imports, set-up, heliotrope's outputs); CPU: user + system time of the process")
     return 0

@@ -133,7 +133,8 @@ def loop_figures(repeats: int, baseline: pathlib.Path | None) -> list[Figure]:
     builds: dict[str, dict | None] = {"this build": None}
     if baseline is not None:
         if not (baseline / "heliotrope").is_dir():
-            raise BenchError(f"--baseline {baseline}: no heliotrope package there (build it with `make bench-baseline`)")
+            raise BenchError(f"--baseline {baseline}: no heliotrope package there "
+                             "(build it with `make bench-baseline`)")
         builds["baseline"] = os.environ | {"PYTHONPATH": str(baseline.resolve())}
     walls: dict[str, list[float]] = {name: [] for name in builds}
     days = 1.0
@@ -163,8 +164,9 @@ def import_figures(repeats: int) -> list[Figure]:
 def process_figures(repeats: int, work: pathlib.Path) -> list[Figure]:
     cmd = run_command(sample_mission_file(work), work / "run-1h", hours=1.0)
     walls = [run_process(cmd).wall_s for _ in range(repeats)]
-    shown = " ".join(["heliotrope", *cmd[3:]])
-    return [Figure(f"{shown} (whole process)", f"{median(walls):.2f} s", _fmt_runs(walls), "<= 1.0 s")]
+    flag = "--no-figures" if _run_has_no_figures() else "(figures: this CLI has no --no-figures)"
+    return [Figure(f"heliotrope run SCENARIO --out DIR --hours 1 {flag}, whole process", f"{median(walls):.2f} s",
+                   _fmt_runs(walls), "<= 1.0 s")]
 
 
 def _peak_rss(work: pathlib.Path, hours: float) -> Process:
@@ -256,7 +258,7 @@ def main(only: Sequence[str] = DEFAULT_FIGURES, repeats: int = 3, baseline: path
     from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    console = Console(width=None if sys.stdout.isatty() else 130)
     console.print(f"whole-run benchmarks: medians of {repeats} runs in child processes "
                   f"(machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f})")
     figures = measure(only, repeats, baseline, on_figure=lambda f: console.print(f"  {f.name}: {f.value}  {f.runs}"))

@@ -1,0 +1,120 @@
+"""The benchmark harness: heliotrope.bench (make bench) and bench/peers.py (make bench-peers).
+
+These check what the harness measures and how it fails, not how fast anything is (timings are
+benchmarks, never tests).
+"""
+
+import copy
+import importlib.util
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from heliotrope import bench, mission
+from conftest import ROOT
+
+
+def _peers():
+    spec = importlib.util.spec_from_file_location("peers", ROOT / "bench" / "peers.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+peers = _peers()
+
+
+def test_run_process_measures_the_child_alone():
+    big = bench.run_process([sys.executable, "-c", "b = bytearray(300 * 2**20); b[::4096] = b'x' * len(b[::4096])"])
+    small = bench.run_process([sys.executable, "-c", "print('hello')"])
+    assert big.max_rss_mib > 300
+    assert small.max_rss_mib < 150          # not the maximum over all children so far
+    assert small.stdout == "hello\n"
+    assert small.wall_s > 0 and small.cpu_s >= 0
+
+
+def test_run_process_reports_a_failing_command_with_its_stderr():
+    with pytest.raises(bench.BenchError, match="(?s)exited with 3.*boom"):
+        bench.run_process([sys.executable, "-c", "import sys; sys.stderr.write('boom'); sys.exit(3)"])
+
+
+def test_run_command_is_the_cli_run_of_this_interpreter(tmp_path):
+    cmd = bench.run_command(tmp_path / "s.toml", tmp_path / "out", hours=1.0)
+    assert cmd[:4] == [sys.executable, "-m", "heliotrope", "run"]
+    assert cmd[4:9] == [str(tmp_path / "s.toml"), "--out", str(tmp_path / "out"), "--hours", "1"]
+    assert cmd[9:] in ([], ["--no-figures"])
+
+
+def test_sample_mission_file_is_the_embedded_default(tmp_path):
+    path = bench.sample_mission_file(tmp_path)
+    assert mission.load_scenario(path) == mission.default_scenario()
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(only=["loop", "speed"]), "unknown figure.*speed"),
+    (dict(only=["import"], repeats=0), "repeats: must be at least 1"),
+])
+def test_measure_rejects_bad_arguments(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        bench.measure(**kwargs)
+
+
+def test_baseline_without_a_package_is_an_error(tmp_path):
+    with pytest.raises(bench.BenchError, match="no heliotrope package"):
+        bench.measure(only=["loop"], repeats=1, baseline=tmp_path)
+
+
+def test_cli_bench_prints_a_figure_and_errors_cleanly():
+    ok = subprocess.run([sys.executable, "-m", "heliotrope", "bench", "--only", "import", "--repeats", "1"],
+                        cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    assert 'python -c "import heliotrope"' in ok.stdout and "target (issue 13)" in ok.stdout
+    bad = subprocess.run([sys.executable, "-m", "heliotrope", "bench", "--only", "speed"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 1
+    assert "unknown figure" in bad.stdout and "Traceback" not in bad.stdout + bad.stderr
+
+
+def test_peer_spec_is_the_scenarios_craft_orbit_rates_and_power():
+    scenario = mission.load_scenario(peers.DEFAULT_SCENARIO)
+    spec = peers.peer_spec(scenario, 24.0)
+    assert spec["duration_s"] == 86400.0
+    assert [spec[k] for k in ("dynamics_hz", "fsw_hz", "environment_hz")] == \
+        [scenario["rates"][k] for k in ("dynamics_hz", "fsw_hz", "environment_hz")]
+    bodies = scenario["spacecraft"]["body"]
+    assert spec["hub"]["mass_kg"] == bodies[0]["mass_kg"]
+    assert [a["name"] for a in spec["arrays"]] == [b["name"] for b in bodies[1:]]
+    assert [a["position_m"] for a in spec["arrays"]] == [b["joint"]["position_m"] for b in bodies[1:]]
+    # Array about its joint axis: own inertia plus m d^2 (0.35 + 4 * 0.55^2 for the sample mission).
+    b = bodies[1]
+    d = np.linalg.norm(b["joint"]["child_com_m"])
+    assert spec["arrays"][0]["axis_inertia_kg_m2"] == pytest.approx(b["inertia_kg_m2"][0][0] + b["mass_kg"] * d**2)
+    assert [w["initial_speed_rpm"] for w in spec["wheels"]] == scenario["initial"]["wheel_speed_rpm"]
+    assert all(np.linalg.norm(w["axis"]) == pytest.approx(1.0) for w in spec["wheels"])
+    hw_wheels = scenario["hw"]["reaction_wheel"]
+    assert [w["max_torque_nm"] for w in spec["wheels"]] == [w["max_torque_nm"] for w in hw_wheels]
+    a = scenario["power"]["array"]
+    assert spec["power"]["panel_area_m2"] == pytest.approx(a["strings"] * a["cells_per_string"] * a["cell_area_m2"])
+    battery = scenario["power"]["battery"]
+    charge_j = (1 - battery["initial_dod"]) * battery["capacity_wh"] * 3600
+    assert spec["power"]["initial_charge_j"] == pytest.approx(charge_j)
+    # The orbit: a circular 525 km orbit at the epoch (SGP4 mean elements: within 15 km), Sun at 1 AU.
+    altitude_km = np.linalg.norm(spec["r_eci_m"]) / 1e3 - 6378.137
+    assert abs(altitude_km - scenario["orbit"]["alt_km"]) < 15.0
+    assert np.linalg.norm(spec["sun_eci_m"]) == pytest.approx(1.496e11, rel=0.02)
+    assert np.linalg.norm(spec["sun_velocity_eci_m_s"]) == pytest.approx(29.8e3, rel=0.05)
+    c = np.asarray(spec["c_itrf_eci"])
+    assert c @ c.T == pytest.approx(np.eye(3), abs=1e-12)
+
+
+def test_peer_spec_names_what_the_scenario_lacks():
+    scenario = copy.deepcopy(mission.default_scenario())
+    del scenario["power"]["battery"]
+    with pytest.raises(peers.PeerSpecError, match="power.battery"):
+        peers.peer_spec(scenario, 1.0)
+    scenario = copy.deepcopy(mission.default_scenario())
+    scenario["spacecraft"]["wheel"] = scenario["spacecraft"]["wheel"][:3]
+    with pytest.raises(peers.PeerSpecError, match="four wheels.*3 wheels"):
+        peers.peer_spec(scenario, 1.0)
