@@ -5,8 +5,9 @@ requirements/peers.txt), run in its own virtualenv.
 
 SPEC.json is written by bench/peers.py from the heliotrope scenario (craft, orbit, rates, power);
 this file adds only what is Basilisk's own (module choice, gains, simpleNav noise). Prints one JSON
-line: ``execute_s`` (wall time of ``ExecuteSimulation()``), ``setup_s`` (imports and set-up) and a
-few end-state figures that show the loop did its job. Nothing is recorded during the run.
+line: ``execute_s`` and ``execute_cpu_s`` (wall and CPU time of ``ExecuteSimulation()``), ``setup_s``
+(imports and set-up) and a few end-state figures that show the loop did its job. Nothing is
+recorded during the run.
 
 Frames: Basilisk's N is heliocentric and parallel to heliotrope's GCRF (the Sun is the origin,
 Earth follows a Keplerian orbit fitted to heliotrope's Sun at the epoch); the craft's state is
@@ -289,14 +290,15 @@ def main(spec_path: str) -> None:
     sim.SetProgressBar(False)
     sim.InitializeSimulation()
     sim.ConfigureStopTime(macros.sec2nano(spec["duration_s"]))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim.ExecuteSimulation()
-    execute_s = time.perf_counter() - t0
+    execute_s, execute_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     guid = keep["pointing"].attGuidOutMsg.read()
     state = keep["sc"].scStateOutMsg.read()
     earth = keep["ephem"].planetOutMsgs[0].read()
     result = {
         "execute_s": execute_s,
+        "execute_cpu_s": execute_cpu_s,
         "setup_s": t0 - _T0,
         "sim_duration_s": spec["duration_s"],
         "pointing_error_end_deg": math.degrees(4 * math.atan(np.linalg.norm(guid.sigma_BR))),

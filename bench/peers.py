@@ -10,8 +10,9 @@ inertia, the orbit's initial GCRF state (heliotrope's own TLE at the epoch), hel
 Earth orientation at the epoch, the rates, the power parameters. Then it runs, interleaved,
 ``repeats`` times each:
 
-- heliotrope: ``heliotrope run FILE --out DIR --hours H --no-figures`` (the mission loop's time is
-  ``wall_time_s`` in its summary.json; the process time includes start-up and the Parquet output);
+- heliotrope: the mission loop in a child process (``mission.run``: its ``wall_time_s`` and the
+  CPU time of the call), then ``heliotrope run FILE --out DIR --hours H --no-figures`` as a whole
+  process (start-up, the loop, summary.json and Parquet);
 - Basilisk: ``basilisk_peer.py SPEC`` (the loop's time is ``ExecuteSimulation()``; the process
   time includes importing Basilisk and building the simulation),
 
@@ -26,6 +27,7 @@ import os
 import pathlib
 import sys
 import tempfile
+from dataclasses import dataclass
 
 import numpy as np
 from rich.console import Console
@@ -147,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
             "heliotrope": lambda: _heliotrope_once(args.scenario, work / "heliotrope", hours),
             "Basilisk": lambda: _basilisk_once(args.basilisk_python, spec_path),
         }
-        runs: dict[str, list[tuple[float, bench.Process]]] = {name: [] for name in sides}
+        runs: dict[str, list[Run]] = {name: [] for name in sides}
         console.print(f"bench-peers: {args.scenario.name}, {hours:g} h, RK4 at {spec['dynamics_hz']:g} Hz, "
                       f"FSW {spec['fsw_hz']:g} Hz, environment {spec['environment_hz']:g} Hz; "
                       f"{args.repeats} interleaved runs per side (load average {os.getloadavg()[0]:.1f} "
@@ -155,41 +157,55 @@ def main(argv: list[str] | None = None) -> int:
         for i in range(args.repeats):
             for name in (list(sides) if i % 2 == 0 else list(sides)[::-1]):
                 try:
-                    loop_s, process, note = sides[name]()
+                    run = sides[name]()
                 except bench.BenchError as e:
                     console.print(f"[bold red]error[/]: {name} run failed: {e}")
                     return 1
-                runs[name].append((loop_s, process))
-                console.print(f"  run {i + 1} {name}: loop {loop_s:.2f} s, process {process.wall_s:.2f} s "
-                              f"({process.cpu_s:.2f} s CPU)  {note}")
+                runs[name].append(run)
+                console.print(f"  run {i + 1} {name}: loop {run.loop_wall_s:.2f} s ({run.loop_cpu_s:.2f} s CPU), "
+                              f"process {run.process.wall_s:.2f} s ({run.process.cpu_s:.2f} s CPU)  {run.note}")
 
-    medians = {"mission loop, wall (s)": {n: bench.median(r[0] for r in v) for n, v in runs.items()},
-               "whole process, wall (s)": {n: bench.median(r[1].wall_s for r in v) for n, v in runs.items()},
-               "whole process, CPU (s)": {n: bench.median(r[1].cpu_s for r in v) for n, v in runs.items()}}
+    rows = {"mission loop, wall (s)": lambda r: r.loop_wall_s, "mission loop, CPU (s)": lambda r: r.loop_cpu_s,
+            "whole process, wall (s)": lambda r: r.process.wall_s, "whole process, CPU (s)": lambda r: r.process.cpu_s}
     table = Table(title=f"heliotrope vs Basilisk, {hours:g} h simulated (medians of {args.repeats})")
     for col in ("", "heliotrope", "Basilisk", "Basilisk / heliotrope"):
         table.add_column(col, justify="right")
-    for row, m in medians.items():
+    for row, value in rows.items():
+        m = {n: bench.median(value(r) for r in v) for n, v in runs.items()}
         table.add_row(row, f"{m['heliotrope']:.2f}", f"{m['Basilisk']:.2f}", f"{m['Basilisk'] / m['heliotrope']:.1f}x")
     console.print(table)
     console.print(f"load average at the end: {os.getloadavg()[0]:.1f}")
-    console.print("loop: heliotrope's wall_time_s vs Basilisk's ExecuteSimulation(); process: each command from "
-                  "start to exit (imports, set-up, heliotrope's outputs); CPU: user + system time of the process")
+    console.print("loop: heliotrope's wall_time_s (and the CPU time of its mission.run call) vs Basilisk's "
+                  "ExecuteSimulation(); process: each command from start to exit (imports, set-up, heliotrope's "
+                  "outputs). On a loaded machine wall times stretch with the load; the CPU rows much less.")
     return 0
 
 
-def _heliotrope_once(scenario: pathlib.Path, out: pathlib.Path, hours: float) -> tuple[float, bench.Process, str]:
-    p = bench.run_process(bench.run_command(scenario, out, hours))
-    s = bench.run_summary(out)
-    return s["wall_time_s"], p, (f"(pointing 2-sigma {s['pointing_error_2sigma_deg']:.3f} deg, "
-                                        f"{s['slew_count']:.0f} slews, {s['array_steps']:.0f} array steps)")
+@dataclass(frozen=True)
+class Run:
+    """One run of one side: its loop's wall and CPU time [s], the whole process, a line on the result."""
+
+    loop_wall_s: float
+    loop_cpu_s: float
+    process: bench.Process
+    note: str
 
 
-def _basilisk_once(python: pathlib.Path, spec_path: pathlib.Path) -> tuple[float, bench.Process, str]:
-    p = bench.run_process([str(python), str(BASILISK_SCRIPT), str(spec_path)])
-    r = json.loads(p.stdout.splitlines()[-1])
-    return r["execute_s"], p, (f"(pointing error at the end {r['pointing_error_end_deg']:.3f} deg, "
-                                      f"battery {r['battery_wh_end']:.0f} Wh, altitude {r['altitude_end_km']:.0f} km)")
+def _heliotrope_once(scenario: pathlib.Path, out: pathlib.Path, hours: float) -> Run:
+    """The loop timed in a child of its own (mission.run), then the CLI run as a whole process."""
+    loop = bench.mission_loop(scenario, hours)
+    process = bench.run_process(bench.run_command(scenario, out, hours))
+    s = loop.summary
+    return Run(loop.wall_s, loop.cpu_s, process, f"(pointing 2-sigma {s['pointing_error_2sigma_deg']:.3f} deg, "
+                                                 f"{s['slew_count']:.0f} slews, {s['array_steps']:.0f} array steps)")
+
+
+def _basilisk_once(python: pathlib.Path, spec_path: pathlib.Path) -> Run:
+    process = bench.run_process([str(python), str(BASILISK_SCRIPT), str(spec_path)])
+    r = json.loads(process.stdout.splitlines()[-1])
+    return Run(r["execute_s"], r["execute_cpu_s"], process,
+               f"(pointing error at the end {r['pointing_error_end_deg']:.3f} deg, "
+               f"battery {r['battery_wh_end']:.0f} Wh, altitude {r['altitude_end_km']:.0f} km)")
 
 
 if __name__ == "__main__":

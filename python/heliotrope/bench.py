@@ -37,10 +37,20 @@ FIGURES = ("loop", "import", "process", "memory", "mc", "propagate", "long")
 DEFAULT_FIGURES = tuple(f for f in FIGURES if f != "long")
 MC_SCENARIO = pathlib.Path(__file__).resolve().parents[2] / "examples" / "scenarios" / "monte_carlo.toml"
 
-# The child that times the mission loop: the 24 h default, Sun-tracking, as `mission.run` reports it.
-_LOOP_CHILD = ("import json; import heliotrope; from heliotrope import mission; "
-               "r = mission.run(mission.default_scenario(), case='sun_track'); "
-               "print(json.dumps({'package': heliotrope.__file__, 'summary': r.summary}))")
+# The child that times one mission loop: `python -c _LOOP_CHILD [SCENARIO [HOURS]]` (default: the
+# embedded default as configured). Prints the package it ran, the CPU time of the `mission.run` call
+# and the run's summary (its `wall_time_s` is the loop's wall time).
+_LOOP_CHILD = """
+import json, sys, time
+import heliotrope
+from heliotrope import mission
+scenario = mission.load_scenario(sys.argv[1]) if len(sys.argv) > 1 else mission.default_scenario()
+hours = float(sys.argv[2]) if len(sys.argv) > 2 else None
+t0 = time.process_time()
+r = mission.run(scenario, hours=hours)
+cpu_s = time.process_time() - t0
+print(json.dumps({"package": heliotrope.__file__, "cpu_s": cpu_s, "summary": r.summary}))
+"""
 
 
 class BenchError(RuntimeError):
@@ -115,6 +125,27 @@ def sample_mission_file(folder: pathlib.Path) -> pathlib.Path:
 
 
 @dataclass(frozen=True)
+class Loop:
+    """One mission loop: its wall time (``wall_time_s``) and the CPU time of its ``mission.run`` call [s]."""
+
+    wall_s: float
+    cpu_s: float
+    summary: dict
+
+
+def mission_loop(scenario: pathlib.Path | None = None, hours: float | None = None,
+                 package: pathlib.Path | None = None) -> Loop:
+    """Runs one mission loop in a child process (the 24 h default when ``scenario`` is None), with the
+    heliotrope package found in ``package`` (a ``site-packages`` folder) when given."""
+    args = [] if scenario is None else [str(scenario)] + ([] if hours is None else [f"{hours:g}"])
+    env = None if package is None else os.environ | {"PYTHONPATH": str(package.resolve())}
+    child = json.loads(run_process([sys.executable, "-c", _LOOP_CHILD, *args], env=env).stdout.splitlines()[-1])
+    if package is not None and not child["package"].startswith(str(package.resolve())):
+        raise BenchError(f"{package}: the child imported {child['package']} instead")
+    return Loop(child["summary"]["wall_time_s"], child["cpu_s"], child["summary"])
+
+
+@dataclass(frozen=True)
 class Figure:
     """One printed line: what was measured, its value, the runs behind it and the issue's target."""
 
@@ -130,29 +161,33 @@ def _fmt_runs(values: Sequence[float], unit: str = "s", digits: int = 2) -> str:
 
 def loop_figures(repeats: int, baseline: pathlib.Path | None) -> list[Figure]:
     """The 24 h default's mission loop; with ``baseline``, that build's loop interleaved with this one's."""
-    builds: dict[str, dict | None] = {"this build": None}
+    builds: dict[str, pathlib.Path | None] = {"this build": None}
     if baseline is not None:
         if not (baseline / "heliotrope").is_dir():
             raise BenchError(f"--baseline {baseline}: no heliotrope package there "
                              "(build it with `make bench-baseline`)")
-        builds["baseline"] = os.environ | {"PYTHONPATH": str(baseline.resolve())}
-    walls: dict[str, list[float]] = {name: [] for name in builds}
-    days = 1.0
+        builds["baseline"] = baseline
+    loops: dict[str, list[Loop]] = {name: [] for name in builds}
     for _ in range(repeats):
-        for name, env in builds.items():
-            child = json.loads(run_process([sys.executable, "-c", _LOOP_CHILD], env=env).stdout.splitlines()[-1])
-            if env is not None and not child["package"].startswith(str(baseline.resolve())):
-                raise BenchError(f"--baseline {baseline}: the child imported {child['package']} instead")
-            summary = child["summary"]
-            walls[name].append(summary["wall_time_s"])
-            days = summary["sim_duration_s"] / 86400.0
-    this = median(walls["this build"])
-    figures = [Figure("mission loop, 24 h default (wall_time_s)", f"{this:.2f} s", _fmt_runs(walls["this build"])),
-               Figure("mission loop per simulated day", f"{this / days:.2f} s/day", "", "<= 1.5 s/day")]
+        for name, package in builds.items():
+            loops[name].append(mission_loop(package=package))
+    wall = {n: median(x.wall_s for x in v) for n, v in loops.items()}
+    cpu = {n: median(x.cpu_s for x in v) for n, v in loops.items()}
+    days = loops["this build"][0].summary["sim_duration_s"] / 86400.0
+    figures = [Figure("mission loop, 24 h default: wall_time_s", f"{wall['this build']:.2f} s",
+                      _fmt_runs([x.wall_s for x in loops["this build"]])),
+               Figure("  the same, CPU time", f"{cpu['this build']:.2f} s",
+                      _fmt_runs([x.cpu_s for x in loops["this build"]])),
+               Figure("mission loop per simulated day (wall)", f"{wall['this build'] / days:.2f} s/day", "",
+                      "<= 1.5 s/day")]
     if baseline is not None:
-        base = median(walls["baseline"])
-        figures += [Figure(f"mission loop of the baseline ({baseline})", f"{base:.2f} s", _fmt_runs(walls["baseline"])),
-                    Figure("loop speed-up over the baseline", f"{base / this:.2f}x", "", ">= 4x over 5bad8bf")]
+        figures += [Figure(f"baseline ({baseline}) loop: wall_time_s", f"{wall['baseline']:.2f} s",
+                           _fmt_runs([x.wall_s for x in loops["baseline"]])),
+                    Figure("  the same, CPU time", f"{cpu['baseline']:.2f} s",
+                           _fmt_runs([x.cpu_s for x in loops["baseline"]])),
+                    Figure("loop speed-up over the baseline, wall (CPU)",
+                           f"{wall['baseline'] / wall['this build']:.2f}x ({cpu['baseline'] / cpu['this build']:.2f}x)",
+                           "", ">= 4x over 5bad8bf")]
     return figures
 
 
@@ -270,5 +305,5 @@ def main(only: Sequence[str] = DEFAULT_FIGURES, repeats: int = 3, baseline: path
     console.print(table)
 
 
-__all__ = ["BenchError", "DEFAULT_FIGURES", "FIGURES", "Figure", "Process", "heliotrope_command", "main", "measure",
-           "median", "run_command", "run_process", "run_summary", "sample_mission_file"]
+__all__ = ["BenchError", "DEFAULT_FIGURES", "FIGURES", "Figure", "Loop", "Process", "heliotrope_command", "main",
+           "measure", "median", "mission_loop", "run_command", "run_process", "run_summary", "sample_mission_file"]
