@@ -67,13 +67,31 @@ def _initial_orbit(scenario: dict) -> orbit.Tle:
                            _need(scenario, "mission.epoch"))
 
 
-def _axis_inertia(body: dict) -> float:
-    """Inertia of an array about its joint axis through the joint point [kg m^2]."""
-    e = np.asarray(body["joint"]["axis"], float)
+def _shift(inertia: np.ndarray, mass: float, d: np.ndarray) -> np.ndarray:
+    """Parallel-axis term: ``inertia`` about a CoM moved to a point ``d`` away from it [kg m^2]."""
+    return inertia + mass * (d @ d * np.eye(3) - np.outer(d, d))
+
+
+def _rigid_array(array: dict, bodies: list[dict]) -> dict:
+    """One array as Basilisk's single spinning body: the body on the bus joint with every body hinged
+    below it frozen at angle 0 (a flexible panel becomes rigid). Mass [kg], CoM from the joint point
+    and inertia about that CoM, both in the array's frame; inertia about the joint axis [kg m^2]."""
+    parts = [(array["mass_kg"], np.asarray(array["joint"]["child_com_m"], float), np.asarray(array["inertia_kg_m2"]))]
+    frames = {array["name"]: np.zeros(3)}            # frame origins (joint points) in the array's frame
+    for b in bodies:                                 # parents come before their children
+        parent = b.get("joint", {}).get("parent")
+        if parent in frames:
+            frames[b["name"]] = frames[parent] + np.asarray(b["joint"]["position_m"], float)
+            parts.append((b["mass_kg"], frames[b["name"]] + b["joint"]["child_com_m"], np.asarray(b["inertia_kg_m2"])))
+    mass = sum(m for m, _, _ in parts)
+    com = sum(m * c for m, c, _ in parts) / mass
+    inertia = sum(_shift(i, m, c - com) for m, c, i in parts)
+    e = np.asarray(array["joint"]["axis"], float)
     e /= np.linalg.norm(e)
-    r = np.asarray(body["joint"]["child_com_m"], float)
-    i_joint = np.asarray(body["inertia_kg_m2"]) + body["mass_kg"] * (r @ r * np.eye(3) - np.outer(r, r))
-    return float(e @ i_joint @ e)
+    return {"name": array["name"], "mass_kg": mass, "inertia_kg_m2": inertia.tolist(), "axis": e.tolist(),
+            "position_m": array["joint"]["position_m"], "child_com_m": com.tolist(),
+            "power_face_normal_s": [0.0, 0.0, 1.0], "axis_inertia_kg_m2": float(e @ _shift(inertia, mass, com) @ e),
+            "lumped_bodies": list(frames)}
 
 
 def peer_spec(scenario: dict, hours: float) -> dict:
@@ -83,11 +101,13 @@ def peer_spec(scenario: dict, hours: float) -> dict:
     sun = [np.asarray(env.sun_position_eci_km(env.Epoch(epoch) + dt)) * 1e3
            for dt in (-SUN_RATE_STEP_S, 0.0, SUN_RATE_STEP_S)]
     truth = heliotrope.Spacecraft.from_dict(_need(scenario, "spacecraft")).to_dict()
-    nominal = heliotrope.Spacecraft.from_dict(scenario.get("fsw_spacecraft", scenario["spacecraft"]))
-    bus, *arrays = truth["body"]
-    if len(arrays) != 2 or any(a["joint"]["parent"] != bus["name"] for a in arrays) or len(truth["wheel"]) != 4:
+    fsw = scenario.get("fsw_spacecraft", "truth")
+    nominal = heliotrope.Spacecraft.from_dict(scenario["spacecraft"] if fsw == "truth" else fsw)
+    bus = truth["body"][0]
+    arrays = [b for b in truth["body"][1:] if b["joint"]["parent"] == bus["name"]]
+    if len(arrays) != 2 or len(truth["wheel"]) != 4:
         raise PeerSpecError("bench-peers compares a bus with two arrays on it and four wheels; "
-                            f"the scenario has {len(arrays)} appendages and {len(truth['wheel'])} wheels")
+                            f"the scenario has {len(arrays)} arrays on the bus and {len(truth['wheel'])} wheels")
     hw_wheels = {w["name"]: w for w in _need(scenario, "hw.reaction_wheel")}
     speeds_rpm = _need(scenario, "initial.wheel_speed_rpm")
     array_power = _need(scenario, "power.array")
@@ -102,15 +122,12 @@ def peer_spec(scenario: dict, hours: float) -> dict:
         "sun_eci_m": sun[1].tolist(), "sun_velocity_eci_m_s": ((sun[2] - sun[0]) / (2 * SUN_RATE_STEP_S)).tolist(),
         "c_itrf_eci": np.asarray(env.c_itrf_eci(epoch)).tolist(),
         "hub": {"mass_kg": bus["mass_kg"], "inertia_kg_m2": bus["inertia_kg_m2"]},
-        "arrays": [{"name": a["name"], "mass_kg": a["mass_kg"], "inertia_kg_m2": a["inertia_kg_m2"],
-                    "axis": a["joint"]["axis"], "position_m": a["joint"]["position_m"],
-                    "child_com_m": a["joint"]["child_com_m"], "power_face_normal_s": [0.0, 0.0, 1.0],
-                    "axis_inertia_kg_m2": _axis_inertia(a)} for a in arrays],
+        "arrays": [_rigid_array(a, truth["body"]) for a in arrays],
         "wheels": [{"axis": w["axis"], "spin_inertia_kg_m2": w["spin_inertia_kg_m2"], "initial_speed_rpm": rpm,
                     "max_speed_rpm": _need(hw_wheels, f"{w['name']}.max_speed_rpm"),
                     "max_torque_nm": _need(hw_wheels, f"{w['name']}.max_torque_nm")}
                    for w, rpm in zip(truth["wheel"], speeds_rpm)],
-        "system_inertia_kg_m2": np.asarray(model.lumped_inertia(nominal, [0.0, 0.0])[0]).tolist(),
+        "system_inertia_kg_m2": np.asarray(model.lumped_inertia(nominal, [0.0] * nominal.n_joints())[0]).tolist(),
         "target": PEER_SITE | {"mask_deg": _need(scenario, "targets.mask_deg")},
         "power": {"panel_area_m2": (array_power["strings"] * array_power["cells_per_string"]
                                     * array_power["cell_area_m2"]),

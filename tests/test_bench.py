@@ -12,7 +12,8 @@ import sys
 import numpy as np
 import pytest
 
-from heliotrope import bench, mission
+import heliotrope
+from heliotrope import bench, mission, model
 from conftest import ROOT
 
 
@@ -85,12 +86,21 @@ def test_peer_spec_is_the_scenarios_craft_orbit_rates_and_power():
         [scenario["rates"][k] for k in ("dynamics_hz", "fsw_hz", "environment_hz")]
     bodies = scenario["spacecraft"]["body"]
     assert spec["hub"]["mass_kg"] == bodies[0]["mass_kg"]
-    assert [a["name"] for a in spec["arrays"]] == [b["name"] for b in bodies[1:]]
-    assert [a["position_m"] for a in spec["arrays"]] == [b["joint"]["position_m"] for b in bodies[1:]]
-    # Array about its joint axis: own inertia plus m d^2 (0.35 + 4 * 0.55^2 for the sample mission).
-    b = bodies[1]
-    d = np.linalg.norm(b["joint"]["child_com_m"])
-    assert spec["arrays"][0]["axis_inertia_kg_m2"] == pytest.approx(b["inertia_kg_m2"][0][0] + b["mass_kg"] * d**2)
+    on_bus = [b for b in bodies[1:] if b["joint"]["parent"] == bodies[0]["name"]]
+    assert [a["name"] for a in spec["arrays"]] == [b["name"] for b in on_bus]
+    assert [a["position_m"] for a in spec["arrays"]] == [b["joint"]["position_m"] for b in on_bus]
+    # Hub + the arrays as rigid bodies at zero angles: the truth craft's mass properties at zero angles.
+    truth = heliotrope.Spacecraft.from_dict(scenario["spacecraft"])
+    i_sys, c_sys, m_sys = model.lumped_inertia(truth, [0.0] * truth.n_joints())
+    parts = [(spec["hub"]["mass_kg"], np.zeros(3), np.asarray(spec["hub"]["inertia_kg_m2"]))]
+    parts += [(a["mass_kg"], np.add(a["position_m"], a["child_com_m"]), np.asarray(a["inertia_kg_m2"]))
+              for a in spec["arrays"]]
+    mass = sum(m for m, _, _ in parts)
+    com = sum(m * c for m, c, _ in parts) / mass
+    inertia = sum(i + m * ((c - com) @ (c - com) * np.eye(3) - np.outer(c - com, c - com)) for m, c, i in parts)
+    assert mass == pytest.approx(m_sys, rel=1e-12)
+    assert com == pytest.approx(np.asarray(c_sys), abs=1e-12)
+    assert inertia == pytest.approx(np.asarray(i_sys), rel=1e-10, abs=1e-12)
     assert [w["initial_speed_rpm"] for w in spec["wheels"]] == scenario["initial"]["wheel_speed_rpm"]
     assert all(np.linalg.norm(w["axis"]) == pytest.approx(1.0) for w in spec["wheels"])
     hw_wheels = scenario["hw"]["reaction_wheel"]
