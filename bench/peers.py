@@ -127,7 +127,7 @@ def peer_spec(scenario: dict, hours: float) -> dict:
                     "max_speed_rpm": _need(hw_wheels, f"{w['name']}.max_speed_rpm"),
                     "max_torque_nm": _need(hw_wheels, f"{w['name']}.max_torque_nm")}
                    for w, rpm in zip(truth["wheel"], speeds_rpm)],
-        "system_inertia_kg_m2": np.asarray(model.lumped_inertia(nominal, [0.0] * nominal.n_joints())[0]).tolist(),
+        "system_inertia_kg_m2": np.asarray(model.lumped_inertia(nominal, [0.0] * nominal.n_joints)[0]).tolist(),
         "target": PEER_SITE | {"mask_deg": _need(scenario, "targets.mask_deg")},
         "power": {"panel_area_m2": (array_power["strings"] * array_power["cells_per_string"]
                                     * array_power["cell_area_m2"]),

@@ -20,6 +20,7 @@ from conftest import ROOT
 def _peers():
     spec = importlib.util.spec_from_file_location("peers", ROOT / "bench" / "peers.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules["peers"] = module        # dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
@@ -91,7 +92,7 @@ def test_peer_spec_is_the_scenarios_craft_orbit_rates_and_power():
     assert [a["position_m"] for a in spec["arrays"]] == [b["joint"]["position_m"] for b in on_bus]
     # Hub + the arrays as rigid bodies at zero angles: the truth craft's mass properties at zero angles.
     truth = heliotrope.Spacecraft.from_dict(scenario["spacecraft"])
-    i_sys, c_sys, m_sys = model.lumped_inertia(truth, [0.0] * truth.n_joints())
+    i_sys, c_sys, m_sys = model.lumped_inertia(truth, [0.0] * truth.n_joints)
     parts = [(spec["hub"]["mass_kg"], np.zeros(3), np.asarray(spec["hub"]["inertia_kg_m2"]))]
     parts += [(a["mass_kg"], np.add(a["position_m"], a["child_com_m"]), np.asarray(a["inertia_kg_m2"]))
               for a in spec["arrays"]]

@@ -67,19 +67,36 @@ class Process:
     stdout: str
 
 
+# Runs a command in a grandchild and writes its wall time and rusage to STATS: a child forked from a
+# large process starts with that process's resident set as its own peak (Linux carries the peak of
+# the memory map it had before exec), so the command is forked from this small helper instead.
+_MEASURED_CHILD = """
+import json, os, sys, time
+t0 = time.perf_counter()
+pid = os.fork()
+if pid == 0:
+    os.execvp(sys.argv[2], sys.argv[2:])
+_, status, u = os.wait4(pid, 0)
+with open(sys.argv[1], "w") as f:
+    json.dump({"wall_s": time.perf_counter() - t0, "cpu_s": u.ru_utime + u.ru_stime, "max_rss_kib": u.ru_maxrss}, f)
+code = os.waitstatus_to_exitcode(status)
+sys.exit(code if code >= 0 else 128 - code)
+"""
+
+
 def run_process(cmd: Sequence[str], env: dict | None = None) -> Process:
-    """Runs ``cmd`` to completion and measures it alone (``wait4``: the rusage of that child only)."""
-    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
-        t0 = time.perf_counter()
-        child = subprocess.Popen(list(cmd), stdout=out, stderr=err, env=env)
-        _, status, usage = os.wait4(child.pid, 0)
-        wall = time.perf_counter() - t0
-        child.returncode = os.waitstatus_to_exitcode(status)
+    """Runs ``cmd`` to completion and measures it alone: wall time, CPU time and peak RSS of that
+    process only (``wait4`` in a small helper that forks it)."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err, \
+            tempfile.NamedTemporaryFile("r", suffix=".json") as stats:
+        code = subprocess.call([sys.executable, "-c", _MEASURED_CHILD, stats.name, *map(str, cmd)],
+                               stdout=out, stderr=err, env=env)
         out.seek(0)
         err.seek(0)
-        if child.returncode != 0:
-            raise BenchError(f"`{' '.join(map(str, cmd))}` exited with {child.returncode}:\n{err.read()[-3000:]}")
-        return Process(wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0, out.read())
+        if code != 0:
+            raise BenchError(f"`{' '.join(map(str, cmd))}` exited with {code}:\n{err.read()[-3000:]}")
+        s = json.load(stats)
+        return Process(s["wall_s"], s["cpu_s"], s["max_rss_kib"] / 1024.0, out.read())
 
 
 def median(values: Iterable[float]) -> float:
