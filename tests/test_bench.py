@@ -63,9 +63,10 @@ def test_measure_rejects_bad_arguments(kwargs, message):
         bench.measure(**kwargs)
 
 
-def test_baseline_without_a_package_is_an_error(tmp_path):
-    with pytest.raises(bench.BenchError, match="no heliotrope package"):
-        bench.measure(only=["loop"], repeats=1, baseline=tmp_path)
+def test_a_failing_figure_is_reported_and_the_others_still_run(tmp_path):
+    figures = bench.measure(only=["loop", "import"], repeats=1, baseline=tmp_path)
+    assert figures[0].value == bench.FAILED and "no heliotrope package" in figures[0].runs
+    assert figures[1].name == 'python -c "import heliotrope"' and figures[1].value.endswith(" s")
 
 
 def test_cli_bench_prints_a_figure_and_errors_cleanly():

@@ -35,6 +35,7 @@ from typing import Callable, Iterable, Sequence
 
 FIGURES = ("loop", "import", "process", "memory", "mc", "propagate", "long")
 DEFAULT_FIGURES = tuple(f for f in FIGURES if f != "long")
+FAILED = "FAILED"
 MC_SCENARIO = pathlib.Path(__file__).resolve().parents[2] / "examples" / "scenarios" / "monte_carlo.toml"
 
 # The child that times one mission loop: `python -c _LOOP_CHILD [SCENARIO [HOURS]]` (default: the
@@ -234,10 +235,7 @@ def memory_figures(work: pathlib.Path) -> list[Figure]:
 
 def long_figures(work: pathlib.Path) -> list[Figure]:
     day = _peak_rss(work, 24.0)
-    try:
-        month = _peak_rss(work, 720.0)
-    except BenchError as e:
-        return [Figure("30-day heliotrope run", "FAILED", str(e).splitlines()[0], "completes")]
+    month = _peak_rss(work, 720.0)
     loop = run_summary(work / "run-720h")["wall_time_s"]
     return [Figure("30-day heliotrope run", "completes", f"{month.wall_s:.0f} s wall, loop {loop:.0f} s", "completes"),
             Figure("peak RSS, 30 days / 24 h", f"{month.max_rss_mib / day.max_rss_mib:.2f}",
@@ -277,7 +275,8 @@ def measure(only: Sequence[str] = DEFAULT_FIGURES, repeats: int = 3, baseline: p
             on_figure: Callable[[Figure], object] | None = None) -> list[Figure]:
     """Measures the named figures (see the module doc) and returns them in order.
 
-    ``on_figure`` is called with each figure as soon as it is known.
+    ``on_figure`` is called with each figure as soon as it is known. A figure whose runs fail is
+    returned with the value ``FAILED`` and the error; the others are still measured.
     """
     unknown = [n for n in only if n not in FIGURES]
     if unknown:
@@ -298,7 +297,11 @@ def measure(only: Sequence[str] = DEFAULT_FIGURES, repeats: int = 3, baseline: p
         figures = []
         for name in FIGURES:
             if name in only:
-                for fig in makers[name]():
+                try:
+                    made = makers[name]()
+                except (BenchError, ValueError) as e:   # a failed figure is reported; the others still run
+                    made = [Figure(name, FAILED, " ".join(str(e).split())[:300])]
+                for fig in made:
                     figures.append(fig)
                     if on_figure is not None:
                         on_figure(fig)
@@ -320,7 +323,11 @@ def main(only: Sequence[str] = DEFAULT_FIGURES, repeats: int = 3, baseline: path
     for f in figures:
         table.add_row(f.name, f.value, f.runs, f.target)
     console.print(table)
+    failed = [f.name for f in figures if f.value == FAILED]
+    if failed:
+        raise BenchError(f"{len(failed)} figure(s) failed: {', '.join(failed)}")
 
 
-__all__ = ["BenchError", "DEFAULT_FIGURES", "FIGURES", "Figure", "Loop", "Process", "heliotrope_command", "main",
-           "measure", "median", "mission_loop", "run_command", "run_process", "run_summary", "sample_mission_file"]
+__all__ = ["BenchError", "DEFAULT_FIGURES", "FAILED", "FIGURES", "Figure", "Loop", "Process", "heliotrope_command",
+           "main", "measure", "median", "mission_loop", "run_command", "run_process", "run_summary",
+           "sample_mission_file"]
