@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 import heliotrope
@@ -155,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         hours = args.hours if args.hours is not None else _need(scenario, "mission.duration_h")
         spec = peer_spec(scenario, hours)
     except (heliotrope.ConfigError, PeerSpecError) as e:
-        console.print(f"[bold red]error[/]: {e}")
+        console.print(f"[bold red]error[/]: {escape(str(e))}")
         return 2
 
     with tempfile.TemporaryDirectory(prefix="heliotrope-peers-") as tmp:
@@ -176,11 +177,12 @@ def main(argv: list[str] | None = None) -> int:
                 try:
                     run = sides[name]()
                 except bench.BenchError as e:
-                    console.print(f"[bold red]error[/]: {name} run failed: {e}")
+                    console.print(f"[bold red]error[/]: {name} run failed: {escape(str(e))}")
                     return 1
                 runs[name].append(run)
-                console.print(f"  run {i + 1} {name}: loop {run.loop_wall_s:.2f} s ({run.loop_cpu_s:.2f} s CPU), "
-                              f"process {run.process.wall_s:.2f} s ({run.process.cpu_s:.2f} s CPU)  {run.note}")
+                line = (f"  run {i + 1} {name}: loop {run.loop_wall_s:.2f} s ({run.loop_cpu_s:.2f} s CPU), "
+                        f"process {run.process.wall_s:.2f} s ({run.process.cpu_s:.2f} s CPU)  {run.note}")
+                console.print(escape(line))
 
     rows = {"mission loop, wall (s)": lambda r: r.loop_wall_s, "mission loop, CPU (s)": lambda r: r.loop_cpu_s,
             "whole process, wall (s)": lambda r: r.process.wall_s, "whole process, CPU (s)": lambda r: r.process.cpu_s}

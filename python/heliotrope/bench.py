@@ -8,7 +8,8 @@ figures of one invocation, so a busy moment on a shared machine moves both sides
 
 Figures (``--only NAME``, repeatable; ``long`` runs only when named):
 
-- ``loop``: the mission loop (``wall_time_s``) of the 24 h default, per run and per simulated day;
+- ``loop``: the mission loop of the 24 h default (``wall_time_s``, and the CPU time of the
+  ``mission.run`` call), per run and per simulated day;
   with ``baseline`` (the ``site-packages`` folder of another build, see ``make bench-baseline``)
   that build's loop too, interleaved, and the speed-up.
 - ``import``: ``python -c "import heliotrope"``.
@@ -155,6 +156,8 @@ def mission_loop(scenario: pathlib.Path | None = None, hours: float | None = Non
                  package: pathlib.Path | None = None) -> Loop:
     """Runs one mission loop in a child process (the 24 h default when ``scenario`` is None), with the
     heliotrope package found in ``package`` (a ``site-packages`` folder) when given."""
+    if scenario is None and hours is not None:
+        raise ValueError("hours: give the scenario too (the default runs as configured)")
     args = [] if scenario is None else [str(scenario)] + ([] if hours is None else [f"{hours:g}"])
     env = None if package is None else os.environ | {"PYTHONPATH": str(package.resolve())}
     child = json.loads(run_process([sys.executable, "-c", _LOOP_CHILD, *args], env=env).stdout.splitlines()[-1])
@@ -311,17 +314,19 @@ def measure(only: Sequence[str] = DEFAULT_FIGURES, repeats: int = 3, baseline: p
 def main(only: Sequence[str] = DEFAULT_FIGURES, repeats: int = 3, baseline: pathlib.Path | None = None) -> None:
     """Prints the figures as they come, then as one table (the CLI's ``bench`` command)."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     console = Console(width=None if sys.stdout.isatty() else 130)
     console.print(f"whole-run benchmarks: medians of {repeats} runs in child processes "
                   f"(machine: {os.cpu_count()} cores; load average {os.getloadavg()[0]:.1f})")
-    figures = measure(only, repeats, baseline, on_figure=lambda f: console.print(f"  {f.name}: {f.value}  {f.runs}"))
+    figures = measure(only, repeats, baseline,
+                      on_figure=lambda f: console.print(escape(f"  {f.name}: {f.value}  {f.runs}")))
     table = Table(title="heliotrope bench")
     for col in ("figure", "median", "runs", "target (issue 13)"):
         table.add_column(col)
     for f in figures:
-        table.add_row(f.name, f.value, f.runs, f.target)
+        table.add_row(*map(escape, (f.name, f.value, f.runs, f.target)))
     console.print(table)
     failed = [f.name for f in figures if f.value == FAILED]
     if failed:
