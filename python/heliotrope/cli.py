@@ -89,7 +89,7 @@ def _finish(out: pathlib.Path, results: dict, scenario: dict) -> None:
     """Writes the outputs, prints the summary; exit status 130 if the run was interrupted."""
     _write_outputs(out, results, scenario)
     console.print(_summary_table(results))
-    console.print(f"wrote {out}/summary.json and {out}/report.html")
+    console.print(f"wrote {out}/summary.json, {out}/report.html and {out}/replay.html")
     if any(r.interrupted for r in results.values()):
         raise typer.Exit(130)
 
@@ -105,6 +105,15 @@ def _write_outputs(out: pathlib.Path, results: dict, scenario: dict) -> None:
     figs = report.figures({n: r.telemetry for n, r in results.items()}, first.targets,
                           {n: r.passes for n, r in results.items()}, out)
     report.write_report(out, {n: r.summary for n, r in results.items()}, figs, scenario)
+    _write_replay_and_interchange(out, {n: r.telemetry for n, r in results.items()}, first.targets, scenario)
+
+
+def _write_replay_and_interchange(out: pathlib.Path, telemetry: dict, targets, scenario: dict) -> None:
+    """replay.html and, per case, orbit_<case>.oem, attitude_<case>.aem and <case>.czml."""
+    from heliotrope import interchange, replay
+
+    replay.write_replay(out, telemetry, targets, scenario)
+    interchange.write_case_files(out, telemetry, scenario, targets)
 
 
 @app.command()
@@ -140,6 +149,19 @@ def compare(scenario_path: Optional[pathlib.Path] = typer.Argument(None, metavar
         scenario = mission.load_scenario(scenario_path)
         results = _run_cases(scenario, mission.CASES, hours)
     _finish(out, results, scenario)
+
+
+@app.command("replay")
+def replay_command(out_dir: pathlib.Path = typer.Argument(..., metavar="DIR", help="Output directory of a run or compare.")) -> None:
+    """Writes replay.html and the OEM/AEM/CZML files for an existing output directory."""
+    from heliotrope import replay
+
+    try:
+        paths = replay.replay_directory(out_dir)
+    except ValueError as e:
+        console.print(f"[bold red]error[/]: {e}")
+        raise typer.Exit(2) from None
+    console.print("wrote " + ", ".join(str(p) for p in paths))
 
 
 @app.command()

@@ -1,0 +1,119 @@
+"""``replay.html``: a self-contained 3D replay of a mission run in the browser.
+
+One file that opens offline: three.js (vendored, see ``vendor/README.md``), the
+page's own script (``page.js``), the Natural Earth land polygons and the
+run's decimated telemetry are inlined, and a Content-Security-Policy forbids
+every request. It shows the Earth turning with the telemetry's Earth rotation
+angle, the orbit and ground track, the targets with the active one and its
+line of sight, the Sun and the eclipse, the bus and arrays at their telemetered
+angles, the payload axis and the star-tracker keep-out cones; a timeline with
+play/pause, speed and scrubbing; camera presets; strip charts of pointing
+error, body rate, power coefficient and DoD. ``replay.html#t=SECONDS`` opens at
+that time (also ``&case=NAME``, ``&view=follow|earth|sun``, ``&split=1``).
+
+:func:`write_replay` writes it from telemetry in memory (the ``run`` and
+``compare`` commands); :func:`replay_directory` from an output directory's
+``summary.json`` and Parquet files (``heliotrope replay DIR``).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import re
+from collections.abc import Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from heliotrope import interchange
+from heliotrope.replay.craft import craft_geometry
+from heliotrope.replay.data import pack_case
+from heliotrope.report import _case_label
+
+__all__ = ["replay_directory", "write_replay"]
+
+_HERE = resources.files(__name__)
+
+
+def _asset(name: str) -> str:
+    return (_HERE / name).read_text(encoding="utf-8")
+
+
+def _targets(targets: pd.DataFrame | None) -> dict[str, list[float]]:
+    """The target table ordered so that ``target_id`` indexes it."""
+    if targets is None or len(targets) == 0:
+        return {"lat_deg": [], "lon_deg": [], "alt_km": []}
+    t = targets.sort_values("target_id")
+    if not np.array_equal(t["target_id"].to_numpy(), np.arange(len(t))):
+        raise ValueError("targets: target_id must number the rows 0..N-1")
+    return {c: t[c].astype(float).round(5).tolist() for c in ("lat_deg", "lon_deg", "alt_km")}
+
+
+def write_replay(out_dir: str | Path, telemetry: Mapping[str, pd.DataFrame], targets: pd.DataFrame | None,
+                 scenario: Mapping[str, Any], *, title: str | None = None, max_samples: int = 20000) -> Path:
+    """Writes ``out_dir/replay.html`` for the cases in ``telemetry`` (by case name) and returns its path.
+
+    ``max_samples`` caps the 3D state samples per case (a 24 h compare at the
+    default is about 7 MB). Raises ``ValueError`` naming what is missing.
+    """
+    if not telemetry:
+        raise ValueError("write_replay() needs at least one telemetry case")
+    epoch0 = interchange.epoch_utc(scenario)
+    first = next(iter(telemetry.values()))
+    interchange.check_channels(first, ("t_s", "earth_rotation_angle_rad"), next(iter(telemetry)), "the replay")
+    pole = interchange.pole_correction(epoch0, first["t_s"].to_numpy(dtype=float),
+                                       first["earth_rotation_angle_rad"].to_numpy(dtype=float))
+    cases = {name: pack_case(df, name, epoch0, max_samples=max_samples) for name, df in telemetry.items()}
+    title = title or f"heliotrope replay · {', '.join(_case_label(n) for n in telemetry)}"
+    doc = {
+        "meta": {"epoch_utc": epoch0[:23], "pole_correction": pole.ravel().tolist(),
+                 "case_labels": {n: _case_label(n) for n in telemetry}},
+        "craft": craft_geometry(scenario), "targets": _targets(targets), "cases": cases,
+    }
+    parts = {"TITLE": html.escape(title), "DATA": json.dumps(doc, separators=(",", ":")).replace("</", "<\\/"),
+             "LAND": base64.b64encode((_HERE / "vendor" / "land_50m.bin.gz").read_bytes()).decode("ascii"),
+             "THREE": _asset("vendor/three.min.js"), "PAGE": _asset("page.js")}
+    page = re.sub(r"@(TITLE|DATA|LAND|THREE|PAGE)@", lambda m: parts[m.group(1)], _asset("page.html"))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "replay.html"
+    path.write_text(page, encoding="utf-8")
+    return path
+
+
+def replay_directory(out_dir: str | Path, *, interchange_files: bool = True) -> list[Path]:
+    """``replay.html`` (and, by default, the OEM/AEM/CZML files) for an existing output directory.
+
+    Reads ``summary.json`` (its ``scenario`` and case names), ``telemetry_<case>.parquet``
+    and ``targets.parquet``; returns the written paths. Raises ``ValueError`` saying
+    what is missing or unreadable.
+    """
+    out = Path(out_dir)
+    if not out.is_dir():
+        raise ValueError(f"{out}: no such directory")
+    try:
+        summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    except OSError as e:
+        raise ValueError(f"{out / 'summary.json'}: cannot read ({e.strerror or e}); is this a run's output directory?") from None
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{out / 'summary.json'}: invalid JSON ({e})") from None
+    scenario, names = summary.get("scenario"), list(summary.get("cases") or {})
+    if not isinstance(scenario, dict) or not names:
+        raise ValueError(f"{out / 'summary.json'}: needs 'scenario' and 'cases'")
+    telemetry = {}
+    for name in names:
+        path = out / f"telemetry_{name}.parquet"
+        try:
+            telemetry[name] = pd.read_parquet(path)
+        except (OSError, ValueError) as e:
+            raise ValueError(f"{path}: cannot read ({e})") from None
+    targets = pd.read_parquet(out / "targets.parquet") if (out / "targets.parquet").exists() else None
+    paths = [write_replay(out, telemetry, targets, scenario)]
+    if interchange_files:
+        paths += interchange.write_case_files(out, telemetry, scenario, targets)
+    return paths
