@@ -79,19 +79,14 @@ def _iso(epoch) -> str:
 
 
 def sample_times_utc(epoch0: str, t_s: np.ndarray) -> np.ndarray:
-    """ISO-8601 UTC strings (microseconds) of ``epoch0 + t_s`` (elapsed SI seconds).
+    """ISO-8601 UTC strings (microseconds) of ``epoch0 + t_s``.
 
-    Runs the leap-second-free fast path (numpy datetimes) when hifitime agrees
-    with it at both ends of the span, and asks hifitime for every sample otherwise.
+    The simulation adds durations to its UTC epoch in the UTC scale (hifitime:
+    a leap second is not counted), which is what numpy's datetimes do too;
+    tests/test_interchange.py checks the two agree across a leap second.
     """
-    t_s = np.asarray(t_s, dtype=float)
-    base = np.datetime64(epoch0, "ns")
-    fast = base + np.round(t_s * 1e9).astype("timedelta64[ns]")
-    e0 = env.Epoch(epoch0)
-    ends = [np.datetime64(_iso(e0 + float(t)), "ns") for t in (t_s[0], t_s[-1])]
-    if ends[0] == fast[0] and ends[1] == fast[-1]:
-        return np.datetime_as_string(fast, unit="us")
-    return np.array([str(np.datetime_as_string(np.datetime64(_iso(e0 + float(t)), "ns"), unit="us")) for t in t_s])
+    t_ns = np.round(np.asarray(t_s, dtype=float) * 1e9).astype("timedelta64[ns]")
+    return np.datetime_as_string(np.datetime64(epoch0, "ns") + t_ns, unit="us")
 
 
 def _r3(a: np.ndarray) -> np.ndarray:

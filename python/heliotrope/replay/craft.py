@@ -8,7 +8,8 @@ axis-aligned box is drawn as that box; any other plate is drawn as a rectangle
 of its true area centred on ``center_m`` facing ``normal``, its long side
 (2:1, the aspect of a deployable panel; the scenario gives area only) along the
 direction from the joint to the plate. The ``+Z`` faces of jointed bodies are the
-arrays' power faces (cells). Lengths are metres, directions body-frame unit
+arrays' power faces (cells). A body without plates is drawn as a rod from its
+joint to its centre of mass (``com_m``, body frame) with a ball there. Lengths are metres, directions body-frame unit
 vectors.
 """
 
@@ -90,6 +91,7 @@ def craft_geometry(scenario: Mapping[str, Any]) -> dict[str, Any]:
             "parent": names.index(joint["parent"]) if joint else -1,
             "axis": joint["axis"] if joint else None,
             "position_m": joint["position_m"] if joint else [0.0, 0.0, 0.0],
+            "com_m": joint["child_com_m"] if joint else [0.0, 0.0, 0.0],
             "flexible": "stiffness_nm_rad" in raw_joint,
             "boxes": [box] if box else [],
             "panels": [] if box else [_panel(p, joint is not None) for p in plates],

@@ -160,7 +160,7 @@ function earthTexture(rings) {
 }
 
 function earthGeometry() {
-  const geo = new THREE.SphereGeometry(R_EQ_KM, 192, 96);
+  const geo = new THREE.SphereGeometry(R_EQ_KM, 128, 64);
   geo.rotateX(Math.PI / 2);                       // three's +Y pole -> ITRF +Z; texture centre (lon 0) on +X
   geo.scale(1, 1, R_POL_KM / R_EQ_KM);
   return geo;
@@ -212,6 +212,18 @@ function buildCraft(dimmable) {
       m.quaternion.setFromRotationMatrix(new THREE.Matrix4().makeBasis(u, v, n));
       m.position.set(...p.center_m).addScaledVector(n, 0.004);
       g.add(m);
+    }
+    if (!b.boxes.length && !b.panels.length) {          // no surfaces given: joint-to-CoM rod and a ball
+      const com = new THREE.Vector3(...b.com_m), len = com.length();
+      const ball = new THREE.Mesh(new THREE.SphereGeometry(0.08, 16, 12), backMat);
+      ball.position.copy(com);
+      g.add(ball);
+      if (len > 1e-3) {
+        const rod = new THREE.Mesh(new THREE.CylinderGeometry(0.015, 0.015, len, 8), backMat);
+        rod.position.copy(com).multiplyScalar(0.5);
+        rod.quaternion.setFromUnitVectors(new THREE.Vector3(0, 1, 0), com.clone().normalize());
+        g.add(rod);
+      }
     }
     if (b.parent < 0) bodies.push(g); else { bodies[b.parent].add(g); bodies.push(g); joints.push({ group: g, axis: new THREE.Vector3(...b.axis).normalize(), flexible: b.flexible }); }
   }
@@ -463,8 +475,9 @@ function setView(kind) {
   let home = HOME[kind];
   if (kind === 'earth') home = surfaceUnder(st.r.clone().applyMatrix3(st.cFI), 0).multiplyScalar(3.2).toArray();
   if (kind === 'follow') {        // behind and above, on the sunlit side
-    const sunView = st.sun.clone().applyMatrix3(viewFrame('follow', st).rotation);
-    home = sunView.multiplyScalar(0.8).add(new THREE.Vector3(-0.45, -0.35, 0.35)).normalize().multiplyScalar(7 * MODEL_SIZE_M / 1000).toArray();
+    const d = st.sun.clone().applyMatrix3(viewFrame('follow', st).rotation).multiplyScalar(0.8).add(new THREE.Vector3(-0.45, -0.35, 0.35));
+    d.z = Math.max(d.z, 0.45 * Math.hypot(d.x, d.y));      // above the spacecraft, the Earth in view below
+    home = d.normalize().multiplyScalar(7 * MODEL_SIZE_M / 1000).toArray();
   }
   camera.position.set(...home);
   controls.target.set(0, 0, 0);
@@ -597,33 +610,54 @@ function chartRange() {
   return [a, Math.min(duration, a + 2 * half)];
 }
 
+/** The traces of one chart (all cases, the selected one on top) over [a, b], into canvas g. */
+function drawTraces(g, key, a, b, W, H, dpr) {
+  const c = CHARTS[key], padL = 4 * dpr, top = 16 * dpr, bottom = H - 4 * dpr;
+  const lo = c.log ? Math.log10(c.lo) : c.lo, hi = c.log ? Math.log10(c.hi) : c.hi;
+  const yv = (v) => { const s = c.log ? Math.log10(Math.max(v, c.lo)) : v * (c.scale || 1);
+    return bottom - (Math.min(Math.max(s, lo), hi) - lo) / (hi - lo) * (bottom - top); };
+  g.fillStyle = '#101b29'; g.fillRect(0, 0, W, H);
+  const colLo = new Float32Array(W), colHi = new Float32Array(W);
+  const order = tracks.map((_, k) => k).filter((k) => k !== app.caseIndex).concat([app.caseIndex]);
+  for (const k of order) {
+    const tr = tracks[k], ct = tr.chartT, env = tr.charts[key];
+    colLo.fill(NaN); colHi.fill(NaN);
+    for (let m = 0; m < env.min.length; m++) {          // min/max per pixel column
+      if (ct[m + 1] < a || ct[m] > b || !Number.isFinite(env.min[m])) continue;
+      const px = Math.min(W - 1, Math.floor(padL + (ct[m] - a) / (b - a) * (W - padL)));
+      colLo[px] = Number.isNaN(colLo[px]) ? env.min[m] : Math.min(colLo[px], env.min[m]);
+      colHi[px] = Number.isNaN(colHi[px]) ? env.max[m] : Math.max(colHi[px], env.max[m]);
+    }
+    g.fillStyle = k === app.caseIndex ? CASE_LINE[k % CASE_LINE.length] : 'rgba(190,200,215,0.35)';
+    for (let px = 0; px < W; px++) {
+      if (Number.isNaN(colLo[px])) continue;
+      const y0 = yv(colHi[px]), y1 = yv(colLo[px]);
+      g.fillRect(px, y0, dpr, Math.max(dpr, y1 - y0));
+    }
+  }
+  g.fillStyle = '#8ea0b5'; g.font = `${11 * dpr}px sans-serif`;
+  g.fillText(`${c.label}   ${c.log ? '' : `${c.lo.toFixed(2)} – ${c.hi.toFixed(2)}`}`, padL, 12 * dpr);
+}
+
+const chartCache = new Map();
 function renderCharts() {
   const [a, b] = chartRange();
   document.querySelectorAll('#charts canvas').forEach((cv) => {
-    const key = cv.dataset.channel, c = CHARTS[key], dpr = fitCanvas(cv), g = cv.getContext('2d'), W = cv.width, H = cv.height;
-    const padL = 4 * dpr, top = 16 * dpr, bottom = H - 4 * dpr;
-    const yv = (v) => { const s = c.log ? Math.log10(Math.max(v, c.lo)) : v * (c.scale || 1);
-      const lo = c.log ? Math.log10(c.lo) : c.lo, hi = c.log ? Math.log10(c.hi) : c.hi;
-      return bottom - (Math.min(Math.max(s, lo), hi) - lo) / (hi - lo) * (bottom - top); };
-    g.clearRect(0, 0, W, H);
-    g.fillStyle = '#101b29'; g.fillRect(0, 0, W, H);
-    const order = tracks.map((_, k) => k).filter((k) => k !== app.caseIndex).concat([app.caseIndex]);
-    for (const k of order) {
-      const tr = tracks[k], ct = tr.chartT, env = tr.charts[key], sel = k === app.caseIndex;
-      g.strokeStyle = g.fillStyle = sel ? CASE_LINE[k % CASE_LINE.length] : 'rgba(190,200,215,0.35)';
-      g.lineWidth = dpr;
-      const cols = new Map();
-      for (let m = 0; m < env.min.length; m++) {
-        if (ct[m + 1] < a || ct[m] > b || !Number.isFinite(env.min[m])) continue;
-        const px = Math.floor(padL + (ct[m] - a) / (b - a) * (W - padL));
-        const cur = cols.get(px);
-        cols.set(px, cur ? [Math.min(cur[0], env.min[m]), Math.max(cur[1], env.max[m])] : [env.min[m], env.max[m]]);
-      }
-      for (const [px, [lo, hi]] of cols) { const y0 = yv(hi), y1 = yv(lo); g.fillRect(px, y0, dpr, Math.max(dpr, y1 - y0)); }
+    const key = cv.dataset.channel, dpr = fitCanvas(cv), W = cv.width, H = cv.height, g = cv.getContext('2d');
+    const id = `${app.caseIndex}|${a}|${b}|${W}|${H}`;
+    let cached = chartCache.get(key);
+    if (!cached || cached.id !== id) {
+      const off = cached ? cached.canvas : document.createElement('canvas');
+      off.width = W; off.height = H;
+      drawTraces(off.getContext('2d'), key, a, b, W, H, dpr);
+      cached = { id, canvas: off };
+      chartCache.set(key, cached);
     }
-    g.fillStyle = '#8ea0b5'; g.font = `${11 * dpr}px sans-serif`;
-    g.fillText(`${c.label}   ${c.log ? '' : `${(c.lo).toFixed(2)} – ${(c.hi).toFixed(2)}`}`, padL, 12 * dpr);
-    if (app.t >= a && app.t <= b) { g.fillStyle = '#fff'; g.fillRect(padL + (app.t - a) / (b - a) * (W - padL) - dpr / 2, top, dpr, bottom - top); }
+    g.drawImage(cached.canvas, 0, 0);
+    if (app.t >= a && app.t <= b) {
+      g.fillStyle = '#fff';
+      g.fillRect(4 * dpr + (app.t - a) / (b - a) * (W - 4 * dpr) - dpr / 2, 16 * dpr, dpr, H - 20 * dpr);
+    }
   });
 }
 
@@ -641,6 +675,10 @@ function frame(now) {
   app.last = now;
   if (app.playing) { app.t = Math.min(duration, app.t + dt * app.speed); if (app.t >= duration) setPlaying(false); }
   const [w, h] = resize();
+  const drawn = `${app.t}|${w}|${h}|${app.caseIndex}|${app.sideBySide}|${app.view}|${app.flex}|${app.chartWindow}`;
+  if (!app.dirty && drawn === app.drawn) { requestAnimationFrame(frame); return; }   // nothing moved: skip the frame
+  app.dirty = false;
+  app.drawn = drawn;
   const shown = app.sideBySide ? scenes.map((_, k) => k) : [app.caseIndex];
   const sel = scenes[app.caseIndex].state(app.t, app.flex);
   const view = viewFrame(app.view, sel);
@@ -683,6 +721,7 @@ async function start() {
   camera.up.set(0, 0, 1);
   controls = new THREE.OrbitControls(camera, renderer.domElement);
   controls.enableDamping = false;
+  controls.addEventListener('change', () => { app.dirty = true; });
   scenes = tracks.map((tr) => new CaseScene(tr, texture));
   buildControls();
   parseHash();
