@@ -197,7 +197,7 @@ def test_czml_validates_and_round_trips_with_czml3(run):
     assert sc["position"]["referenceFrame"] == "FIXED"
     assert np.allclose(sc["position"]["cartesian"], orig["position"]["cartesian"])
     assert np.allclose(sc["orientation"]["unitQuaternion"], orig["orientation"]["unitQuaternion"])
-    assert len(sc["orientation"]["unitQuaternion"]) == 5 * len(df)
+    assert len(sc["orientation"]["unitQuaternion"]) == 5 * (HOURS * 720 + 1)      # every 5 s
 
 
 def test_czml_position_and_orientation_in_earth_fixed_axes(run):

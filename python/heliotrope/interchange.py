@@ -15,7 +15,7 @@ Per case, from the telemetry of the mission runner:
   (at most one per second); signs are kept continuous for interpolation.
 * ``<case>.czml``: a CZML document (CesiumJS) with the spacecraft's ``position``
   (``referenceFrame = FIXED``, i.e. ITRF, metres, Lagrange degree 7) and
-  ``orientation``. CZML's orientation is the rotation that takes a vector in the
+  ``orientation`` (every 5 s). CZML's orientation is the rotation that takes a vector in the
   object's body axes to the Earth-fixed axes: ``unitQuaternion [x, y, z, w]`` is
   the Hamilton quaternion of ``C_ITRF,B = C_ITRF,GCRF C_BI^T``, so Cesium's
   ``Matrix3.fromQuaternion`` of it maps body components to ITRF components. The
@@ -158,7 +158,7 @@ def _every(t: np.ndarray, step_s: float) -> np.ndarray:
         raise ValueError(f"step_s: must be positive, found {step_s}")
     slot = np.floor((t - t[0]) / step_s + 1e-9)
     keep = np.flatnonzero(np.diff(slot, prepend=-1.0) > 0)
-    return np.unique(np.append(keep, t.size - 1))
+    return keep if keep[-1] == t.size - 1 else np.append(keep, t.size - 1)
 
 
 def _header(kind: str, version: str, comments: Sequence[str]) -> list[str]:
@@ -173,7 +173,11 @@ def _object(scenario: Mapping[str, Any], case: str) -> tuple[str, str]:
 
 
 def _rows(stamps: np.ndarray, values: np.ndarray, fmt: str) -> str:
-    return "\n".join(f"{s} " + fmt % tuple(v) for s, v in zip(stamps, values.tolist()))
+    """One line per sample: the time stamp, then ``values``' row in ``fmt`` (one format pass for all)."""
+    cells = np.empty((len(stamps), 1 + values.shape[1]), dtype=object)
+    cells[:, 0] = stamps
+    cells[:, 1:] = values
+    return (("%s " + fmt + "\n") * len(stamps) % tuple(cells.ravel())).rstrip("\n")
 
 
 def write_oem(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, Any], case: str,
@@ -221,7 +225,7 @@ def write_aem(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, 
         "REF_FRAME_A = ICRF", "REF_FRAME_B = SC_BODY_1", "ATTITUDE_DIR = A2B", "TIME_SYSTEM = UTC",
         f"START_TIME = {stamps[0]}", f"STOP_TIME = {stamps[-1]}", "ATTITUDE_TYPE = QUATERNION",
         "QUATERNION_TYPE = LAST", "INTERPOLATION_METHOD = LINEAR", "INTERPOLATION_DEGREE = 1", "META_STOP", "",
-        "DATA_START", _rows(stamps, q, "%.12f %.12f %.12f %.12f"), "DATA_STOP", "",
+        "DATA_START", _rows(stamps, q, "%.10f %.10f %.10f %.10f"), "DATA_STOP", "",
     ]
     out = Path(path)
     out.write_text("\n".join(lines), encoding="ascii")
@@ -237,8 +241,13 @@ def payload_axis_b(scenario: Mapping[str, Any]) -> np.ndarray:
 
 def write_czml(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, Any], case: str,
                targets: pd.DataFrame | None = None, *, orbit_step_s: float = 10.0,
-               attitude_step_s: float = 1.0) -> Path:
-    """Writes a CZML document of ``telemetry``'s position and orientation (see the module doc)."""
+               attitude_step_s: float = 5.0) -> Path:
+    """Writes a CZML document of ``telemetry``'s position and orientation (see the module doc).
+
+    CZML is for viewing: the orientation is sampled every ``attitude_step_s``
+    (default 5 s, i.e. 7.5 deg apart at the 1.5 deg/s slew rate, interpolated by
+    Cesium); the AEM keeps every telemetry sample.
+    """
     check_channels(telemetry, ORBIT_CHANNELS + ATTITUDE_CHANNELS[1:] + _EARTH_CHANNELS[1:], case, "the CZML")
     epoch0 = epoch_utc(scenario)
     t = telemetry["t_s"].to_numpy(dtype=float)

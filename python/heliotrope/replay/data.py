@@ -52,7 +52,7 @@ def _spans(t: np.ndarray, mask: np.ndarray) -> list[list[float]]:
     edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     t_end = np.append(t[1:], t[-1])
-    return [[float(t[a]), float(t_end[b - 1])] for a, b in zip(starts, ends)]
+    return [[round(float(t[a]), 3), round(float(t_end[b - 1]), 3)] for a, b in zip(starts, ends)]
 
 
 def _envelope(y: np.ndarray, max_buckets: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

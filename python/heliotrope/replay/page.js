@@ -139,10 +139,24 @@ function earthTexture(rings) {
   const land = document.createElement('canvas');
   land.width = W; land.height = H;
   const lc = land.getContext('2d');
+  // Rings are unwrapped across the antimeridian and drawn at -360, 0 and +360 deg; a ring
+  // that goes once around a pole (Antarctica) is closed along that pole's edge of the map.
   const path = new Path2D();
   for (const r of rings) {
-    for (let k = 0; k < r.length; k += 2) (k ? path.lineTo : path.moveTo).call(path, x(r[k]), y(r[k + 1]));
-    path.closePath();
+    const lon = [r[0]], lat = [r[1]];
+    for (let k = 2; k < r.length; k += 2) {
+      const prev = lon[lon.length - 1];
+      lon.push(prev + wrap180(r[k] - prev)); lat.push(r[k + 1]);
+    }
+    const turn = lon[lon.length - 1] - lon[0];
+    if (Math.abs(turn) > 180) {
+      const pole = lat.reduce((a, b) => a + b, 0) > 0 ? 90 : -90;
+      lon.push(lon[lon.length - 1], lon[0]); lat.push(pole, pole);
+    }
+    for (const shift of [-360, 0, 360]) {
+      for (let k = 0; k < lon.length; k++) (k ? path.lineTo : path.moveTo).call(path, x(lon[k] + shift), y(lat[k]));
+      path.closePath();
+    }
   }
   lc.fillStyle = '#5f8a45'; lc.fill(path, 'evenodd');
   lc.globalCompositeOperation = 'source-atop';         // ice caps, over land only
@@ -253,7 +267,7 @@ class CaseScene {
     this.root = new THREE.Group();
     this.root.matrixAutoUpdate = false;
     this.scene.add(this.root);
-    this.sun = new THREE.DirectionalLight(0xffffff, 2.6);
+    this.sun = new THREE.DirectionalLight(0xffffff, 3.2);
     this.root.add(this.sun, this.sun.target);
     this.scene.add(new THREE.AmbientLight(0x9fb4cc, 0.6));
 
@@ -357,7 +371,7 @@ class CaseScene {
     // Spacecraft drawn at true size when the camera is close, enlarged when it is far.
     const scWorld = this.sc.getWorldPosition(new THREE.Vector3());
     const dist = cameraWorld.distanceTo(scWorld);
-    this.scale = Math.max(1, 0.015 * dist / (MODEL_SIZE_M / 1000));
+    this.scale = Math.max(1, 0.03 * dist / (MODEL_SIZE_M / 1000));
     this.model.scale.setScalar(this.scale / 1000);
     const dim = 0.3 + 0.7 * st.illumination;
     for (const [m, base] of this.dimmable) m.color.copy(base).multiplyScalar(dim);
@@ -404,14 +418,13 @@ class CaseScene {
     this.track3d.geometry.setDrawRange(0, n);
 
     // Active target, line of sight and the payload axis down to the ground.
-    const hasTarget = st.target >= 0 && st.target < this.sites.length;
-    this.active.visible = this.los.visible = hasTarget;
-    if (hasTarget) {
+    const siteG = this.siteGcrf(st);
+    this.active.visible = this.los.visible = !!siteG;
+    if (siteG) {
       const site = this.sites[st.target];
       this.active.geometry.attributes.position.array.set([site.x, site.y, site.z]);
       this.active.geometry.attributes.position.needsUpdate = true;
       this.active.material.color.setHex(st.payloadOp ? COLORS.los : COLORS.losIdle);
-      const siteG = site.clone().applyMatrix3(st.cFI.clone().transpose());
       this.setSegment(this.los, st.r, siteG);
       this.los.material.color.setHex(st.payloadOp ? COLORS.los : COLORS.losIdle);
     }
@@ -420,6 +433,10 @@ class CaseScene {
     this.setSegment(this.ray, st.r, hit || st.r.clone().addScaledVector(axisG, 1500));
     this.hit.visible = !!hit;
     if (hit) { this.hit.geometry.attributes.position.array.set([hit.x, hit.y, hit.z]); this.hit.geometry.attributes.position.needsUpdate = true; }
+  }
+  /** The active target's site in GCRF [km], or null when there is none. */
+  siteGcrf(st) {
+    return st.target >= 0 && st.target < this.sites.length ? this.sites[st.target].clone().applyMatrix3(st.cFI.clone().transpose()) : null;
   }
   setSegment(line, a, b) {
     const p = line.geometry.attributes.position;
@@ -474,9 +491,20 @@ function setView(kind) {
   const st = scenes[app.caseIndex].state(app.t, app.flex);
   let home = HOME[kind];
   if (kind === 'earth') home = surfaceUnder(st.r.clone().applyMatrix3(st.cFI), 0).multiplyScalar(3.2).toArray();
-  if (kind === 'follow') {        // behind and above, on the sunlit side
-    const d = st.sun.clone().applyMatrix3(viewFrame('follow', st).rotation).multiplyScalar(0.8).add(new THREE.Vector3(-0.45, -0.35, 0.35));
-    d.z = Math.max(d.z, 0.45 * Math.hypot(d.x, d.y));      // above the spacecraft, the Earth in view below
+  if (kind === 'follow') {
+    // Over the shoulder toward the active target, else behind and above on the sunlit side;
+    // always above the spacecraft so the Earth is in view below.
+    const rot = viewFrame('follow', st).rotation, site = scenes[app.caseIndex].siteGcrf(st);
+    let d;
+    if (site) {
+      const los = site.sub(st.r).normalize().applyMatrix3(rot), sun = st.sun.clone().applyMatrix3(rot);
+      const side = new THREE.Vector3(-los.y, los.x, 0).normalize();
+      if (side.dot(sun) < 0) side.negate();                  // from the sunlit side
+      d = los.clone().negate().add(new THREE.Vector3(0, 0, 0.6)).addScaledVector(side, 0.45);
+    } else {
+      d = st.sun.clone().applyMatrix3(rot).multiplyScalar(0.8).add(new THREE.Vector3(-0.45, -0.35, 0.35));
+    }
+    d.z = Math.max(d.z, 0.45 * Math.hypot(d.x, d.y));
     home = d.normalize().multiplyScalar(7 * MODEL_SIZE_M / 1000).toArray();
   }
   camera.position.set(...home);
@@ -675,7 +703,8 @@ function frame(now) {
   app.last = now;
   if (app.playing) { app.t = Math.min(duration, app.t + dt * app.speed); if (app.t >= duration) setPlaying(false); }
   const [w, h] = resize();
-  const drawn = `${app.t}|${w}|${h}|${app.caseIndex}|${app.sideBySide}|${app.view}|${app.flex}|${app.chartWindow}`;
+  const drawn = `${app.t}|${w}|${h}|${app.caseIndex}|${app.sideBySide}|${app.view}|${app.flex}|${app.chartWindow}|`
+    + `${camera.position.toArray()}|${controls.target.toArray()}`;
   if (!app.dirty && drawn === app.drawn) { requestAnimationFrame(frame); return; }   // nothing moved: skip the frame
   app.dirty = false;
   app.drawn = drawn;
