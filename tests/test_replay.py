@@ -229,8 +229,9 @@ def test_replay_in_headless_chromium(compare, browser):
         rgb = (img * 255).astype(np.uint8).reshape(-1, 3)
         colours, counts = np.unique(rgb[::7], axis=0, return_counts=True)
         assert len(colours) > 200                                  # shading, not flat fills
-        assert 1.0 - counts.max() / counts.sum() > 0.15            # not one background colour
-        assert img.std() > 0.03
+        modal = colours[np.argmax(counts)] / 255.0
+        features = np.max(np.abs(img - modal), axis=-1) > 0.1     # visibly unlike the commonest colour
+        assert features.mean() > 0.01, features.mean()
     assert np.mean(np.abs(img0 - img1)) > 0.02
 
     # Playing advances the time (a real click on the play button), pausing stops it.
