@@ -204,12 +204,17 @@ def _canvas(b: Browser) -> np.ndarray:
     return _png(b.screenshot())[y:y + h, x:x + w]
 
 
+def _fresh(browser: Browser, compare, fragment: str) -> str:
+    """Clears the event log and opens the compare's replay at ``#fragment``; returns the page URL."""
+    url = compare[3].resolve().as_uri()
+    browser.events.clear()
+    browser.open(f"{url}#{fragment}")
+    return url
+
+
 def test_replay_in_headless_chromium(compare, browser):
-    _, _, _, path = compare
-    url = path.resolve().as_uri()
     b = browser
-    b.events.clear()
-    b.open(url + "#t=0")
+    url = _fresh(b, compare, "t=0")
     b.pump(1.0)
     assert b.evaluate("heliotropeReplay.time") == 0.0
     img0 = _canvas(b)
@@ -253,11 +258,8 @@ def test_replay_in_headless_chromium(compare, browser):
 
 
 def test_every_view_and_control_renders_without_errors(compare, browser):
-    _, _, _, path = compare
-    url = path.resolve().as_uri()
     b = browser
-    b.events.clear()
-    b.open(url + "#t=1800&case=fixed")
+    url = _fresh(b, compare, "t=1800&case=fixed")
     assert b.evaluate("document.querySelector('#case-group button.on').textContent") == "Fixed arrays"
     shots = []
     for view in ("follow", "earth", "sun"):

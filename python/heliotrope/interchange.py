@@ -15,8 +15,8 @@ Per case, from the telemetry of the mission runner:
   (at most one per second); signs are kept continuous for interpolation.
 * ``<case>.czml``: a CZML document (CesiumJS) with the spacecraft's ``position``
   (``referenceFrame = FIXED``, i.e. ITRF, metres, Lagrange degree 7) and
-  ``orientation`` (every 5 s). CZML's orientation is the rotation that takes a vector in the
-  object's body axes to the Earth-fixed axes: ``unitQuaternion [x, y, z, w]`` is
+  ``orientation`` (every 5 s). CZML's orientation is the rotation that takes a
+  vector in the object's body axes to the Earth-fixed axes: ``unitQuaternion [x, y, z, w]`` is
   the Hamilton quaternion of ``C_ITRF,B = C_ITRF,GCRF C_BI^T``, so Cesium's
   ``Matrix3.fromQuaternion`` of it maps body components to ITRF components. The
   target sites are points of their own.
@@ -24,7 +24,8 @@ Per case, from the telemetry of the mission runner:
 Earth-fixed quantities use ``C_ITRF,GCRF(t) = R3(a(t)) P`` with ``a`` the
 telemetry's ``earth_rotation_angle_rad`` and ``P`` the small precession-nutation
 remainder taken once per run from :func:`heliotrope.env.c_itrf_eci` at mid-run
-(it changes by milliarcseconds in a day); see :func:`itrf_from_gcrf`.
+(over the 24 h sample mission the product stays within 0.33" of the full
+transform); see :func:`itrf_from_gcrf`.
 """
 
 from __future__ import annotations
@@ -42,8 +43,8 @@ import pandas as pd
 from heliotrope import env
 
 __all__ = [
-    "ORBIT_CHANNELS", "ATTITUDE_CHANNELS", "check_channels", "epoch_utc", "itrf_from_gcrf", "payload_axis_b", "pole_correction",
-    "sample_times_utc", "write_aem", "write_case_files", "write_czml", "write_oem",
+    "ORBIT_CHANNELS", "ATTITUDE_CHANNELS", "check_channels", "epoch_utc", "itrf_from_gcrf", "payload_axis_b",
+    "pole_correction", "sample_times_utc", "write_aem", "write_case_files", "write_czml", "write_oem",
 ]
 
 #: Telemetry channels the writers read.
@@ -180,14 +181,26 @@ def _rows(stamps: np.ndarray, values: np.ndarray, fmt: str) -> str:
     return (("%s " + fmt + "\n") * len(stamps) % tuple(cells.ravel())).rstrip("\n")
 
 
+def _sampled(telemetry: pd.DataFrame, scenario: Mapping[str, Any], channels: Sequence[str], case: str,
+             what: str, step_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Checks ``channels``; the rows kept at ``step_s`` and their UTC time stamps."""
+    check_channels(telemetry, channels, case, what)
+    epoch0 = epoch_utc(scenario)
+    t = telemetry["t_s"].to_numpy(dtype=float)
+    idx = _every(t, step_s)
+    return idx, sample_times_utc(epoch0, t[idx])
+
+
+def _write(path: str | Path, lines: Sequence[str]) -> Path:
+    out = Path(path)
+    out.write_text("\n".join(lines), encoding="ascii")
+    return out
+
+
 def write_oem(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, Any], case: str,
               *, orbit_step_s: float = 10.0) -> Path:
     """Writes the true orbit of ``telemetry`` as a CCSDS OEM 2.0 (KVN) at ``path``."""
-    check_channels(telemetry, ORBIT_CHANNELS, case, "the OEM")
-    epoch0 = epoch_utc(scenario)
-    t = telemetry["t_s"].to_numpy(dtype=float)
-    idx = _every(t, orbit_step_s)
-    stamps = sample_times_utc(epoch0, t[idx])
+    idx, stamps = _sampled(telemetry, scenario, ORBIT_CHANNELS, case, "the OEM", orbit_step_s)
     state_km = telemetry[list(ORBIT_CHANNELS[1:])].to_numpy(dtype=float)[idx] / 1000.0
     name, object_id = _object(scenario, case)
     lines = _header("OEM", "2.0", [
@@ -200,19 +213,13 @@ def write_oem(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, 
         "COMMENT Epoch X Y Z [km] X_DOT Y_DOT Z_DOT [km/s]",
         _rows(stamps, state_km, "%.6f %.6f %.6f %.9f %.9f %.9f"), "",
     ]
-    out = Path(path)
-    out.write_text("\n".join(lines), encoding="ascii")
-    return out
+    return _write(path, lines)
 
 
 def write_aem(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, Any], case: str,
               *, attitude_step_s: float = 1.0) -> Path:
     """Writes the true attitude of ``telemetry`` as a CCSDS AEM 1.0 (KVN) at ``path``."""
-    check_channels(telemetry, ATTITUDE_CHANNELS, case, "the AEM")
-    epoch0 = epoch_utc(scenario)
-    t = telemetry["t_s"].to_numpy(dtype=float)
-    idx = _every(t, attitude_step_s)
-    stamps = sample_times_utc(epoch0, t[idx])
+    idx, stamps = _sampled(telemetry, scenario, ATTITUDE_CHANNELS, case, "the AEM", attitude_step_s)
     q = _continuous(_q_bi(telemetry)[idx])
     name, object_id = _object(scenario, case)
     lines = _header("AEM", "1.0", [f"heliotrope true attitude, case {case}."]) + [
@@ -227,9 +234,7 @@ def write_aem(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, 
         "QUATERNION_TYPE = LAST", "INTERPOLATION_METHOD = LINEAR", "INTERPOLATION_DEGREE = 1", "META_STOP", "",
         "DATA_START", _rows(stamps, q, "%.10f %.10f %.10f %.10f"), "DATA_STOP", "",
     ]
-    out = Path(path)
-    out.write_text("\n".join(lines), encoding="ascii")
-    return out
+    return _write(path, lines)
 
 
 def payload_axis_b(scenario: Mapping[str, Any]) -> np.ndarray:
@@ -287,9 +292,7 @@ def write_czml(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str,
                             "position": {"cartographicDegrees": [float(row.lon_deg), float(row.lat_deg),
                                                                  float(row.alt_km) * 1000.0]},
                             "point": {"pixelSize": 5, "color": {"rgba": [230, 230, 230, 255]}}})
-    out = Path(path)
-    out.write_text(json.dumps(packets, separators=(",", ":")), encoding="utf-8")
-    return out
+    return _write(path, [json.dumps(packets, separators=(",", ":"))])
 
 
 def write_case_files(out_dir: str | Path, telemetry: Mapping[str, pd.DataFrame], scenario: Mapping[str, Any],

@@ -9,8 +9,8 @@ of its true area centred on ``center_m`` facing ``normal``, its long side
 (2:1, the aspect of a deployable panel; the scenario gives area only) along the
 direction from the joint to the plate. The ``+Z`` faces of jointed bodies are the
 arrays' power faces (cells). A body without plates is drawn as a rod from its
-joint to its centre of mass (``com_m``, body frame) with a ball there. Lengths are metres, directions body-frame unit
-vectors.
+joint to its centre of mass (``com_m``, body frame) with a ball there. Lengths
+are metres, directions body-frame unit vectors.
 """
 
 from __future__ import annotations
@@ -78,21 +78,18 @@ def _panel(p: Mapping[str, Any], jointed: bool) -> dict[str, Any]:
 def craft_geometry(scenario: Mapping[str, Any]) -> dict[str, Any]:
     """Bodies (tree, joints, boxes, panels), payload axis and star trackers for the page."""
     desc = heliotrope.Spacecraft.from_dict(scenario["spacecraft"]).to_dict()
-    raw_bodies = scenario["spacecraft"].get("body", [])
     names = [b["name"] for b in desc["body"]]
     bodies = []
-    for k, b in enumerate(desc["body"]):
+    for b in desc["body"]:
         plates = b.get("plate", [])
         box = _box(plates)
         joint = b.get("joint")
-        raw_joint = (raw_bodies[k].get("joint") or {}) if k < len(raw_bodies) else {}
         bodies.append({
             "name": b["name"],
             "parent": names.index(joint["parent"]) if joint else -1,
             "axis": joint["axis"] if joint else None,
             "position_m": joint["position_m"] if joint else [0.0, 0.0, 0.0],
             "com_m": joint["child_com_m"] if joint else [0.0, 0.0, 0.0],
-            "flexible": "stiffness_nm_rad" in raw_joint,
             "boxes": [box] if box else [],
             "panels": [] if box else [_panel(p, joint is not None) for p in plates],
         })

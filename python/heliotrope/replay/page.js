@@ -239,7 +239,7 @@ function buildCraft(dimmable) {
         g.add(rod);
       }
     }
-    if (b.parent < 0) bodies.push(g); else { bodies[b.parent].add(g); bodies.push(g); joints.push({ group: g, axis: new THREE.Vector3(...b.axis).normalize(), flexible: b.flexible }); }
+    if (b.parent < 0) bodies.push(g); else { bodies[b.parent].add(g); bodies.push(g); joints.push({ group: g, axis: new THREE.Vector3(...b.axis).normalize() }); }
   }
   const body = bodies[0];
   body.add(arrow(DATA.craft.payload_axis_b, 1.3 * MODEL_SIZE_M, COLORS.payload));
@@ -457,7 +457,7 @@ function viewFrame(kind, st) {
   const z = st.r.clone().normalize(), x = st.v.clone().addScaledVector(z, -st.v.dot(z)).normalize();
   return { origin: st.r.clone(), rotation: rows(x, new THREE.Vector3().crossVectors(z, x), z) };
 }
-const HOME = { follow: null, earth: null, sun: [4.2 * R_EQ_KM, 0, 0.6 * R_EQ_KM] };
+const VIEWS = ['follow', 'earth', 'sun'];
 
 // ------------------------------------------------------------------ application
 
@@ -478,36 +478,38 @@ function parseHash() {
   const q = new URLSearchParams(location.hash.replace(/^#/, ''));
   if (q.has('t') && Number.isFinite(Number(q.get('t')))) app.t = Math.min(Math.max(Number(q.get('t')), 0), duration);
   if (q.has('case') && caseNames.includes(q.get('case'))) app.caseIndex = caseNames.indexOf(q.get('case'));
-  if (q.has('view') && q.get('view') in HOME) setView(q.get('view'));
+  if (VIEWS.includes(q.get('view'))) setView(q.get('view'));
   if (q.has('split')) app.sideBySide = q.get('split') === '1' && caseNames.length > 1;
 }
 
 let renderer, camera, controls, scenes;
+
+/** The camera's starting point of each preset, in its view frame [km]. */
+function homePosition(kind, st) {
+  if (kind === 'sun') return new THREE.Vector3(4.2 * R_EQ_KM, 0, 0.6 * R_EQ_KM);
+  if (kind === 'earth') return surfaceUnder(st.r.clone().applyMatrix3(st.cFI), 0).multiplyScalar(3.2);
+  // Follow: over the shoulder toward the active target, else behind and above on the sunlit
+  // side; always above the spacecraft so that the Earth is in view below.
+  const rot = viewFrame('follow', st).rotation, site = scenes[app.caseIndex].siteGcrf(st);
+  const sun = st.sun.clone().applyMatrix3(rot);
+  let d;
+  if (site) {
+    const los = site.sub(st.r).normalize().applyMatrix3(rot), side = new THREE.Vector3(-los.y, los.x, 0).normalize();
+    if (side.dot(sun) < 0) side.negate();
+    d = los.negate().add(new THREE.Vector3(0, 0, 0.6)).addScaledVector(side, 0.45);
+  } else {
+    d = sun.multiplyScalar(0.8).add(new THREE.Vector3(-0.45, -0.35, 0.35));
+  }
+  d.z = Math.max(d.z, 0.45 * Math.hypot(d.x, d.y));
+  return d.normalize().multiplyScalar(7 * MODEL_SIZE_M / 1000);
+}
 
 function setView(kind) {
   app.view = kind;
   document.querySelectorAll('#view-group button').forEach((b) => b.classList.toggle('on', b.dataset.view === kind));
   if (!camera || !scenes) return;
   const st = scenes[app.caseIndex].state(app.t, app.flex);
-  let home = HOME[kind];
-  if (kind === 'earth') home = surfaceUnder(st.r.clone().applyMatrix3(st.cFI), 0).multiplyScalar(3.2).toArray();
-  if (kind === 'follow') {
-    // Over the shoulder toward the active target, else behind and above on the sunlit side;
-    // always above the spacecraft so the Earth is in view below.
-    const rot = viewFrame('follow', st).rotation, site = scenes[app.caseIndex].siteGcrf(st);
-    let d;
-    if (site) {
-      const los = site.sub(st.r).normalize().applyMatrix3(rot), sun = st.sun.clone().applyMatrix3(rot);
-      const side = new THREE.Vector3(-los.y, los.x, 0).normalize();
-      if (side.dot(sun) < 0) side.negate();                  // from the sunlit side
-      d = los.clone().negate().add(new THREE.Vector3(0, 0, 0.6)).addScaledVector(side, 0.45);
-    } else {
-      d = st.sun.clone().applyMatrix3(rot).multiplyScalar(0.8).add(new THREE.Vector3(-0.45, -0.35, 0.35));
-    }
-    d.z = Math.max(d.z, 0.45 * Math.hypot(d.x, d.y));
-    home = d.normalize().multiplyScalar(7 * MODEL_SIZE_M / 1000).toArray();
-  }
-  camera.position.set(...home);
+  camera.position.copy(homePosition(kind, st));
   controls.target.set(0, 0, 0);
   camera.near = kind === 'follow' ? 1e-4 : 1;
   camera.updateProjectionMatrix();
