@@ -280,3 +280,38 @@ def test_every_view_and_control_renders_without_errors(compare, browser):
     b.pump(0.3)
     assert b.evaluate("heliotropeReplay.time") == 1000.0
     assert b.errors() == [] and all(r == url for r in b.requests())
+
+
+def test_page_geometry_matches_the_telemetry(compare, browser, tmp_path):
+    """The page's own frame chain, read back through heliotropeReplay.probe on a decimated file
+    (every 8th sample kept): the ground point under the interpolated orbit and the turning Earth
+    is the run's lat/lon within 3e-4 deg (the page's R3(a) P and float32 positions: < 35 m), and at
+    the kept samples the payload axis and array angles are the telemetry's."""
+    scenario, telemetry, targets, _ = compare
+    path = replay.write_replay(tmp_path, {"sun_track": telemetry["sun_track"]}, targets, scenario, max_samples=600)
+    b = browser
+    b.open(path.resolve().as_uri() + "#t=0")
+    df = telemetry["sun_track"]
+    stride = int(np.ceil(len(df) / 600))
+    assert stride == 8
+    off_grid = np.arange(3, len(df) - 8, 97)
+    off_grid = off_grid[off_grid % stride != 0]
+    probes = b.evaluate(f"{json.dumps(off_grid.astype(float).tolist())}.map((t) => heliotropeReplay.probe(t))")
+    lat = np.array([p["lat_deg"] for p in probes])
+    lon = np.array([p["lon_deg"] for p in probes])
+    assert np.max(np.abs(lat - df["lat_deg"].to_numpy()[off_grid])) < 3e-4
+    assert np.max(np.abs((lon - df["lon_deg"].to_numpy()[off_grid] + 180) % 360 - 180)) < 3e-4
+    alt = np.array([p["alt_km"] for p in probes])
+    assert np.all((alt > 500.0) & (alt < 580.0)), (alt.min(), alt.max())   # 525 km SSO over the ellipsoid
+    on_grid = np.arange(0, len(df), stride)[::9]
+    probes = b.evaluate(f"{json.dumps(on_grid.astype(float).tolist())}.map((t) => heliotropeReplay.probe(t))")
+    q = df[["q_bi_e1", "q_bi_e2", "q_bi_e3", "q_bi_eta"]].to_numpy()[on_grid]
+    e, eta = q[:, :3], q[:, 3:]
+    # C_BI^T z for C_BI = (eta^2 - e.e) 1 + 2 e e^T - 2 eta e^x: the body z axis in GCRF.
+    z = np.array([0.0, 0.0, 1.0])
+    want = (eta**2 - np.sum(e * e, 1, keepdims=True)) * z + 2 * e * e[:, 2:3] + 2 * eta * np.cross(e, z)
+    got = np.array([p["payload_gcrf"] for p in probes])
+    assert np.max(np.degrees(np.arccos(np.clip(np.sum(got * want, 1), -1, 1)))) < 1e-3
+    theta = np.array([p["theta_deg"] for p in probes])
+    assert np.allclose(theta, df[["theta_deg_0", "theta_deg_1"]].to_numpy()[on_grid], atol=1e-4)
+    assert b.errors() == []

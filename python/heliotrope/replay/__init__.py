@@ -40,8 +40,8 @@ __all__ = ["replay_directory", "write_replay"]
 _HERE = resources.files(__name__)
 
 
-def _asset(name: str) -> str:
-    return (_HERE / name).read_text(encoding="utf-8")
+def _asset(*parts: str) -> str:
+    return _HERE.joinpath(*parts).read_text(encoding="utf-8")
 
 
 def _targets(targets: pd.DataFrame | None) -> dict[str, list[float]]:
@@ -76,8 +76,8 @@ def write_replay(out_dir: str | Path, telemetry: Mapping[str, pd.DataFrame], tar
         "craft": craft_geometry(scenario), "targets": _targets(targets), "cases": cases,
     }
     parts = {"TITLE": html.escape(title), "DATA": json.dumps(doc, separators=(",", ":")).replace("</", "<\\/"),
-             "LAND": base64.b64encode((_HERE / "vendor" / "land_50m.bin.gz").read_bytes()).decode("ascii"),
-             "THREE": _asset("vendor/three.min.js"), "PAGE": _asset("page.js")}
+             "LAND": base64.b64encode(_HERE.joinpath("vendor", "land_50m.bin.gz").read_bytes()).decode("ascii"),
+             "THREE": _asset("vendor", "three.min.js"), "PAGE": _asset("page.js")}
     page = re.sub(r"@(TITLE|DATA|LAND|THREE|PAGE)@", lambda m: parts[m.group(1)], _asset("page.html"))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -91,6 +91,13 @@ function geodeticToItrf(latDeg, lonDeg, altKm) {
   return new THREE.Vector3((n + altKm) * Math.cos(la) * Math.cos(lo), (n + altKm) * Math.cos(la) * Math.sin(lo),
                            (n * (1 - E2) + altKm) * Math.sin(la));
 }
+/** Geodetic [lat_deg, lon_deg, h_km] of an ITRF point (Bowring's formula, sub-millimetre in LEO). */
+function itrfToGeodetic(p) {
+  const ep2 = E2 / (1 - E2), rho = Math.hypot(p.x, p.y), th = Math.atan2(p.z * R_EQ_KM, rho * R_POL_KM);
+  const lat = Math.atan2(p.z + ep2 * R_POL_KM * Math.sin(th) ** 3, rho - E2 * R_EQ_KM * Math.cos(th) ** 3);
+  const n = R_EQ_KM / Math.sqrt(1 - E2 * Math.sin(lat) ** 2);
+  return [lat / DEG, Math.atan2(p.y, p.x) / DEG, rho / Math.cos(lat) - n];
+}
 /** The point of the ellipsoid (lifted by liftKm) under the direction of p. */
 function surfaceUnder(p, liftKm) {
   const u = p.clone().normalize();
@@ -579,7 +586,10 @@ const fmt = (v, d, unit) => (Number.isFinite(v) ? v.toFixed(d) + unit : '—');
 function renderReadout(st, tr) {
   const target = st.target >= 0 ? `#${st.target} ${st.payloadOp ? '<span class="ok">tracking</span>' : '<span class="warn">acquiring</span>'}` : '—';
   const light = st.illumination > 0.999 ? 'sunlit' : st.illumination < 0.001 ? '<span class="warn">umbra</span>' : `penumbra ${(100 * st.illumination).toFixed(0)} %`;
+  const [lat, lon, alt] = itrfToGeodetic(st.r.clone().applyMatrix3(st.cFI));
   const rows = [
+    ['sub-satellite point', `${Math.abs(lat).toFixed(2)}°${lat >= 0 ? 'N' : 'S'} ${Math.abs(lon).toFixed(2)}°${lon >= 0 ? 'E' : 'W'}`],
+    ['altitude', fmt(alt, 1, ' km')],
     ['mode', MODES[st.mode] || String(st.mode)], ['target', target],
     ['pointing error', fmt(st.pointing, 3, '°')], ['knowledge error', fmt(st.knowledge, 4, '°')],
     ['body rate', fmt(st.rate, 3, ' °/s')], ['power coefficient γ', fmt(st.gamma, 3, '')],
@@ -765,6 +775,13 @@ window.heliotropeReplay = {
   get time() { return app.t; }, get playing() { return app.playing; }, get ready() { return app.ready; },
   get frames() { return app.frames; }, get camera() { return camera; }, cases: caseNames, duration,
   seek(t) { app.t = Math.min(duration, Math.max(0, t)); }, play() { setPlaying(true); }, pause() { setPlaying(false); },
+  /** What the scene shows of the selected case at time t: geodetic point under the spacecraft
+   *  (the Earth's ITRF rotation applied to the interpolated orbit) and the payload axis in GCRF. */
+  probe(t) {
+    const st = scenes[app.caseIndex].state(t, 1), [lat, lon, alt] = itrfToGeodetic(st.r.clone().applyMatrix3(st.cFI));
+    const axis = new THREE.Vector3(...DATA.craft.payload_axis_b).normalize().applyQuaternion(st.q);
+    return { lat_deg: lat, lon_deg: lon, alt_km: alt, payload_gcrf: axis.toArray(), theta_deg: st.theta };
+  },
 };
 start().catch(fail);
 })();
