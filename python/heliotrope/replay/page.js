@@ -631,17 +631,15 @@ function renderEvents() {
 
 const CHARTS = {
   pointing_error_deg: { label: 'pointing error [°] (log)', log: true, lo: 1e-3, hi: 180 },
-  body_rate_deg_s: { label: 'body rate [°/s]' },
+  body_rate_deg_s: { label: 'body rate [°/s]', lo: 0 },
   power_coeff: { label: 'power coefficient γ', lo: 0, hi: 1.02 },
-  dod: { label: 'depth of discharge [%]', scale: 100 },
+  dod: { label: 'depth of discharge [%]', scale: 100, lo: 0 },
 };
-for (const [k, c] of Object.entries(CHARTS)) {         // shared y-range over all cases
-  if (c.lo !== undefined) continue;
-  let hi = -Infinity, lo = Infinity;
+for (const [k, c] of Object.entries(CHARTS)) {         // the top of the y-range: all cases' maximum
+  if (c.hi !== undefined) continue;
+  let hi = -Infinity;
   for (const tr of tracks) for (const v of tr.charts[k].max) if (Number.isFinite(v)) hi = Math.max(hi, v);
-  for (const tr of tracks) for (const v of tr.charts[k].min) if (Number.isFinite(v)) lo = Math.min(lo, v);
-  const s = c.scale || 1, pad = 0.08 * Math.max(1e-6, hi - lo);
-  c.lo = k === 'body_rate_deg_s' ? 0 : s * (lo - pad); c.hi = s * (hi + pad);
+  c.hi = 1.08 * (c.scale || 1) * (Number.isFinite(hi) && hi > 0 ? hi : 1);
 }
 
 function chartRange() {
