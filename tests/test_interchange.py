@@ -159,7 +159,8 @@ def test_aem_quaternion_reproduces_the_payload_axis_and_the_pointing_error(run, 
 
     scenario, df, targets, paths = run
     q = aem_quaternions[0]
-    axis_b = np.array([0.0, 0.0, 1.0])                            # [fsw.guidance] payload_axis_b default
+    axis_b = interchange.payload_axis_b(scenario)                  # the true line of sight, [hw.payload]
+    assert np.allclose(axis_b, [0.0, 0.0, 1.0])                    # the sample mission's (default) one
     # A2B quaternion = frame rotation ICRF -> body, so the body axis in ICRF is its active rotation.
     payload_i = Rotation.from_quat(q).apply(axis_b)
     assert np.max(_angle_deg(payload_i, _payload_i_from_telemetry(df, axis_b))) < 1e-8
@@ -201,7 +202,7 @@ def test_czml_validates_and_round_trips_with_czml3(run):
 
 def test_czml_position_and_orientation_in_earth_fixed_axes(run):
     """CZML's position (ITRF) against astropy's ITRS of the true orbit, within 30 m; its orientation,
-    applied as Cesium does (Matrix3.fromQuaternion = scipy's active rotation), takes the payload axis
+    applied as Cesium does (Matrix3.fromQuaternion = scipy's active rotation), takes the body +Z axis
     to its ITRF direction (telemetry attitude, heliotrope's full C_ITRF,GCRF) within 1 arcsec."""
     scenario, df, _, paths = run
     sc = next(p for p in json.loads(paths[".czml"].read_text()) if p["id"] == f"spacecraft/{CASE}")
@@ -213,7 +214,7 @@ def test_czml_position_and_orientation_in_earth_fixed_axes(run):
     assert np.max(np.linalg.norm(pos[:, 1:] - itrs.cartesian.xyz.to(u.m).value.T, axis=1)) < 30.0
 
     quat = np.array(sc["orientation"]["unitQuaternion"]).reshape(-1, 5)
-    axis_b = np.array([0.0, 0.0, 1.0])
+    axis_b = np.array([0.0, 0.0, 1.0])                             # any body axis
     payload_f = Rotation.from_quat(quat[:, 1:]).apply(axis_b)
     payload_i = _payload_i_from_telemetry(df, axis_b)
     e0 = env.Epoch(interchange.epoch_utc(scenario))
@@ -233,6 +234,14 @@ def test_earth_rotation_angle_with_the_pole_correction_is_the_full_transform(run
     for k in range(0, len(df), 250):
         full = np.asarray(env.c_itrf_eci(e0 + float(df["t_s"].iloc[k])))
         assert Rotation.from_matrix(full @ c[k].T).magnitude() < np.radians(0.5 / 3600.0)
+
+
+def test_true_payload_axis_turns_the_boresight_by_its_misalignment():
+    phi = np.array([2e-4, -1e-4, 3e-4])
+    got = interchange.payload_axis_b({"hw": {"payload": {"boresight_b": [0, 0, 2], "misalignment_rad": phi.tolist()}}})
+    assert np.allclose(got, Rotation.from_rotvec(phi).apply([0.0, 0.0, 1.0]), atol=1e-15)
+    assert np.allclose(got, np.array([0.0, 0.0, 1.0]) + np.cross(phi, [0.0, 0.0, 1.0]), atol=1e-7)   # v + phi x v
+    assert np.allclose(interchange.payload_axis_b({}), [0.0, 0.0, 1.0])
 
 
 def test_sample_times_agree_with_hifitime_across_a_leap_second():

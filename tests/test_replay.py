@@ -110,22 +110,32 @@ def test_decimation_keeps_spikes_and_event_edges(compare):
 
 def test_craft_geometry_from_the_scenario():
     g = craft.craft_geometry(mission.default_scenario())
-    bus, py, my = g["bodies"]
+    by = {b["name"]: b for b in g["bodies"]}
+    names = [b["name"] for b in g["bodies"]]
+    bus = by["bus"]
     assert bus["parent"] == -1 and bus["boxes"] == [{"center_m": [0.0, 0.0, 0.0], "size_m": [0.6, 0.6, 0.8]}]
-    assert py["parent"] == 0 and py["axis"] == [1.0, 0.0, 0.0] and py["position_m"] == [0.0, 0.3, 0.1]
-    cells = [p for p in py["panels"] if p["cells"]]
-    assert len(cells) == 1 and cells[0]["normal"] == [0.0, 0.0, 1.0]
-    assert cells[0]["length_m"] * cells[0]["width_m"] == pytest.approx(0.5) and cells[0]["u"] == [0.0, 1.0, 0.0]
-    assert my["panels"][0]["u"] == [0.0, -1.0, 0.0]
+    # Each array: a drive joint moved by theta_deg_<j>, a flexible hinge by flex_deflection_deg_<j>.
+    for j, side in enumerate(("py", "my")):
+        drive, panel = by[f"array_{side}"], by[f"array_{side}_panel"]
+        assert drive["parent"] == 0 and drive["axis"] == [1.0, 0.0, 0.0] and drive["drive_of"] == j
+        assert drive["hinge_of"] is None and not drive["panels"]          # the yoke: no plates, drawn as a rod
+        assert panel["parent"] == names.index(f"array_{side}") and panel["drive_of"] == -1
+        assert panel["hinge_of"] == [j, 1.0] and panel["rest_deg"] == 0.0
+        cells = [p for p in panel["panels"] if p["cells"]]
+        assert len(cells) == 1 and cells[0]["normal"] == [0.0, 0.0, 1.0]
+        assert cells[0]["length_m"] * cells[0]["width_m"] == pytest.approx(0.5)
+        assert cells[0]["u"] == [0.0, 1.0 if side == "py" else -1.0, 0.0]
     assert g["payload_axis_b"] == [0.0, 0.0, 1.0]
     assert g["star_trackers"] == [{"name": "star_tracker", **craft.STAR_TRACKER_DEFAULTS}]
-    # A tree without plates (rods to the CoMs), two star-tracker heads, a payload axis of its own.
+    # A tree without plates (rods to the CoMs), two star-tracker heads, a misaligned payload.
     deep = tomllib.loads((ROOT / "examples/spacecraft/deep_tree.toml").read_text())
-    g = craft.craft_geometry({"spacecraft": deep, "fsw": {"guidance": {"payload_axis_b": [0, 2, 0]}},
-                              "hw": {"star_tracker": [{"name": "st_a", "boresight_b": [0, 0, -2]},
+    g = craft.craft_geometry({"spacecraft": deep, "fsw_spacecraft": "truth",
+                              "hw": {"payload": {"boresight_b": [0, 2, 0]},
+                                     "star_tracker": [{"name": "st_a", "boresight_b": [0, 0, -2]},
                                                       {"boresight_b": [1, 0, 0], "sun_keepout_deg": 30.0}]}})
     names = [b["name"] for b in g["bodies"]]
     assert g["bodies"][names.index("array_py_outer")]["parent"] == names.index("array_py")
+    assert [b["drive_of"] for b in g["bodies"]] == [-1, *range(len(names) - 1)]   # "truth": every joint an appendage
     assert all(not b["boxes"] and not b["panels"] for b in g["bodies"])
     assert g["payload_axis_b"] == [0.0, 1.0, 0.0]
     a, b = g["star_trackers"]
@@ -247,7 +257,7 @@ def test_replay_in_headless_chromium(compare, browser):
     b.pump(1.5)
     assert b.evaluate("heliotropeReplay.playing")
     t_play = b.evaluate("heliotropeReplay.time")
-    assert t_play > 3600.0 + 30.0                                  # 60x by default
+    assert t_play > 3600.0 + 1.0      # 60x by default (a slow frame advances at most 0.25 s x 60)
     assert b.evaluate("document.getElementById('clock').textContent") != clock0
     b.click(*box)
     b.pump(0.3)
@@ -314,4 +324,11 @@ def test_page_geometry_matches_the_telemetry(compare, browser, tmp_path):
     assert np.max(np.degrees(np.arccos(np.clip(np.sum(got * want, 1), -1, 1)))) < 1e-3
     theta = np.array([p["theta_deg"] for p in probes])
     assert np.allclose(theta, df[["theta_deg_0", "theta_deg_1"]].to_numpy()[on_grid], atol=1e-4)
+    # Drive joints at theta_deg_<j>, the flexible hinges at flex_deflection_deg_<j> (rest angle 0).
+    for j, side in enumerate(("py", "my")):
+        drive = np.array([p["joint_deg"][f"array_{side}"] for p in probes])
+        hinge = np.array([p["joint_deg"][f"array_{side}_panel"] for p in probes])
+        assert np.allclose(drive, df[f"theta_deg_{j}"].to_numpy()[on_grid], atol=1e-4)
+        assert np.allclose(hinge, df[f"flex_deflection_deg_{j}"].to_numpy()[on_grid], atol=1e-6)
+        assert np.ptp(hinge) > 0                                   # the panels do bend
     assert b.errors() == []

@@ -227,7 +227,7 @@ def write_aem(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, 
         "COMMENT Q1 Q2 Q3 QC = heliotrope q_bi [e1, e2, e3, eta], scalar last, rotation from REF_FRAME_A",
         "COMMENT (ICRF axes, i.e. GCRF) to REF_FRAME_B (SC_BODY_1 = the bus frame): the matrix",
         "COMMENT (QC^2 - q.q) 1 + 2 q q^T - 2 QC [q x], q = (Q1, Q2, Q3), maps ICRF to body components.",
-        f"COMMENT Payload axis in SC_BODY_1: {payload_axis_b(scenario).tolist()}",
+        f"COMMENT True payload line of sight in SC_BODY_1: {payload_axis_b(scenario).round(9).tolist()}",
         f"OBJECT_NAME = {name}", f"OBJECT_ID = {object_id}", "CENTER_NAME = EARTH",
         "REF_FRAME_A = ICRF", "REF_FRAME_B = SC_BODY_1", "ATTITUDE_DIR = A2B", "TIME_SYSTEM = UTC",
         f"START_TIME = {stamps[0]}", f"STOP_TIME = {stamps[-1]}", "ATTITUDE_TYPE = QUATERNION",
@@ -238,10 +238,17 @@ def write_aem(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, 
 
 
 def payload_axis_b(scenario: Mapping[str, Any]) -> np.ndarray:
-    """``[fsw.guidance] payload_axis_b`` (default +Z), unit."""
-    axis = np.asarray(((scenario.get("fsw") or {}).get("guidance") or {}).get("payload_axis_b", [0.0, 0.0, 1.0]),
-                      dtype=float)
-    return axis / np.linalg.norm(axis)
+    """The payload's true line of sight in the bus frame (unit): ``[hw.payload] boresight_b``
+    (default +Z) turned by its ``misalignment_rad`` rotation vector, as ``crates/hw/src/payload.rs``."""
+    spec = (scenario.get("hw") or {}).get("payload") or {}
+    b = np.asarray(spec.get("boresight_b", [0.0, 0.0, 1.0]), dtype=float)
+    b = b / np.linalg.norm(b)
+    phi = np.asarray(spec.get("misalignment_rad", [0.0, 0.0, 0.0]), dtype=float)
+    angle = float(np.linalg.norm(phi))
+    if angle == 0.0:
+        return b
+    k = phi / angle       # Rodrigues: b turned by +angle about k
+    return b * math.cos(angle) + np.cross(k, b) * math.sin(angle) + k * np.dot(k, b) * (1.0 - math.cos(angle))
 
 
 def write_czml(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, Any], case: str,

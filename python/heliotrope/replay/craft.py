@@ -1,9 +1,11 @@
 """What the replay draws of the spacecraft, read from the scenario.
 
-Bodies come from ``[spacecraft]`` as heliotrope validates them (file order: joint
-``j`` moves body ``j + 1``): each body frame sits at its joint point in the
-parent frame and is turned by ``+theta`` about the joint axis (``C_PK^T``, see
-``heliotrope_model::kinematics``). A body whose plates are the six faces of an
+Bodies come from ``[spacecraft]`` (the truth craft) as heliotrope validates
+them: each body frame sits at its joint point in the parent frame and is turned
+by ``+theta`` about the joint axis (``C_PK^T``, see ``heliotrope_model::kinematics``).
+The telemetry gives one angle per array (its drive joint, ``theta_deg_<j>``) and
+the deflection of its flexible hinges (``flex_deflection_deg_<j>``); other joints
+are drawn at their rest angle. A body whose plates are the six faces of an
 axis-aligned box is drawn as that box; any other plate is drawn as a rectangle
 of its true area centred on ``center_m`` facing ``normal``, its long side
 (2:1, the aspect of a deployable panel; the scenario gives area only) along the
@@ -75,12 +77,45 @@ def _panel(p: Mapping[str, Any], jointed: bool) -> dict[str, Any]:
             "width_m": area / length, "cells": bool(jointed and n[2] > 0.99)}
 
 
+def _arrays(scenario: Mapping[str, Any], names: list[str]) -> tuple[dict[int, int], dict[int, tuple[int, float]]]:
+    """Which truth joint the telemetry's per-array channels move (``crates/sim/src/arrays.rs``).
+
+    Array ``j`` is the ``j``-th appendage of ``[fsw_spacecraft]`` (the truth craft when it is
+    ``"truth"``); its drive joint is the truth appendage of the same name (``theta_deg_<j>``),
+    its flexible hinges the chain of single sprung or damped children outward, which share
+    ``flex_deflection_deg_<j>`` equally. Returns ``{body: array}`` for drives and
+    ``{body: (array, share)}`` for hinges.
+    """
+    raw = scenario["spacecraft"].get("body", [])
+    fsw = scenario.get("fsw_spacecraft", "truth")
+    fsw_names = names[1:] if fsw == "truth" else [b["name"] for b in fsw.get("body", [])][1:]
+    joint = lambda k: raw[k].get("joint") or {}  # noqa: E731
+    flexible = lambda k: joint(k).get("stiffness_nm_rad", 0) > 0 or joint(k).get("damping_nm_s_rad", 0) > 0  # noqa: E731
+    drives, hinges = {}, {}
+    for j, name in enumerate(fsw_names):
+        if name not in names[1:]:
+            continue
+        k = names.index(name)
+        drives[k] = j
+        chain = []
+        while True:
+            children = [c for c in range(k + 1, len(names)) if joint(c).get("parent") == names[k]]
+            if len(children) != 1 or not flexible(children[0]):
+                break
+            k = children[0]
+            chain.append(k)
+        hinges.update({c: (j, 1.0 / len(chain)) for c in chain})
+    return drives, hinges
+
+
 def craft_geometry(scenario: Mapping[str, Any]) -> dict[str, Any]:
-    """Bodies (tree, joints, boxes, panels), payload axis and star trackers for the page."""
+    """Bodies (tree, joints and what moves them, boxes, panels), payload axis and star trackers."""
     desc = heliotrope.Spacecraft.from_dict(scenario["spacecraft"]).to_dict()
+    raw = scenario["spacecraft"].get("body", [])
     names = [b["name"] for b in desc["body"]]
+    drives, hinges = _arrays(scenario, names)
     bodies = []
-    for b in desc["body"]:
+    for k, b in enumerate(desc["body"]):
         plates = b.get("plate", [])
         box = _box(plates)
         joint = b.get("joint")
@@ -90,6 +125,9 @@ def craft_geometry(scenario: Mapping[str, Any]) -> dict[str, Any]:
             "axis": joint["axis"] if joint else None,
             "position_m": joint["position_m"] if joint else [0.0, 0.0, 0.0],
             "com_m": joint["child_com_m"] if joint else [0.0, 0.0, 0.0],
+            "rest_deg": float((raw[k].get("joint") or {}).get("rest_angle_deg", 0.0)) if joint else 0.0,
+            "drive_of": drives.get(k, -1),
+            "hinge_of": list(hinges[k]) if k in hinges else None,
             "boxes": [box] if box else [],
             "panels": [] if box else [_panel(p, joint is not None) for p in plates],
         })

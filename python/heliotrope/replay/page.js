@@ -39,7 +39,7 @@ class Track {
     for (const [k, v] of Object.entries(packed.state)) this.ch[k] = floats(v);
     this.t = this.ch.t_s;
     this.n = this.t.length;
-    this.joints = Object.keys(this.ch).filter((k) => /^theta_deg_\d+$/.test(k)).length;
+    this.arrays = Object.keys(this.ch).filter((k) => /^theta_deg_\d+$/.test(k)).length;
     this.stValid = Object.keys(this.ch).filter((k) => /^star_tracker_valid/.test(k)).sort();
     this.events = packed.events;
     this.chartT = floats(packed.charts.t);
@@ -236,7 +236,7 @@ function buildCraft(dimmable) {
     }
     if (!b.boxes.length && !b.panels.length) {          // no surfaces given: joint-to-CoM rod and a ball
       const com = new THREE.Vector3(...b.com_m), len = com.length();
-      const ball = new THREE.Mesh(new THREE.SphereGeometry(0.08, 16, 12), backMat);
+      const ball = new THREE.Mesh(new THREE.SphereGeometry(0.03, 12, 8), backMat);
       ball.position.copy(com);
       g.add(ball);
       if (len > 1e-3) {
@@ -246,7 +246,7 @@ function buildCraft(dimmable) {
         g.add(rod);
       }
     }
-    if (b.parent < 0) bodies.push(g); else { bodies[b.parent].add(g); bodies.push(g); joints.push({ group: g, axis: new THREE.Vector3(...b.axis).normalize() }); }
+    if (b.parent < 0) bodies.push(g); else { bodies[b.parent].add(g); bodies.push(g); joints.push({ group: g, axis: new THREE.Vector3(...b.axis).normalize(), body: b }); }
   }
   const body = bodies[0];
   body.add(arrow(DATA.craft.payload_axis_b, 1.3 * MODEL_SIZE_M, COLORS.payload));
@@ -349,13 +349,17 @@ class CaseScene {
     const r = tr.position(i, f), v = tr.velocity(i, f), q = tr.attitude(i, f);
     const sun = tr.vec('sun_gcrf_', i, f).normalize(), moon = tr.vec('moon_gcrf_', i, f).normalize();
     const cFI = itrfFromGcrf(tr.era(i, f));
-    const theta = [];
-    for (let j = 0; j < tr.joints; j++) {
-      const flex = tr.ch[`flex_deflection_deg_${j}`] ? tr.lin(`flex_deflection_deg_${j}`, i, f) : 0;
-      theta.push(tr.angleDeg(`theta_deg_${j}`, i, f) + (flexScale - 1) * flex);
+    const theta = [], flex = [];
+    for (let j = 0; j < tr.arrays; j++) {
+      theta.push(tr.angleDeg(`theta_deg_${j}`, i, f));
+      flex.push(tr.ch[`flex_deflection_deg_${j}`] ? tr.lin(`flex_deflection_deg_${j}`, i, f) : NaN);
     }
+    // Every truth joint: an array's drive angle, a share of its hinges' deflection (times the
+    // exaggeration) on top of the rest angle, or the rest angle.
+    const jointDeg = this.craft.joints.map(({ body: b }) => (b.drive_of >= 0 ? theta[b.drive_of]
+      : b.rest_deg + (b.hinge_of && Number.isFinite(flex[b.hinge_of[0]]) ? flexScale * flex[b.hinge_of[0]] * b.hinge_of[1] : 0)));
     const s = (k) => tr.step(k, i, f), l = (k) => tr.lin(k, i, f);
-    return { t, i, f, r, v, q, sun, moon, cFI, theta, illumination: l('illumination'), target: Math.round(s('target_id')),
+    return { t, i, f, r, v, q, sun, moon, cFI, theta, flex, jointDeg, illumination: l('illumination'), target: Math.round(s('target_id')),
              payloadOp: s('payload_op') > 0.5, slewing: s('slewing') > 0.5, mode: Math.round(s('mode')),
              pointing: l('pointing_error_deg'), rate: l('body_rate_deg_s'), gamma: l('power_coeff'), dod: l('dod'),
              knowledge: tr.ch.knowledge_error_deg ? l('knowledge_error_deg') : NaN,
@@ -373,7 +377,7 @@ class CaseScene {
     this.sc.position.copy(st.r);
     const bodyQ = st.q;
     this.craft.body.quaternion.copy(bodyQ);
-    this.craft.joints.forEach((j, k) => j.group.quaternion.setFromAxisAngle(j.axis, (st.theta[k] || 0) * DEG));
+    this.craft.joints.forEach((j, k) => j.group.quaternion.setFromAxisAngle(j.axis, st.jointDeg[k] * DEG));
     this.sunArrow.setDirection(st.sun);
     // Spacecraft drawn at true size when the camera is close, enlarged when it is far.
     const scWorld = this.sc.getWorldPosition(new THREE.Vector3());
@@ -595,7 +599,8 @@ function renderReadout(st, tr) {
     ['body rate', fmt(st.rate, 3, ' °/s')], ['power coefficient γ', fmt(st.gamma, 3, '')],
     ['depth of discharge', fmt(100 * st.dod, 2, ' %')], ['illumination', light],
   ];
-  const joints = st.theta.map((th, j) => [`array angle θ${j}`, fmt(wrap180(th), 1, '°')]);
+  const joints = st.theta.flatMap((th, j) => [[`array ${j} drive angle`, fmt(wrap180(th), 1, '°')]]
+    .concat(Number.isFinite(st.flex[j]) ? [[`array ${j} flex deflection`, fmt(st.flex[j], 4, '°')]] : []));
   const heads = (st.heads || []).map((h) => [h.name, h.valid ? '<span class="ok">valid</span>' : `<span class="bad">${h.blinded || 'invalid'}</span>`]);
   const table = (rs) => `<table>${rs.map(([k, v]) => `<tr><td>${k}</td><td>${v}</td></tr>`).join('')}</table>`;
   el('readout').innerHTML = `<h2>${DATA.meta.case_labels[tr.name] || tr.name}</h2>${table(rows)}<h2>Arrays</h2>${table(joints)}`
@@ -774,11 +779,13 @@ window.heliotropeReplay = {
   get frames() { return app.frames; }, get camera() { return camera; }, cases: caseNames, duration,
   seek(t) { app.t = Math.min(duration, Math.max(0, t)); }, play() { setPlaying(true); }, pause() { setPlaying(false); },
   /** What the scene shows of the selected case at time t: geodetic point under the spacecraft
-   *  (the Earth's ITRF rotation applied to the interpolated orbit) and the payload axis in GCRF. */
+   *  (the Earth's ITRF rotation applied to the interpolated orbit), the payload axis in GCRF,
+   *  the arrays' drive angles and every truth joint's angle by body name (flex x1). */
   probe(t) {
     const st = scenes[app.caseIndex].state(t, 1), [lat, lon, alt] = itrfToGeodetic(st.r.clone().applyMatrix3(st.cFI));
     const axis = new THREE.Vector3(...DATA.craft.payload_axis_b).normalize().applyQuaternion(st.q);
-    return { lat_deg: lat, lon_deg: lon, alt_km: alt, payload_gcrf: axis.toArray(), theta_deg: st.theta };
+    return { lat_deg: lat, lon_deg: lon, alt_km: alt, payload_gcrf: axis.toArray(), theta_deg: st.theta,
+             joint_deg: Object.fromEntries(st.jointDeg.map((a, k) => [DATA.craft.bodies[k + 1].name, a])) };
   },
 };
 start().catch(fail);
