@@ -59,7 +59,7 @@ def write_replay(out_dir: str | Path, telemetry: Mapping[str, pd.DataFrame], tar
     """Writes ``out_dir/replay.html`` for the cases in ``telemetry`` (by case name) and returns its path.
 
     ``max_samples`` caps the 3D state samples per case (a 24 h compare at the
-    default is about 7 MB). Raises ``ValueError`` naming what is missing.
+    default is about 8 MB). Raises ``ValueError`` naming what is missing.
     """
     if not telemetry:
         raise ValueError("write_replay() needs at least one telemetry case")
