@@ -94,14 +94,15 @@ def test_bad_scenarios_exit_with_every_field_named(tmp_path, edit, fields):
     assert res.returncode == 2
     assert "Traceback" not in res.stdout + res.stderr
     for f in fields:
-        assert f in res.stdout, res.stdout
+        assert f in res.stderr, res.stderr          # diagnostics on stderr, nothing half-written on stdout
+    assert res.stdout == ""
     with pytest.raises(heliotrope.ConfigError):
         mission.load_scenario(path)
 
 
 def test_missing_file_is_a_clear_error(tmp_path):
     res = cli("run", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o"))
-    assert res.returncode == 2 and "cannot read" in res.stdout and "Traceback" not in res.stderr
+    assert res.returncode == 2 and "cannot read" in res.stderr and "Traceback" not in res.stderr
 
 
 def test_ctrl_c_stops_cleanly_and_keeps_what_was_recorded(tmp_path):

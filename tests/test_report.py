@@ -303,20 +303,41 @@ def test_report_is_self_contained(rendered, mission):
     for attr in re.findall(r"""(?:src|href)\s*=\s*['"]([^'"]*)""", text):
         assert attr.startswith("data:") or attr.startswith("#"), attr
     assert "<link" not in text and "<script" not in text and "@import" not in text and "url(" not in text
-    # The summary table: both cases side by side with the paper.
+    # The summary table: both cases side by side; a 2 h run is not compared with the paper's 24 h.
     assert "Fixed arrays" in text and "Sun-tracking arrays" in text
-    assert "0.55°" in text and "0.62°" in text and "1.13×" in text
+    assert "A run of 2.00 h" in text and "2.00 h simulated" in text
+    assert "0.55°" not in text and "Acceptance checks" not in text and "FAIL" not in text
     fmt = f"{summaries['sun_track']['pointing_error_2sigma_deg']:.3f}°"
     assert fmt in text
-    assert "Acceptance checks" in text and "PASS" in text and "FAIL" in text
     # The resolved scenario, collapsible and escaped.
     assert "<details>" in text and "&quot;alt_km&quot;: 525.0" in text
     assert "&lt;script&gt;" in text
 
 
+def test_a_24_h_report_stands_beside_the_paper(mission, tmp_path):
+    _, _, _, summaries, scenario = mission
+    day = {n: {**s, "sim_duration_s": 86400.0} for n, s in summaries.items()}
+    text = report.write_report(tmp_path, day, {}, scenario).read_text(encoding="utf-8")
+    assert "Our 24 h run beside the paper" in text
+    assert "0.55°" in text and "0.62°" in text and "1.13×" in text
+    assert "Acceptance checks" in text and "PASS" in text and "FAIL" in text
+
+
+def test_a_diverged_or_interrupted_case_is_said_first(mission, tmp_path):
+    _, _, _, summaries, scenario = mission
+    cases = {"fixed": {**summaries["fixed"], "status": "interrupted", "interrupted": True},
+             "sun_track": {"status": "diverged", "error": "non-finite body rate at t = 812 s",
+                           "max_body_rate_deg_s": None}}
+    text = report.write_report(tmp_path, cases, {}, scenario, notes=["no target was visible"]).read_text()
+    body = text[text.index("<main>"):]
+    assert body.index("DIVERGED") < body.index("INTERRUPTED") < body.index("<h2>Summary")
+    assert "non-finite body rate at t = 812 s" in body and "no target was visible" in body
+    assert "0.000 °/s" not in body                     # an undefined metric is not shown as a zero
+
+
 def test_report_with_missing_values_and_extra_keys(tmp_path):
     summaries = {"sun_track": {"pointing_error_2sigma_deg": float("nan"), "slew_count": 3,
-                               "dod_max": None, "custom_metric": 1.5}}
+                               "dod_max": None, "custom_metric": 1.5, "sim_duration_s": 86400.0}}
     path = report.write_report(tmp_path, summaries, {}, None)
     text = path.read_text(encoding="utf-8")
     assert "custom_metric" in text and "No figures." in text and "n/a" in text

@@ -1,168 +1,257 @@
-"""The ``heliotrope`` command line."""
+"""The heliotrope command line: mission runs, Monte Carlo campaigns, examples and benchmarks.
+
+Results go to stdout, progress and diagnostics to stderr. Exit status: 0 success, 2 bad input
+or arguments, 3 a diverged simulation, 130 interrupted (Ctrl-C), 1 an internal error.
+"""
 
 from __future__ import annotations
 
+import math
 import pathlib
-import sys
+import threading
 import time
-from contextlib import contextmanager
 from typing import Optional
 
-import numpy as np
 import typer
-from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-from rich.table import Table
 
 import heliotrope
-from heliotrope import mission
-from heliotrope.dynamics import State
+from heliotrope import cli_conventions as conv
+from heliotrope.cli_conventions import EXIT_DIVERGED, EXIT_INTERRUPTED, InputError, guarded
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
-console = Console()
+app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__, rich_markup_mode=None,
+                  pretty_exceptions_enable=False, context_settings={"help_option_names": ["-h", "--help"]})
 
-from heliotrope.mc_cli import register as _register_mc  # noqa: E402  (the mc and mc-report commands)
-
-_register_mc(app)
-
-def _reference() -> heliotrope.Spacecraft:
-    return heliotrope.Spacecraft.reference()
+#: The longest torque-free demo [h] (RK4 at 0.1 s: about half a minute on one core).
+DEMO_MAX_HOURS = 240.0
 
 
-def _tumbling_state() -> State:
-    """The reference craft tumbling slowly, arrays swinging freely, wheels near 300 rad/s."""
-    return State(q_bi=[0.1, -0.3, 0.2, 0.9], omega_b=[0.02, -0.015, 0.03], theta=[0.3, -0.7],
-                 theta_dot=[0.01, -0.02], wheel_speed=[300.0, -280.0, 310.0, -295.0])
+def _version(value: bool) -> None:
+    if value:
+        conv.out_console().print(f"heliotrope {heliotrope.__version__}")
+        raise typer.Exit()
 
 
-def _drift(sc, s0: State, s1: State) -> tuple[float, float]:
-    m0 = heliotrope.dynamics.momentum(sc, s0.q_bi / np.linalg.norm(s0.q_bi), s0.omega_b, s0.v_i, s0.theta,
-                                      s0.theta_dot, s0.wheel_speed)
-    m1 = heliotrope.dynamics.momentum(sc, s1.q_bi, s1.omega_b, s1.v_i, s1.theta, s1.theta_dot, s1.wheel_speed)
-    return (float(np.linalg.norm(m1.h_sys_i - m0.h_sys_i) / np.linalg.norm(m0.h_sys_i)),
-            float(abs(m1.kinetic_energy - m0.kinetic_energy) / m0.kinetic_energy))
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="Print the version and exit.")) -> None:
+    pass
 
 
-@contextmanager
-def _config_errors():
-    """Bad scenarios print every problem and exit 2, without a traceback."""
-    try:
-        yield
-    except heliotrope.ConfigError as e:
-        console.print(f"[bold red]invalid scenario[/]: {len(e.problems)} problem(s)")
-        for path, message in e.problems:
-            console.print(f"  [yellow]{path or '(document)'}[/]: {message}")
-        raise typer.Exit(2) from None
-    except ValueError as e:
-        console.print(f"[bold red]error[/]: {e}")
-        raise typer.Exit(2) from None
+HOURS = typer.Option(None, "--hours", metavar="H", callback=conv.check_hours,
+                     help="Simulated duration in hours (default: the scenario's mission.duration_h).")
+OUT = typer.Option(..., "--out", metavar="DIR", help="Output directory (must be empty, or see --force).")
+FORCE = typer.Option(False, "--force", help="Use a non-empty --out: first remove the previous heliotrope "
+                                            "outputs there (other files are kept).")
+FIGURES = typer.Option(True, "--figures/--no-figures", help="Render the figures into report.html "
+                                                            "(--no-figures: faster, for batch use).")
 
 
 def _run_cases(scenario: dict, cases, hours: Optional[float], seed: Optional[int] = None) -> dict:
+    """Flies each case with a progress bar on stderr; a diverged case is kept as a failure and the
+    next case still runs, Ctrl-C stops after the case it interrupted."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    from heliotrope import mission, run_outputs
+
     results = {}
     columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
                TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=False) as bar:
+    err = conv.err_console()
+    with Progress(*columns, console=err, transient=False) as bar:
         for case in cases:
             task = bar.add_task(f"{case:>9}", total=1.0)
-            r = mission.run(scenario, hours=hours, case=case, seed=seed,
-                            progress=lambda f, t=task: bar.update(t, completed=f))
+            try:
+                r = mission.run(scenario, hours=hours, case=case, seed=seed,
+                                progress=lambda f, t=task: bar.update(t, completed=f))
+            except heliotrope.DivergenceError as e:
+                kept = getattr(e, "result", None)
+                results[case] = kept if isinstance(kept, mission.MissionResult) else \
+                    run_outputs.failed_case(case, "diverged", str(e))
+                err.print(f"[bold red]diverged[/]: {conv.escape(case)}: {conv.escape(e)}")
+                continue
             bar.update(task, completed=1.0)
             results[r.case] = r
             if r.interrupted:
-                console.print(f"[yellow]interrupted[/]: keeping {r.summary['sim_duration_s']:.0f} s of {case}")
+                err.print(f"[yellow]interrupted[/]: keeping {r.summary['sim_duration_s']:.0f} s of {case}")
                 break
     return results
 
 
-def _summary_table(results: dict) -> Table:
-    table = Table(title="Mission summary")
-    table.add_column("metric")
-    for name in results:
-        table.add_column(name, justify="right")
-    for key in mission.SUMMARY_KEYS:
-        table.add_row(key, *[("—" if r.summary.get(key) is None else f"{r.summary[key]:.4g}") for r in results.values()])
-    return table
+def _summary_table(results: dict):
+    from heliotrope import metrics
+
+    summaries = {name: r.summary for name, r in results.items()}
+    t = conv.table("Mission summary")
+    conv.add_columns(t, "metric")
+    conv.add_columns(t, *summaries, justify="right")
+    for key in metrics.ordered_keys(summaries.values()):
+        if key in ("status", "error", "interrupted"):
+            continue
+        conv.add_row(t, metrics.label(key), *(metrics.format_value(key, s.get(key)) for s in summaries.values()))
+    return t
 
 
-def _finish(out: pathlib.Path, results: dict, scenario: dict) -> None:
-    """Writes the outputs, prints the summary; exit status 130 if the run was interrupted."""
-    _write_outputs(out, results, scenario)
-    console.print(_summary_table(results))
-    console.print(f"wrote {out}/summary.json and {out}/report.html")
+def _fly(scenario: dict, cases, out: pathlib.Path, hours: Optional[float], force: bool, figures: bool,
+         seed: Optional[int] = None) -> None:
+    """The shared body of ``run`` and ``compare``: checks --out, flies the cases, writes every
+    output, prints the summary; exit status 130 if interrupted, 3 if a case diverged."""
+    from heliotrope import outdir, run_outputs
+
+    outdir.check(out, force=force)
+    pool = run_outputs.FigurePool() if figures else None
+    try:
+        outdir.prepare(out, force=force, patterns=outdir.MISSION_OUTPUTS)
+        results = _run_cases(scenario, cases, hours, seed)
+        report = run_outputs.write(out, results, scenario, pool)
+    finally:
+        if pool is not None:
+            pool.close()
+    conv.out_console().print(_summary_table(results))
+    conv.err_console().print(f"wrote {conv.escape(out)}: summary.json, Parquet telemetry, "
+                             f"{'figures, ' if figures else ''}{conv.escape(report.name)}")
     if any(r.interrupted for r in results.values()):
-        raise typer.Exit(130)
+        raise typer.Exit(EXIT_INTERRUPTED)
+    if any(r.summary.get("status") == "diverged" for r in results.values()):
+        raise typer.Exit(EXIT_DIVERGED)
 
 
-def _write_outputs(out: pathlib.Path, results: dict, scenario: dict) -> None:
-    from heliotrope import report
-
-    out.mkdir(parents=True, exist_ok=True)
-    for r in results.values():
-        mission.write_case(r, out)
-    mission.write_summary(out, results, scenario)
-    first = next(iter(results.values()))
-    figs = report.figures({n: r.telemetry for n, r in results.items()}, first.targets,
-                          {n: r.passes for n, r in results.items()}, out)
-    report.write_report(out, {n: r.summary for n, r in results.items()}, figs, scenario)
-
-
-@app.command()
-def run(scenario_path: Optional[pathlib.Path] = typer.Argument(None, metavar="SCENARIO.toml", help="Scenario file."),
-        out: pathlib.Path = typer.Option(..., "--out", help="Output directory."),
-        hours: Optional[float] = typer.Option(None, "--hours", help="Simulated duration [h] (default: the scenario's)."),
+@app.command(cls=conv.Command)
+@guarded
+def run(scenario_path: Optional[pathlib.Path] = typer.Argument(
+            None, metavar="SCENARIO.toml", show_default=False,
+            help="Scenario file (or give --mc-run instead)."),
+        out: pathlib.Path = OUT, hours: Optional[float] = HOURS, force: bool = FORCE, figures: bool = FIGURES,
         mc_run: Optional[tuple[pathlib.Path, int]] = typer.Option(
-            None, "--mc-run", metavar="DIR ID", help="Replay run ID of the Monte Carlo campaign in DIR.")) -> None:
-    """Runs one case of a scenario: summary.json, Parquet telemetry, figures and report.html in OUT."""
+            None, "--mc-run", metavar="DIR ID", show_default=False,
+            help="Replay run ID of the Monte Carlo campaign in DIR, bit for bit.")) -> None:
+    """One case of a scenario (its mission.arrays): summary.json, Parquet telemetry, figures and
+    report.html in --out."""
+    from heliotrope import mission
+
     seed = None
-    with _config_errors():
-        if mc_run is not None:
-            from heliotrope import mc
+    if mc_run is not None:
+        if scenario_path is not None:
+            raise InputError("give SCENARIO.toml or --mc-run DIR ID, not both (a campaign run brings its "
+                             "own scenario)")
+        from heliotrope import mc
 
+        try:
             case = mc.replay_case(*mc_run)
-            scenario, seed = case.scenario, case.seed
-            hours = hours if hours is not None else case.hours
-        elif scenario_path is None:
-            raise typer.BadParameter("give SCENARIO.toml or --mc-run DIR ID")
-        else:
-            scenario = mission.load_scenario(scenario_path)
-        results = _run_cases(scenario, [scenario.get("mission", {}).get("arrays", "sun_track")], hours, seed)
-    _finish(out, results, scenario)
-
-
-@app.command()
-def compare(scenario_path: Optional[pathlib.Path] = typer.Argument(None, metavar="[SCENARIO.toml]",
-                                                                      help="Scenario file (default: the embedded sample mission)."),
-            out: pathlib.Path = typer.Option(..., "--out", help="Output directory."),
-            hours: Optional[float] = typer.Option(None, "--hours", help="Simulated duration [h] (default: the scenario's).")) -> None:
-    """The fixed and the articulating case of one scenario, side by side."""
-    with _config_errors():
+        except (OSError, ValueError) as e:
+            raise InputError(str(e)) from None
+        scenario, seed = case.scenario, case.seed
+        hours = hours if hours is not None else case.hours
+    elif scenario_path is None:
+        raise InputError("give SCENARIO.toml or --mc-run DIR ID")
+    else:
         scenario = mission.load_scenario(scenario_path)
-        results = _run_cases(scenario, mission.CASES, hours)
-    _finish(out, results, scenario)
+    _fly(scenario, [scenario.get("mission", {}).get("arrays", "sun_track")], out, hours, force, figures, seed)
 
 
-@app.command()
-def demo(hours: float = typer.Option(1.0, help="Simulated duration [h].")) -> None:
-    """Torque-free motion of the reference craft: momentum and energy drift."""
-    sc = _reference()
+@app.command(cls=conv.Command)
+@guarded
+def compare(scenario_path: Optional[pathlib.Path] = typer.Argument(
+                None, metavar="SCENARIO.toml", show_default=False,
+                help="Scenario file (default: the embedded sample mission)."),
+            out: pathlib.Path = OUT, hours: Optional[float] = HOURS, force: bool = FORCE,
+            figures: bool = FIGURES) -> None:
+    """The fixed and the articulating case of one scenario, side by side."""
+    from heliotrope import mission
+
+    scenario = mission.load_scenario(scenario_path)
+    _fly(scenario, mission.CASES, out, hours, force, figures)
+
+
+def _demo_hours(value: float) -> float:
+    if not (math.isfinite(value) and 0 < value <= DEMO_MAX_HOURS):
+        raise typer.BadParameter(f"must be a number of hours in (0, {DEMO_MAX_HOURS:g}], found {value}")
+    return value
+
+
+def _tumbling_state():
+    """The reference craft tumbling slowly, arrays swinging freely, wheels near 300 rad/s."""
+    from heliotrope.dynamics import State
+
+    return State(q_bi=[0.1, -0.3, 0.2, 0.9], omega_b=[0.02, -0.015, 0.03], theta=[0.3, -0.7],
+                 theta_dot=[0.01, -0.02], wheel_speed=[300.0, -280.0, 310.0, -295.0])
+
+
+def _in_background(fn, *args, **kwargs):
+    """Calls ``fn`` (native code that releases the GIL) in a thread, so that Ctrl-C reaches this
+    one at once; returns its result or raises its exception."""
+    box: dict = {}
+
+    def target() -> None:
+        try:
+            box["value"] = fn(*args, **kwargs)
+        except BaseException as e:  # noqa: BLE001 -- handed back to the caller
+            box["error"] = e
+
+    worker = threading.Thread(target=target, daemon=True)
+    worker.start()
+    while worker.is_alive():
+        worker.join(0.1)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
+@app.command(cls=conv.Command)
+@guarded
+def demo(hours: float = typer.Option(1.0, "--hours", metavar="H", callback=_demo_hours,
+                                     help=f"Simulated duration in hours, at most {DEMO_MAX_HOURS:g}.")) -> None:
+    """Torque-free motion of the reference craft: momentum and energy drift of RK4 and DOP853."""
+    import numpy as np
+
+    sc = heliotrope.Spacecraft.reference()
     s0 = _tumbling_state()
-    table = Table(title=f"Torque-free reference craft, {hours:g} h (joints free, wheels ~300 rad/s)")
-    for col in ("integrator", "wall [s]", "|dh|/|h|", "|dT|/T"):
-        table.add_column(col)
+
+    def drift(s1) -> tuple[float, float]:
+        m0 = heliotrope.dynamics.momentum(sc, s0.q_bi / np.linalg.norm(s0.q_bi), s0.omega_b, s0.v_i, s0.theta,
+                                          s0.theta_dot, s0.wheel_speed)
+        m1 = heliotrope.dynamics.momentum(sc, s1.q_bi, s1.omega_b, s1.v_i, s1.theta, s1.theta_dot, s1.wheel_speed)
+        return (float(np.linalg.norm(m1.h_sys_i - m0.h_sys_i) / np.linalg.norm(m0.h_sys_i)),
+                float(abs(m1.kinetic_energy - m0.kinetic_energy) / m0.kinetic_energy))
+
+    t = conv.table(f"Torque-free reference craft, {hours:g} h (joints free, wheels ~300 rad/s)")
+    conv.add_columns(t, "integrator", "wall [s]", "|dh|/|h|", "|dT|/T")
     for label, kwargs in (("RK4, dt = 0.1 s", dict(method="rk4", dt_s=0.1)),
                           ("DOP853, rtol = atol = 1e-13", dict(method="dop853", rtol=1e-13, atol=1e-13))):
         t0 = time.perf_counter()
-        s1 = heliotrope.dynamics.propagate(sc, s0, hours * 3600.0, **kwargs)
+        s1 = _in_background(heliotrope.dynamics.propagate, sc, s0, hours * 3600.0, **kwargs)
         wall = time.perf_counter() - t0
-        dh, de = _drift(sc, s0, s1)
-        table.add_row(label, f"{wall:.3f}", f"{dh:.2e}", f"{de:.2e}")
-    console.print(table)
+        dh, de = drift(s1)
+        conv.add_row(t, label, f"{wall:.3f}", f"{dh:.2e}", f"{de:.2e}")
+    conv.out_console().print(t)
 
 
-@app.command()
-def bench(repeats: int = typer.Option(3, help="Runs per figure (the median is printed).")) -> None:
+@app.command(cls=conv.Command)
+@guarded
+def examples(out: pathlib.Path = typer.Argument(..., metavar="DIR", help="Directory to write them into."),
+             force: bool = typer.Option(False, "--force", help="Overwrite example files already there.")) -> None:
+    """Writes the example files shipped with heliotrope (scenarios/: the sample mission, the Monte
+    Carlo scenario and any others; spacecraft/) into DIR, keeping their tree."""
+    from heliotrope import examples as shipped
+    from heliotrope import outdir
+
+    outdir.check(out, force=True, what="DIR")
+    try:
+        written = shipped.write(out, overwrite=force)
+    except FileExistsError as e:
+        raise InputError(f"{e} (--force overwrites them)") from None
+    for path in written:
+        conv.out_console().print(conv.escape(path))
+
+
+@app.command(cls=conv.Command)
+@guarded
+def bench(repeats: int = typer.Option(3, "--repeats", min=1, metavar="N",
+                                      help="Runs per figure (the median is printed).")) -> None:
     """Wall-time benchmarks from Python: the 24 h articulating mission and a 24 h torque-free propagation."""
+    import numpy as np
+
+    from heliotrope import mission
+
     def median_wall(fn) -> float:
         walls = []
         for _ in range(repeats):
@@ -171,20 +260,23 @@ def bench(repeats: int = typer.Option(3, help="Runs per figure (the median is pr
             walls.append(time.perf_counter() - t0)
         return float(np.median(walls))
 
+    out = conv.out_console()
     scenario = mission.default_scenario()
     r = scenario["rates"]
     wall = median_wall(lambda: mission.run(scenario, case="sun_track"))
-    console.print(f"mission 24 h, sun_track, sample mission (dynamics {r['dynamics_hz']:g} Hz RK4, FSW {r['fsw_hz']:g} Hz, "
-                  f"environment {r['environment_hz']:g} Hz, telemetry {r['telemetry_hz']:g} Hz): median {wall:.2f} s wall")
-    sc = _reference()
+    out.print(f"mission 24 h, sun_track, sample mission (dynamics {r['dynamics_hz']:g} Hz RK4, FSW {r['fsw_hz']:g} Hz, "
+              f"environment {r['environment_hz']:g} Hz, telemetry {r['telemetry_hz']:g} Hz): median {wall:.2f} s wall")
+    sc = heliotrope.Spacecraft.reference()
     wall = median_wall(lambda: heliotrope.dynamics.propagate(sc, _tumbling_state(), 86400.0, method="rk4", dt_s=0.1))
-    console.print(f"propagate 24 h torque-free, RK4 dt=0.1 s (864000 steps), reference craft: "
-                  f"median {wall:.3f} s wall, {wall / 864000 * 1e9:.0f} ns per step")
+    out.print(f"propagate 24 h torque-free, RK4 dt=0.1 s (864000 steps), reference craft: "
+              f"median {wall:.3f} s wall, {wall / 864000 * 1e9:.0f} ns per step")
+
+
+from heliotrope.mc_cli import register as _register_mc  # noqa: E402  (the mc and mc-report commands)
+
+_register_mc(app)
 
 
 def main() -> None:
-    try:
-        app()
-    except KeyboardInterrupt:
-        console.print("[yellow]interrupted[/]")
-        sys.exit(130)
+    """Entry point of the heliotrope command."""
+    conv.run_app(app)

@@ -42,6 +42,11 @@ class MissionResult:
     passes: pd.DataFrame
     interrupted: bool
 
+    def _repr_html_(self) -> str:
+        from heliotrope.metrics import result_html
+
+        return result_html(self)
+
 
 def default_scenario() -> dict:
     """The embedded sample mission as a dict."""

@@ -22,7 +22,8 @@ alt_km``) and the tracked passes (``target_id, start_s, end_s``).
 
 Matplotlib is used through :class:`matplotlib.figure.Figure` only (Agg canvas,
 no pyplot, no global backend switch), so this module is safe to call from a
-notebook or a worker thread.
+notebook or a worker thread; it is imported by the figure functions when they
+first run, so writing ``report.html`` alone never loads it.
 """
 
 from __future__ import annotations
@@ -33,17 +34,17 @@ import html
 import json
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
-from matplotlib.patches import Patch
-from matplotlib.ticker import MaxNLocator
+from heliotrope.metrics import METRICS, finite
 
-__all__ = ["figures", "write_report", "default_window", "PAPER", "SUMMARY_ROWS"]
+__all__ = ["figures", "figure_jobs", "write_report", "default_window", "is_paper_duration", "PAPER", "PAPER_DURATION_S",
+           "SUMMARY_ROWS"]
 
 # --------------------------------------------------------------------------- constants
 
@@ -74,31 +75,11 @@ _REQUIRED_POWER = ("t_s", "power_coeff", "dod", "illumination")
 _REQUIRED_TRACK = ("t_s", "lat_deg", "lon_deg")
 
 
-def _fmt_pct(v: float) -> str:
-    return f"{100.0 * v:.1f} %"
+#: Rows of the summary table: (key, label, formatter); see :mod:`heliotrope.metrics`.
+SUMMARY_ROWS = METRICS
 
-
-#: Rows of the summary table: (key, label, formatter).
-SUMMARY_ROWS: list[tuple[str, str, Any]] = [
-    ("pointing_error_2sigma_deg", "Payload pointing error, 2σ (payload ops)", lambda v: f"{v:.3f}°"),
-    ("pointing_error_max_deg", "Payload pointing error, max (payload ops)", lambda v: f"{v:.3f}°"),
-    ("pointing_ratio", "Pointing 2σ, articulating / fixed", lambda v: f"{v:.2f}×"),
-    ("attitude_knowledge_error_2sigma_deg", "Attitude knowledge error, 2σ", lambda v: f"{v:.4f}°"),
-    ("estimator_3sigma_containment", "Estimator error inside 3σ, all axes", _fmt_pct),
-    ("array_sun_angle_mean_deg", "Array-to-Sun angle, mean (sunlit)", lambda v: f"{v:.2f}°"),
-    ("power_coefficient_mean_sunlit", "Power coefficient γ, mean (sunlit)", lambda v: f"{v:.4f}"),
-    ("energy_generated_wh", "Energy generated", lambda v: f"{v:,.1f} Wh"),
-    ("dod_max", "Battery depth of discharge, max", _fmt_pct),
-    ("dod_min", "Battery depth of discharge, min", _fmt_pct),
-    ("payload_duty_cycle", "Payload duty cycle", _fmt_pct),
-    ("slew_count", "Slews", lambda v: f"{int(v):d}"),
-    ("max_body_rate_deg_s", "Body rate, max", lambda v: f"{v:.3f} °/s"),
-    ("max_slew_rate_deg_s", "Slew rate, max", lambda v: f"{v:.3f} °/s"),
-    ("array_steps", "Array drive steps commanded", lambda v: f"{int(v):,d}"),
-    ("wheel_momentum_max_nms", "Wheel momentum, max", lambda v: f"{v:.4f} N·m·s"),
-    ("sim_duration_s", "Simulated duration", lambda v: f"{v / 3600.0:.2f} h"),
-    ("wall_time_s", "Wall time", lambda v: f"{v:.2f} s"),
-]
+#: Runs this long (within a second) are compared with the paper's 24 h figures.
+PAPER_DURATION_S = 86400.0
 
 _NOTES = {
     "estimator_3sigma_containment": "Gaussian ideal ≈ 99.2 % (3 axes)",
@@ -282,6 +263,9 @@ def _window_slice(df: pd.DataFrame, window: tuple[float, float]) -> pd.DataFrame
 
 
 def _fig_rate_pointing(name, i, dfw, ylim_rate, ylim_pe, two_sigma, passes, window, path):
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
     t = _arr(dfw, "t_s")
     tm = t / 60.0
     rate = _arr(dfw, "body_rate_deg_s")
@@ -353,6 +337,10 @@ def _zoom_span(t, theta_u, ops_ok, window):
 
 
 def _fig_articulation(name, dfw, array, path):
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+    from matplotlib.ticker import MaxNLocator
+
     sfx = f"_{array}"
     t = _arr(dfw, "t_s")
     tm = t / 60.0
@@ -443,6 +431,9 @@ def _inset_box(ax, x, y) -> list[float]:
 
 
 def _fig_power(cases, dod_limit, path):
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
     fig = Figure(figsize=(10.0, 6.2), dpi=_DPI, layout="constrained")
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
     first = next(iter(cases.values()))
@@ -488,6 +479,8 @@ def _fig_power(cases, dod_limit, path):
 
 
 def _fig_ground_track(name, df, targets, passes, path):
+    from matplotlib.figure import Figure
+
     t = _arr(df, "t_s")
     lat = _arr(df, "lat_deg")
     lon = _wrap180(_arr(df, "lon_deg"))
@@ -543,23 +536,22 @@ def _fig_ground_track(name, df, targets, passes, path):
     return path
 
 
-def figures(cases: Mapping[str, pd.DataFrame], targets: pd.DataFrame | None,
-            passes: pd.DataFrame | Mapping[str, pd.DataFrame] | None, out_dir: str | Path,
-            window: tuple[float, float] | None = None, *, array: int = 0,
-            dod_limit: float = 0.2) -> dict[str, Path]:
-    """Write the paper's Figs. 4-7 and a ground-track map as PNGs into ``out_dir``.
+def _columns(df: pd.DataFrame, cols: tuple[str, ...]) -> pd.DataFrame:
+    """Only the columns a figure reads (what is shipped to a worker process)."""
+    return df[[c for c in cols if c in df.columns]]
 
-    ``cases`` maps a case name (``"fixed"``, ``"sun_track"``, or any other) to
-    its telemetry DataFrame; ``passes`` is the tracked-pass table (or a dict of
-    them by case). ``window`` is the (start, end) in seconds since scenario start
-    shown in Figs. 4-6; by default :func:`default_window` picks a one-hour
-    stretch with the most complete passes, in sunlight. ``array`` picks the
-    array of Fig. 6, ``dod_limit`` (fraction) the limit line of Fig. 7.
 
-    Returns the written paths by key: ``rate_pointing_<case>`` (one per case),
-    ``articulation`` (only when a case articulates), ``power_dod`` and
-    ``ground_track``.
-    """
+_POWER_COLS = ("t_s", "power_coeff", "illumination", "dod")
+_TRACK_COLS = ("t_s", "lat_deg", "lon_deg", "illumination")
+
+
+def figure_jobs(cases: Mapping[str, pd.DataFrame], targets: pd.DataFrame | None,
+                passes: pd.DataFrame | Mapping[str, pd.DataFrame] | None, out_dir: str | Path,
+                window: tuple[float, float] | None = None, *, array: int = 0,
+                dod_limit: float = 0.2) -> dict[str, tuple[Any, tuple]]:
+    """The figures of :func:`figures` as independent jobs ``{key: (function, args)}``: each
+    call ``function(*args)`` renders one PNG from the data it was given (shared axis limits
+    already computed) and returns its path, so jobs may run in other processes."""
     if not cases:
         raise ValueError("figures() needs at least one telemetry case")
     out = Path(out_dir)
@@ -584,7 +576,7 @@ def figures(cases: Mapping[str, pd.DataFrame], targets: pd.DataFrame | None,
     if not window[1] > window[0]:
         raise ValueError(f"window must have end > start, got {window}")
 
-    paths: dict[str, Path] = {}
+    jobs: dict[str, tuple[Any, tuple]] = {}
 
     # Figs. 4/5: shared limits so the two cases compare at a glance.
     wins = {n: _window_slice(df, window) for n, df in cases.items()}
@@ -602,23 +594,50 @@ def figures(cases: Mapping[str, pd.DataFrame], targets: pd.DataFrame | None,
             fname = "fig5_rate_pointing_sun_track.png"
         else:
             fname = f"fig_rate_pointing_{_slug(name)}.png"
-        paths[f"rate_pointing_{name}"] = _fig_rate_pointing(
-            name, i, wins[name], ylim_rate, (0.0, pe_top), _ops_2sigma(df), passes_for(name), window,
-            out / fname)
+        jobs[f"rate_pointing_{name}"] = (_fig_rate_pointing, (
+            name, i, _columns(wins[name], _REQUIRED_WINDOW), ylim_rate, (0.0, pe_top), _ops_2sigma(df),
+            passes_for(name), window, out / fname))
 
     # Fig. 6: the articulating case.
     if art is not None:
         df = cases[art]
-        sfx = f"_{array}"
-        cols = tuple(c + sfx for c in ("theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg"))
+        cols = tuple(c + f"_{array}" for c in ("theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg"))
         _check_columns(df, cols, "Fig. 6", art)
-        paths["articulation"] = _fig_articulation(art, wins[art], array, out / "fig6_articulation.png")
+        jobs["articulation"] = (_fig_articulation, (
+            art, _columns(wins[art], ("t_s", "slewing", "illumination", *cols)), array, out / "fig6_articulation.png"))
 
     # Fig. 7 and the map.
-    paths["power_dod"] = _fig_power(cases, dod_limit, out / "fig7_power_dod.png")
-    paths["ground_track"] = _fig_ground_track(main, cases[main], targets, passes_for(main),
-                                              out / "ground_track.png")
-    return paths
+    jobs["power_dod"] = (_fig_power, ({n: _columns(df, _POWER_COLS) for n, df in cases.items()}, dod_limit,
+                                      out / "fig7_power_dod.png"))
+    jobs["ground_track"] = (_fig_ground_track, (main, _columns(cases[main], _TRACK_COLS), targets, passes_for(main),
+                                                out / "ground_track.png"))
+    return jobs
+
+
+def figures(cases: Mapping[str, pd.DataFrame], targets: pd.DataFrame | None,
+            passes: pd.DataFrame | Mapping[str, pd.DataFrame] | None, out_dir: str | Path,
+            window: tuple[float, float] | None = None, *, array: int = 0,
+            dod_limit: float = 0.2, executor: Executor | None = None) -> dict[str, Path]:
+    """Write the paper's Figs. 4-7 and a ground-track map as PNGs into ``out_dir``.
+
+    ``cases`` maps a case name (``"fixed"``, ``"sun_track"``, or any other) to
+    its telemetry DataFrame; ``passes`` is the tracked-pass table (or a dict of
+    them by case). ``window`` is the (start, end) in seconds since scenario start
+    shown in Figs. 4-6; by default :func:`default_window` picks a one-hour
+    stretch with the most complete passes, in sunlight. ``array`` picks the
+    array of Fig. 6, ``dod_limit`` (fraction) the limit line of Fig. 7.
+    ``executor`` (a ``concurrent.futures`` executor, e.g. a process pool)
+    renders the figures in parallel; None renders them here, one by one.
+
+    Returns the written paths by key: ``rate_pointing_<case>`` (one per case),
+    ``articulation`` (only when a case articulates), ``power_dod`` and
+    ``ground_track``.
+    """
+    jobs = figure_jobs(cases, targets, passes, out_dir, window, array=array, dod_limit=dod_limit)
+    if executor is None:
+        return {key: fn(*args) for key, (fn, args) in jobs.items()}
+    futures = {key: executor.submit(fn, *args) for key, (fn, args) in jobs.items()}
+    return {key: f.result() for key, f in futures.items()}
 
 
 # --------------------------------------------------------------------------- report
@@ -652,17 +671,10 @@ details { border:1px solid var(--line); border-radius:6px; padding:8px 12px; bac
 summary { cursor:pointer; font-weight:600; }
 pre { overflow:auto; font:12.5px/1.4 "DejaVu Sans Mono", Menlo, Consolas, monospace; margin:10px 0 0; }
 .muted { color:var(--muted); font-size:13px; }
+.banner { margin:16px 0 4px; padding:10px 14px; border-radius:6px; font-weight:600; border-left:6px solid; }
+.banner.bad { background:#fdecea; border-color:#c0392b; color:#7b1d14; }
+.banner.warn { background:#fff6e0; border-color:#d99a00; color:#5c4300; }
 """
-
-
-def _num(v: Any) -> float | None:
-    if isinstance(v, bool) or v is None:
-        return None
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        return None
-    return f if math.isfinite(f) else None
 
 
 def _cell(v: Any, fmt) -> str:
@@ -670,7 +682,7 @@ def _cell(v: Any, fmt) -> str:
         return "—"
     if isinstance(v, str):
         return html.escape(v)
-    f = _num(v)
+    f = finite(v)
     if f is None:
         return "—"
     try:
@@ -687,7 +699,7 @@ def _find_key(obj: Any, pattern: str) -> Any:
         o = stack.pop(0)
         if isinstance(o, Mapping):
             for k, v in o.items():
-                if isinstance(k, str) and rx.search(k) and _num(v) is not None:
+                if isinstance(k, str) and rx.search(k) and finite(v) is not None:
                     return v
             stack.extend(o.values())
         elif isinstance(o, (list, tuple)):
@@ -695,28 +707,35 @@ def _find_key(obj: Any, pattern: str) -> Any:
     return None
 
 
-def _summary_table(summaries: Mapping[str, Mapping[str, Any]]) -> str:
+#: Summary keys that describe the run rather than measure it (shown in the banner).
+_STATUS_KEYS = ("status", "interrupted", "error")
+
+
+def _summary_table(summaries: Mapping[str, Mapping[str, Any]], paper: bool) -> str:
+    """Every case side by side; with the paper's 24 h figures beside them when ``paper``."""
     names = list(summaries)
     derived: dict[str, dict[str, Any]] = {n: dict(summaries[n]) for n in names}
-    fx = _num(summaries.get("fixed", {}).get("pointing_error_2sigma_deg"))
+    fx = finite(summaries.get("fixed", {}).get("pointing_error_2sigma_deg"))
     if fx and fx > 0:
         for n in names:
-            v = _num(summaries[n].get("pointing_error_2sigma_deg"))
+            v = finite(summaries[n].get("pointing_error_2sigma_deg"))
             if n != "fixed":
                 derived[n]["pointing_ratio"] = v / fx if v is not None else None
     head = "".join(f"<th>{html.escape(_case_label(n))}</th>" for n in names)
-    rows = [f"<thead><tr><th>Quantity</th>{head}<th>Paper, fixed</th><th>Paper, articulating</th>"
-            f"<th class='note'>Note</th></tr></thead><tbody>"]
+    paper_head = "<th>Paper, fixed</th><th>Paper, articulating</th>" if paper else ""
+    rows = [f"<thead><tr><th>Quantity</th>{head}{paper_head}<th class='note'>Note</th></tr></thead><tbody>"]
     known = {k for k, _, _ in SUMMARY_ROWS}
     for key, label, fmt in SUMMARY_ROWS:
         if key == "pointing_ratio" and "fixed" not in summaries:
             continue
         cells = "".join(f"<td>{_cell(derived[n].get(key), fmt)}</td>" for n in names)
-        pf, pa, src = PAPER.get(key, (None, None, ""))
+        pf, pa, src = PAPER.get(key, (None, None, "")) if paper else (None, None, "")
         note = "; ".join(x for x in (src, _NOTES.get(key, "")) if x)
-        rows.append(f"<tr><td>{html.escape(label)}</td>{cells}<td class='paper'>{_cell(pf, fmt)}</td>"
-                    f"<td class='paper'>{_cell(pa, fmt)}</td><td class='note'>{html.escape(note)}</td></tr>")
-    extra = sorted({k for n in names for k in summaries[n]} - known)
+        paper_cells = (f"<td class='paper'>{_cell(pf, fmt)}</td><td class='paper'>{_cell(pa, fmt)}</td>"
+                       if paper else "")
+        rows.append(f"<tr><td>{html.escape(label)}</td>{cells}{paper_cells}"
+                    f"<td class='note'>{html.escape(note)}</td></tr>")
+    extra = sorted({k for n in names for k in summaries[n]} - known - set(_STATUS_KEYS))
     for key in extra:
         vals = []
         for n in names:
@@ -725,10 +744,43 @@ def _summary_table(summaries: Mapping[str, Mapping[str, Any]]) -> str:
                 vals.append(f"<td>{html.escape(json.dumps(v, default=_json_default))}</td>")
             else:
                 vals.append(f"<td>{_cell(v, lambda x: f'{x:.6g}')}</td>")
-        rows.append(f"<tr><td><code>{html.escape(key)}</code></td>{''.join(vals)}<td class='paper'>—</td>"
-                    f"<td class='paper'>—</td><td class='note'></td></tr>")
+        paper_cells = "<td class='paper'>—</td><td class='paper'>—</td>" if paper else ""
+        rows.append(f"<tr><td><code>{html.escape(key)}</code></td>{''.join(vals)}{paper_cells}"
+                    f"<td class='note'></td></tr>")
     rows.append("</tbody>")
     return "<table class='summary'>" + "".join(rows) + "</table>"
+
+
+def _duration_s(summaries: Mapping[str, Mapping[str, Any]]) -> float | None:
+    """The longest simulated duration among the cases [s] (None when no case states it)."""
+    durations = [d for d in (finite(s.get("sim_duration_s")) for s in summaries.values()) if d is not None]
+    return max(durations) if durations else None
+
+
+def is_paper_duration(summaries: Mapping[str, Mapping[str, Any]]) -> bool:
+    """Whether every case ran the paper's 24 h (only then are its figures a reference)."""
+    durations = [finite(s.get("sim_duration_s")) for s in summaries.values()]
+    return bool(durations) and all(d is not None and abs(d - PAPER_DURATION_S) <= 1.0 for d in durations)
+
+
+def _banners(summaries: Mapping[str, Mapping[str, Any]], notes: list[str]) -> list[tuple[str, str]]:
+    """What a reader must know before trusting the numbers: (css class, text), worst first."""
+    out = []
+    for name, s in summaries.items():
+        status = s.get("status") or ("interrupted" if s.get("interrupted") else None)
+        detail = f": {s['error']}" if s.get("error") else ""
+        if status == "diverged":
+            out.append(("bad", f"{_case_label(name)}: the simulation DIVERGED{detail}. The metrics and "
+                               "figures cover the run up to the divergence only and are not results."))
+        elif status == "interrupted":
+            d = finite(s.get("sim_duration_s"))
+            out.append(("warn", f"{_case_label(name)}: the run was INTERRUPTED after "
+                                f"{'?' if d is None else f'{d / 3600.0:.2f} h'}{detail}; the figures cover "
+                                "what was simulated."))
+        elif status not in (None, "ok"):
+            out.append(("warn", f"{_case_label(name)}: status {status}{detail}."))
+    out.extend(("warn", n) for n in notes)
+    return sorted(out, key=lambda b: b[0] != "bad")
 
 
 def _checks(summaries: Mapping[str, Mapping[str, Any]], dod_limit: float) -> list[tuple[str, bool | None, str]]:
@@ -737,9 +789,9 @@ def _checks(summaries: Mapping[str, Mapping[str, Any]], dod_limit: float) -> lis
     f = summaries.get("fixed")
     if a is None:
         return []
-    pa, pf = _num(a.get("pointing_error_2sigma_deg")), _num((f or {}).get("pointing_error_2sigma_deg"))
-    ga, gf = _num(a.get("power_coefficient_mean_sunlit")), _num((f or {}).get("power_coefficient_mean_sunlit"))
-    da = _num(a.get("dod_max"))
+    pa, pf = finite(a.get("pointing_error_2sigma_deg")), finite((f or {}).get("pointing_error_2sigma_deg"))
+    ga, gf = finite(a.get("power_coefficient_mean_sunlit")), finite((f or {}).get("power_coefficient_mean_sunlit"))
+    da = finite(a.get("dod_max"))
 
     def chk(cond, ok):
         return None if not cond else bool(ok)
@@ -805,20 +857,25 @@ def _figure_order(keys: list[str]) -> list[str]:
 
 def write_report(out_dir: str | Path, summaries: Mapping[str, Mapping[str, Any]],
                  figure_paths: Mapping[str, str | Path], scenario: Mapping[str, Any] | None,
-                 *, title: str = "heliotrope mission report") -> Path:
+                 *, title: str = "heliotrope mission report", notes: Sequence[str] = (),
+                 figures_note: str = "No figures.") -> Path:
     """Write ``out_dir/report.html``: one self-contained page, returned as a Path.
 
-    The page holds the summary table of every case side by side with the
-    paper's figures (2σ pointing 0.55° fixed, 0.62° articulating), the sample
-    mission's acceptance checks (when a ``sun_track`` case is present), the
-    figures embedded as base64 PNG data URIs, and the resolved scenario in a
-    collapsible block. No external assets: CSS is inline, nothing is fetched.
+    The page opens with what the reader must know first: a diverged or
+    interrupted case (``status`` or ``interrupted`` in its summary) and the
+    ``notes`` given. It states the simulated duration and holds the summary
+    table of every case; for runs of the paper's 24 h the paper's figures
+    (2σ pointing 0.55° fixed, 0.62° articulating) stand beside ours, with the
+    sample mission's acceptance checks (when a ``sun_track`` case is present).
+    Then the figures, embedded as base64 PNG data URIs (``figures_note`` when
+    there are none), and the resolved scenario in a collapsible block. No
+    external assets: CSS is inline, nothing is fetched.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     names = list(summaries)
     scenario = dict(scenario or {})
-    lim = _num(_find_key(scenario, r"dod_limit")) or 0.2
+    lim = finite(_find_key(scenario, r"dod_limit")) or 0.2
     if lim > 1.0:  # given in percent
         lim /= 100.0
 
@@ -828,9 +885,15 @@ def write_report(out_dir: str | Path, summaries: Mapping[str, Mapping[str, Any]]
     except Exception:  # pragma: no cover - not installed as a distribution
         ver = "unknown"
     now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
-    dur = [_num(s.get("sim_duration_s")) for s in summaries.values()]
-    dur_txt = f"{max(d for d in dur if d is not None) / 3600.0:.2f} h simulated · " if any(
-        d is not None for d in dur) else ""
+    duration = _duration_s(summaries)
+    dur_txt = f"{duration / 3600.0:.2f} h simulated · " if duration is not None else ""
+    paper = is_paper_duration(summaries)
+    if paper:
+        intro = ("Our 24 h run beside the paper's (Magner, Sec. IV: 525 km SSO, 15:00 LTAN, 24 h). ")
+    else:
+        run_len = "of unstated length" if duration is None else f"of {duration / 3600.0:.2f} h"
+        intro = (f"A run {run_len}. The paper's figures (Magner, Sec. IV) are for 24 h and are shown, "
+                 "with the acceptance checks, only beside 24 h runs. ")
 
     parts = [
         "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
@@ -839,13 +902,16 @@ def write_report(out_dir: str | Path, summaries: Mapping[str, Mapping[str, Any]]
         f"<header><h1>{html.escape(title)}</h1><p>{dur_txt}cases: "
         f"{html.escape(', '.join(_case_label(n) for n in names) or 'none')} · heliotrope {html.escape(ver)}"
         f" · generated {now}</p></header><main>",
-        "<h2>Summary</h2>",
-        "<p class='muted'>Our run against the paper (Magner, Sec. IV: 525 km SSO, 15:00 LTAN, 24 h). "
-        "Pointing errors are over payload-operation samples (target visible, post-slew settle over), "
-        "against the true desired target direction.</p>",
-        _summary_table(summaries) if names else "<p>No summaries.</p>",
     ]
-    checks = _checks(summaries, lim)
+    for kind, text in _banners(summaries, list(notes)):
+        parts.append(f"<div class='banner {kind}'>{html.escape(text)}</div>")
+    parts += [
+        "<h2>Summary</h2>",
+        f"<p class='muted'>{html.escape(intro)}Pointing errors are over payload-operation samples (target "
+        "visible, post-slew settle over), against the true desired target direction.</p>",
+        _summary_table(summaries, paper) if names else "<p>No summaries.</p>",
+    ]
+    checks = _checks(summaries, lim) if paper else []
     if checks:
         parts.append("<h2>Acceptance checks</h2><table class='checks'><thead><tr><th>Check</th>"
                      "<th>Value</th><th>Result</th></tr></thead><tbody>")
@@ -857,7 +923,7 @@ def write_report(out_dir: str | Path, summaries: Mapping[str, Mapping[str, Any]]
 
     parts.append("<h2>Figures</h2>")
     if not figure_paths:
-        parts.append("<p class='muted'>No figures.</p>")
+        parts.append(f"<p class='muted'>{html.escape(figures_note)}</p>")
     for key in _figure_order(list(figure_paths)):
         num, cap = _figure_caption(key)
         parts.append(f"<figure id='{html.escape(_slug(key), quote=True)}'>"
