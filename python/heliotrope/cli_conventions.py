@@ -77,8 +77,8 @@ def fail(message: str, code: int = EXIT_INPUT) -> typer.Exit:
 
 def guarded(command: Callable) -> Callable:
     """Runs a command with the conventions: a ``ConfigError`` lists its problems and exits 2, an
-    :class:`InputError` (or an unusable ``--out``) exits 2, a ``DivergenceError`` exits 3,
-    Ctrl-C exits 130; anything else is an internal error (see :func:`main`)."""
+    ``InputError`` (or an unusable ``--out``) exits 2, a ``DivergenceError`` exits 3,
+    Ctrl-C exits 130; anything else is an internal error (see ``main``)."""
     from heliotrope import ConfigError, DivergenceError
     from heliotrope.outdir import OutputDirError
 
@@ -125,7 +125,7 @@ def check_hours(value: float | None) -> float | None:
 
 def table(title: str | None = None):
     """A rich table whose cells wrap (long words fold) instead of being cut to fit the terminal;
-    build it with :func:`add_columns` and :func:`add_row`, which take text literally."""
+    build it with ``add_columns`` and ``add_row``, which take text literally."""
     from rich.table import Table
     from rich.text import Text
 
@@ -145,3 +145,8 @@ def add_row(t, *cells: object) -> None:
     from rich.text import Text
 
     t.add_row(*(Text(str(c)) for c in cells))
+
+
+__all__ = ["EXIT_DIVERGED", "EXIT_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OK", "Command", "InputError",
+           "add_columns", "add_row", "check_hours", "err_console", "escape", "fail", "guarded", "out_console",
+           "print_problems", "run_app", "table"]

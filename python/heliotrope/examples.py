@@ -30,11 +30,20 @@ def names() -> list[str]:
     return [rel for rel, _ in _walk(_root())]
 
 
-def read_text(name: str) -> str:
-    """The text of the example ``name`` (a path as listed by :func:`names`)."""
+def _node(name: str) -> Traversable:
     if name not in names():
         raise FileNotFoundError(f"no example {name!r} (examples: {', '.join(names())})")
-    return _root().joinpath(*name.split("/")).read_text(encoding="utf-8")
+    return _root().joinpath(*name.split("/"))
+
+
+def path(name: str) -> Path:
+    """The installed file of the example ``name`` (a path as listed by ``names``), to read in place."""
+    return Path(str(_node(name)))
+
+
+def read_text(name: str) -> str:
+    """The text of the example ``name``."""
+    return _node(name).read_text(encoding="utf-8")
 
 
 def write(out_dir: str | Path, *, overwrite: bool = False) -> list[Path]:
@@ -55,4 +64,4 @@ def write(out_dir: str | Path, *, overwrite: bool = False) -> list[Path]:
     return written
 
 
-__all__ = ["names", "read_text", "write"]
+__all__ = ["names", "path", "read_text", "write"]

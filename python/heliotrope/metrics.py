@@ -102,3 +102,6 @@ def result_html(result: Any) -> str:
     n = len(getattr(result, "telemetry", ()))
     return summary_html({result.case: result.summary}, f"Mission result: case {result.case}, {status}, "
                                                       f"{n} telemetry samples")
+
+
+__all__ = ["METRICS", "finite", "format_value", "html_table", "label", "ordered_keys", "result_html", "summary_html"]

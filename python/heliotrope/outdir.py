@@ -2,7 +2,7 @@
 with ``--force``, cleared of the files heliotrope wrote there before (and of nothing else).
 
 A directory that is a file, cannot be created or written, or already holds files is refused with
-an :class:`OutputDirError` naming it; ``force`` removes the previous heliotrope outputs (the
+an ``OutputDirError`` naming it; ``force`` removes the previous heliotrope outputs (the
 patterns of the kind of output) and goes on, leaving any other file in place.
 """
 
@@ -56,7 +56,7 @@ def previous_outputs(out: Path, patterns: Sequence[str]) -> list[Path]:
 
 def prepare(out: Path, *, force: bool, patterns: Sequence[str], what: str = "--out") -> list[Path]:
     """Creates ``out``, proves it writable, and with ``force`` removes the previous outputs first;
-    returns the files removed. Call :func:`check` before any slow work."""
+    returns the files removed. Call ``check`` before any slow work."""
     check(out, force=force, what=what)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -71,3 +71,6 @@ def prepare(out: Path, *, force: bool, patterns: Sequence[str], what: str = "--o
         if d.is_dir() and not any(d.iterdir()):
             d.rmdir()
     return removed
+
+
+__all__ = ["CAMPAIGN_OUTPUTS", "MISSION_OUTPUTS", "OutputDirError", "check", "prepare", "previous_outputs"]

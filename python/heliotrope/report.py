@@ -20,7 +20,7 @@ case (``t_s``, ``body_rate_deg_s``, ``pointing_error_deg``, ``payload_op``,
 ``wheel_momentum_nms``), the targets table (``target_id, lat_deg, lon_deg,
 alt_km``) and the tracked passes (``target_id, start_s, end_s``).
 
-Matplotlib is used through :class:`matplotlib.figure.Figure` only (Agg canvas,
+Matplotlib is used through ``matplotlib.figure.Figure`` only (Agg canvas,
 no pyplot, no global backend switch), so this module is safe to call from a
 notebook or a worker thread; it is imported by the figure functions when they
 first run, so writing ``report.html`` alone never loads it.
@@ -75,7 +75,7 @@ _REQUIRED_POWER = ("t_s", "power_coeff", "dod", "illumination")
 _REQUIRED_TRACK = ("t_s", "lat_deg", "lon_deg")
 
 
-#: Rows of the summary table: (key, label, formatter); see :mod:`heliotrope.metrics`.
+#: Rows of the summary table: (key, label, formatter); see ``heliotrope.metrics``.
 SUMMARY_ROWS = METRICS
 
 #: Runs this long (within a second) are compared with the paper's 24 h figures.
@@ -549,7 +549,7 @@ def figure_jobs(cases: Mapping[str, pd.DataFrame], targets: pd.DataFrame | None,
                 passes: pd.DataFrame | Mapping[str, pd.DataFrame] | None, out_dir: str | Path,
                 window: tuple[float, float] | None = None, *, array: int = 0,
                 dod_limit: float = 0.2) -> dict[str, tuple[Any, tuple]]:
-    """The figures of :func:`figures` as independent jobs ``{key: (function, args)}``: each
+    """The figures of ``figures`` as independent jobs ``{key: (function, args)}``: each
     call ``function(*args)`` renders one PNG from the data it was given (shared axis limits
     already computed) and returns its path, so jobs may run in other processes."""
     if not cases:
@@ -623,7 +623,7 @@ def figures(cases: Mapping[str, pd.DataFrame], targets: pd.DataFrame | None,
     ``cases`` maps a case name (``"fixed"``, ``"sun_track"``, or any other) to
     its telemetry DataFrame; ``passes`` is the tracked-pass table (or a dict of
     them by case). ``window`` is the (start, end) in seconds since scenario start
-    shown in Figs. 4-6; by default :func:`default_window` picks a one-hour
+    shown in Figs. 4-6; by default ``default_window`` picks a one-hour
     stretch with the most complete passes, in sunlight. ``array`` picks the
     array of Fig. 6, ``dod_limit`` (fraction) the limit line of Fig. 7.
     ``executor`` (a ``concurrent.futures`` executor, e.g. a process pool)

@@ -1,7 +1,7 @@
 """A mission run's outputs in one directory, as ``heliotrope run`` and ``compare`` write them:
 Parquet telemetry, ``summary.json``, the figures and ``report.html``.
 
-Figures are rendered only when asked, by a :class:`FigurePool`: worker processes started before
+Figures are rendered only when asked, by a ``FigurePool``: worker processes started before
 the simulation, so that their imports (matplotlib, pandas) overlap it, which then render the
 figures in parallel while this process writes the Parquet files.
 """
@@ -73,7 +73,7 @@ class FigurePool:
 
 def write(out: Path, results: dict[str, Any], scenario: dict, pool: FigurePool | None,
           notes: tuple[str, ...] = ()) -> Path:
-    """Writes every output of ``results`` (``MissionResult`` or :class:`FailedCase` by case name)
+    """Writes every output of ``results`` (``MissionResult`` or ``FailedCase`` by case name)
     into ``out`` and returns the path of ``report.html``. Figures only with a ``pool``."""
     from heliotrope import report
 
@@ -93,3 +93,6 @@ def write(out: Path, results: dict[str, Any], scenario: dict, pool: FigurePool |
     note = "Figures not rendered (--no-figures)." if pool is None else "No figures: no case recorded telemetry."
     return report.write_report(out, {n: r.summary for n, r in results.items()}, paths, scenario,
                                notes=notes, figures_note=note)
+
+
+__all__ = ["FailedCase", "FigurePool", "failed_case", "write"]

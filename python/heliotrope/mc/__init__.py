@@ -14,18 +14,18 @@ dispersion values, and every ``summary.json`` metric) in a Parquet dataset
 
 The modules of the package, each re-exported here:
 
-* :mod:`~heliotrope.mc.dispersions`: the dispersion kinds, their checks, the
-  run seeds and how a sample is applied (:mod:`~heliotrope.mc.paths`: key paths);
-* :mod:`~heliotrope.mc.campaign`: :func:`run_campaign`, the campaign loop;
-* :mod:`~heliotrope.mc.executor`, :mod:`~heliotrope.mc.local_executor`,
-  :mod:`~heliotrope.mc.dask_executor`: where runs are computed (a local
+* ``dispersions``: the dispersion kinds, their checks, the
+  run seeds and how a sample is applied (``paths``: key paths);
+* ``campaign``: ``run_campaign``, the campaign loop;
+* ``executor``, ``local_executor``,
+  ``dask_executor``: where runs are computed (a local
   process pool, the default, one per core; a Dask cluster; in-process);
-* :mod:`~heliotrope.mc.tasks`: the units of work and what a worker does;
-* :mod:`~heliotrope.mc.store`: ``campaign.json`` and ``runs/*.parquet``,
-  :func:`read_results` and :func:`replay_case`;
-* :mod:`~heliotrope.mc.stats` and :mod:`~heliotrope.mc.report`: statistics
+* ``tasks``: the units of work and what a worker does;
+* ``store``: ``campaign.json`` and ``runs/*.parquet``,
+  ``read_results`` and ``replay_case``;
+* ``stats`` and ``report``: statistics
   across runs and the campaign report;
-* :mod:`~heliotrope.mc.results`: the frame returned by :func:`run_campaign`.
+* ``results``: the frame returned by ``run_campaign``.
 
 Reproducibility: run ``i``'s seed is ``run_seed(campaign_seed, i)``, a pure
 function (numpy ``SeedSequence(campaign_seed, spawn_key=(i,))``); each

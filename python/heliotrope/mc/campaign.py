@@ -1,4 +1,4 @@
-"""The campaign loop: :func:`run_campaign` checks every setting and the scenario up front, then
+"""The campaign loop: ``run_campaign`` checks every setting and the scenario up front, then
 hands dispersed runs to an executor, retries a failed run once and records every run as it
 finishes."""
 
@@ -43,7 +43,7 @@ class CampaignProgress:
 def load_scenario(path: str | os.PathLike) -> dict[str, Any]:
     """A campaign's scenario file (TOML, with its ``[[dispersion]]`` tables) as a dict.
 
-    Checked by :func:`run_campaign` (the dispersions always; the scenario itself with the
+    Checked by ``run_campaign`` (the dispersions always; the scenario itself with the
     mission's validator when the runner is the default one)."""
     import tomllib
 
@@ -133,8 +133,8 @@ def run_campaign(
     """Runs ``runs`` dispersed cases of ``scenario`` and returns their rows as a pandas DataFrame.
 
     ``scenario``: the scenario dict (or a scenario file) with its ``[[dispersion]]`` tables.
-    ``executor``: an :class:`~heliotrope.mc.executor.Executor`, an int (a
-    :class:`~heliotrope.mc.local_executor.LocalExecutor` with that many workers) or None
+    ``executor``: an ``Executor``, an int (a
+    ``LocalExecutor`` with that many workers) or None
     (a local pool, one worker per core). An executor that is not open yet is opened and
     closed again here; to keep workers or a cluster for several campaigns, open it first
     (``with mc.DaskExecutor("local:4") as ex: ...``).
@@ -147,8 +147,8 @@ def run_campaign(
     ``batch_size``: runs per Parquet file and per Dask task (default: up to 8, smaller
     for small campaigns; the local pool hands out runs one by one); rows are also
     written every ``flush_s`` seconds.
-    ``progress``: called with a :class:`CampaignProgress` as runs finish.
-    ``report``: write ``out/report/`` at the end (:func:`~heliotrope.mc.report.write_report`).
+    ``progress``: called with a ``CampaignProgress`` as runs finish.
+    ``report``: write ``out/report/`` at the end (``write_report``).
 
     Every setting is checked before any run starts (``ValueError`` naming the argument),
     and with the default runner so is the scenario, with ``hours`` as its duration, and
@@ -156,7 +156,7 @@ def run_campaign(
     scenario is validated before it runs: an invalid one is recorded as failed with the
     problems, and not retried; nor is a run that raises ``heliotrope.DivergenceError``.
 
-    The frame (a :class:`~heliotrope.mc.results.CampaignResults`, which Jupyter shows as
+    The frame (a ``CampaignResults``, which Jupyter shows as
     a summary table) has ``attrs["campaign"]``: the wall time, the runs computed, the time
     spent inside the runner, and the executor overhead as a fraction of the workers' time,
     all in (``overhead_fraction``) and beyond the workers' one-off start-up
@@ -329,3 +329,5 @@ def run_campaign(
     results.attrs = df.attrs
     return results
 
+
+__all__ = ["MAX_ATTEMPTS", "MAX_RUNS", "CampaignProgress", "load_scenario", "run_campaign"]

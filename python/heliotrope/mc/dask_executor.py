@@ -211,3 +211,6 @@ def _accepts_n_workers(client: Any) -> bool:
         return "n_workers" in inspect.signature(client.scheduler_info).parameters
     except (TypeError, ValueError):
         return False
+
+
+__all__ = ["DaskExecutor"]

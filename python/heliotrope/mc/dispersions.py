@@ -17,7 +17,7 @@ A datetime (``mission.epoch``, a TOML datetime or an ISO 8601 string) takes
 from the scenario (its parent table must exist) may be dispersed when the
 table gives its ``nominal`` value.
 
-Run ``i``'s seed is :func:`run_seed` ``(campaign_seed, i)``; each dispersion
+Run ``i``'s seed is ``run_seed`` ``(campaign_seed, i)``; each dispersion
 draws from its own stream of that seed, keyed by its path, so adding a
 dispersion does not change the others' draws.
 """
@@ -331,3 +331,5 @@ def flatten(path: str, value: Any, out: dict[str, Any]) -> None:
     else:
         out[path] = value
 
+
+__all__ = ["Dispersion", "apply_sample", "flatten", "is_number", "parse_dispersions", "run_seed", "sample_run"]

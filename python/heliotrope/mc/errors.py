@@ -17,3 +17,6 @@ def config_error(problems: list[tuple[str, str]]) -> Exception:
 class CampaignMismatch(ValueError):
     """``resume`` was asked for an output directory holding a different campaign, or a campaign
     directory already holds results and ``resume`` was not asked for."""
+
+
+__all__ = ["CampaignMismatch", "config_error"]

@@ -1,7 +1,7 @@
-"""Executors: where the runs of a campaign are computed. One small interface (:class:`Executor`),
-the in-process :class:`InlineExecutor`, and :func:`make_executor`, the CLI's choice between a
-local process pool (:class:`~heliotrope.mc.local_executor.LocalExecutor`) and a Dask cluster
-(:class:`~heliotrope.mc.dask_executor.DaskExecutor`)."""
+"""Executors: where the runs of a campaign are computed. One small interface (``Executor``),
+the in-process ``InlineExecutor``, and ``make_executor``, the CLI's choice between a
+local process pool (``LocalExecutor``) and a Dask cluster
+(``DaskExecutor``)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from heliotrope.mc.tasks import Job, Outcome, Task, run_task
 
 
 class Executor(ABC):
-    """Runs batches of tasks; every submitted task yields exactly one :class:`Outcome`.
+    """Runs batches of tasks; every submitted task yields exactly one ``Outcome``.
 
     ``open`` starts or connects (idempotent), ``submit`` queues a batch,
     ``wait`` blocks up to ``timeout`` seconds and returns the outcomes that
@@ -102,3 +102,6 @@ def make_executor(workers: int | None = None, dask: Any = None) -> Executor:
     from heliotrope.mc.local_executor import LocalExecutor
 
     return LocalExecutor(workers)
+
+
+__all__ = ["Executor", "InlineExecutor", "make_executor"]

@@ -16,7 +16,7 @@ from heliotrope.mc.tasks import SINGLE_THREAD_ENV, Job, Outcome, Task, resolve_r
 
 
 def _local_worker_entry(fd: int) -> None:  # pragma: no cover - runs in the worker processes
-    """Main loop of a :class:`LocalExecutor` worker: batches in, one report per run out."""
+    """Main loop of a ``LocalExecutor`` worker: batches in, one report per run out."""
     from multiprocessing.connection import Connection
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # the parent handles Ctrl-C and stops us
@@ -268,3 +268,5 @@ class LocalExecutor(Executor):
         self._queue.clear()
         self._open = False
 
+
+__all__ = ["LocalExecutor"]

@@ -18,14 +18,14 @@ def parse_path(path: str) -> tuple[str | int, ...]:
 
 
 def format_keys(keys: tuple) -> str:
-    """The path string of parsed ``keys`` (the inverse of :func:`parse_path`)."""
+    """The path string of parsed ``keys`` (the inverse of ``parse_path``)."""
     out = ""
     for k in keys:
         out += f"[{k}]" if isinstance(k, int) else (f".{k}" if out else k)
     return out
 
 
-#: What :func:`resolve` returns for a key absent from an existing table.
+#: What ``resolve`` returns for a key absent from an existing table.
 MISSING = object()
 
 
@@ -60,3 +60,6 @@ def set_value(doc: Any, keys: tuple, value: Any) -> None:
     for k in keys[:-1]:
         node = node[k]
     node[keys[-1]] = value
+
+
+__all__ = ["MISSING", "format_keys", "parse_path", "resolve", "set_value"]

@@ -112,3 +112,6 @@ def write_report(out: str | os.PathLike, *, confidence: float = 0.95) -> Path:
          "failed_runs": [{"run_id": int(r.run_id), "seed": int(r.seed), "error": r.error}
                          for r in failed_rows.itertuples()]}, indent=1, allow_nan=True).encode())
     return report
+
+
+__all__ = ["fmt", "write_report"]

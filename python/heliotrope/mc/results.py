@@ -1,4 +1,4 @@
-"""The frame :func:`~heliotrope.mc.campaign.run_campaign` returns: the rows of a campaign (a pandas
+"""The frame ``run_campaign`` returns: the rows of a campaign (a pandas
 DataFrame) that Jupyter displays as the campaign's summary."""
 
 from __future__ import annotations
@@ -39,3 +39,6 @@ class CampaignResults(pd.DataFrame):
             rows.append([metrics.label(key), worse, str(s["n"]), fmt(s["mean"]), fmt(s["2sigma"]["value"]),
                          fmt(s["3sigma"]["value"])])
         return metrics.html_table(["metric", "worse", "runs", "mean", "2-sigma", "3-sigma"], rows, caption)
+
+
+__all__ = ["CampaignResults"]

@@ -90,3 +90,5 @@ def worst_runs(df, metric: str, count: int = 5):
     asc = WORSE.get(metric, "high") == "low"
     return ok.sort_values([metric, "run_id"], ascending=[asc, True]).head(count)[["run_id", "seed", metric]]
 
+
+__all__ = ["KEY_METRICS", "SIGMA_LEVELS", "SUMMARY_KEYS", "WORSE", "campaign_stats", "quantile_ci", "worst_runs"]

@@ -1,6 +1,6 @@
 """The results store of a campaign: ``OUT/campaign.json`` (the campaign's settings and scenario)
 and the Parquet dataset ``OUT/runs/`` (one row per run, written atomically as runs finish), read
-back by :func:`read_results` and :func:`replay_case`."""
+back by ``read_results`` and ``replay_case``."""
 
 from __future__ import annotations
 
@@ -41,7 +41,7 @@ def encode(obj: Any) -> Any:
 
 
 def decode(obj: Any) -> Any:
-    """The inverse of :func:`encode`."""
+    """The inverse of ``encode``."""
     if isinstance(obj, dict):
         if len(obj) == 1:
             (k, v), = obj.items()
@@ -205,3 +205,7 @@ def replay_case(out: str | Path, run_id: int) -> ReplayCase:
     seed = run_seed(meta["campaign_seed"], int(run_id))
     return ReplayCase(int(run_id), seed, meta.get("hours"), apply_sample(scenario, sample_run(disp, seed)),
                       meta.get("runner", DEFAULT_RUNNER))
+
+
+__all__ = ["BASE_COLUMNS", "ReplayCase", "Store", "atomic_write_bytes", "campaign_meta", "decode", "encode",
+           "read_results", "replay_case", "rows_table", "scenario_hash"]

@@ -155,3 +155,7 @@ def run_batch(job: Job, batch: list[Task]) -> list[Outcome]:
     """A batch of runs in a Dask worker."""
     single_threaded()
     return [run_task(job, t) for t in batch]
+
+
+__all__ = ["DEFAULT_RUNNER", "ERROR_MAX_CHARS", "SINGLE_THREAD_ENV", "Job", "Outcome", "Task", "describe_exception",
+           "mission_validator", "resolve_runner", "run_batch", "run_task", "runner_path", "single_threaded"]
