@@ -77,18 +77,13 @@ def _run_cases(scenario: dict, cases, hours: Optional[float], seed: Optional[int
     return results
 
 
-def _summary_table(results: dict):
+def _print_summary(results: dict) -> None:
     from heliotrope import metrics
 
     summaries = {name: r.summary for name, r in results.items()}
-    t = conv.table("Mission summary")
-    conv.add_columns(t, "metric")
-    conv.add_columns(t, *summaries, justify="right")
-    for key in metrics.ordered_keys(summaries.values()):
-        if key in ("status", "error", "interrupted"):
-            continue
-        conv.add_row(t, metrics.label(key), *(metrics.format_value(key, s.get(key)) for s in summaries.values()))
-    return t
+    rows = [[metrics.label(key), *(metrics.format_value(key, s.get(key)) for s in summaries.values())]
+            for key in metrics.ordered_keys(summaries.values()) if key not in ("status", "error", "interrupted")]
+    conv.print_rows(conv.out_console(), "Mission summary", ["metric", *summaries], rows)
 
 
 def _fly(scenario: dict, cases, out: pathlib.Path, hours: Optional[float], force: bool, figures: bool,
@@ -106,7 +101,7 @@ def _fly(scenario: dict, cases, out: pathlib.Path, hours: Optional[float], force
     finally:
         if pool is not None:
             pool.close()
-    conv.out_console().print(_summary_table(results))
+    _print_summary(results)
     conv.err_console().print(f"wrote {conv.escape(out)}: summary.json, Parquet telemetry, "
                              f"{'figures, ' if figures else ''}{conv.escape(report.name)}")
     if any(r.interrupted for r in results.values()):
@@ -213,16 +208,16 @@ def demo(hours: float = typer.Option(1.0, "--hours", metavar="H", callback=_demo
         return (float(np.linalg.norm(m1.h_sys_i - m0.h_sys_i) / np.linalg.norm(m0.h_sys_i)),
                 float(abs(m1.kinetic_energy - m0.kinetic_energy) / m0.kinetic_energy))
 
-    t = conv.table(f"Torque-free reference craft, {hours:g} h (joints free, wheels ~300 rad/s)")
-    conv.add_columns(t, "integrator", "wall [s]", "|dh|/|h|", "|dT|/T")
+    rows = []
     for label, kwargs in (("RK4, dt = 0.1 s", dict(method="rk4", dt_s=0.1)),
                           ("DOP853, rtol = atol = 1e-13", dict(method="dop853", rtol=1e-13, atol=1e-13))):
         t0 = time.perf_counter()
         s1 = _in_background(heliotrope.dynamics.propagate, sc, s0, hours * 3600.0, **kwargs)
         wall = time.perf_counter() - t0
         dh, de = drift(s1)
-        conv.add_row(t, label, f"{wall:.3f}", f"{dh:.2e}", f"{de:.2e}")
-    conv.out_console().print(t)
+        rows.append([label, f"{wall:.3f}", f"{dh:.2e}", f"{de:.2e}"])
+    conv.print_rows(conv.out_console(), f"Torque-free reference craft, {hours:g} h (joints free, wheels ~300 rad/s)",
+                    ["integrator", "wall [s]", "|dh|/|h|", "|dT|/T"], rows)
 
 
 @app.command(cls=conv.Command)

@@ -132,12 +132,12 @@ def table(title: str | None = None):
     return Table(title=Text(title) if title else None, title_justify="left")
 
 
-def add_columns(t, *names: str, justify: str = "left") -> None:
+def add_columns(t, *names: str) -> None:
     """Columns whose headers print as given and whose cells fold rather than truncate."""
     from rich.text import Text
 
     for name in names:
-        t.add_column(Text(name), overflow="fold", justify=justify)
+        t.add_column(Text(name), overflow="fold")
 
 
 def add_row(t, *cells: object) -> None:
@@ -147,6 +147,27 @@ def add_row(t, *cells: object) -> None:
     t.add_row(*(Text(str(c)) for c in cells))
 
 
+def print_rows(console, title: str, columns: list[str], rows: list[list[object]]) -> None:
+    """``rows`` as a table when it fits the terminal's width with every word whole, else one block
+    per row (its first cell as a heading, then ``column: value`` lines): no value is cut or split."""
+    t = table(title)
+    add_columns(t, *columns)
+    for row in rows:
+        add_row(t, *row)
+    from rich.measure import Measurement
+    from rich.text import Text
+
+    if Measurement.get(console, console.options.update(max_width=10**6), t).minimum <= console.width:
+        console.print(t)                          # every word fits whole; cells wrap between words
+        return
+
+    console.print(Text(title))
+    for row in rows:
+        console.print(Text(str(row[0]), style="bold"))
+        for name, cell in zip(columns[1:], row[1:]):
+            console.print(Text(f"  {name}: {cell}"))
+
+
 __all__ = ["EXIT_DIVERGED", "EXIT_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_OK", "Command", "InputError",
            "add_columns", "add_row", "check_hours", "err_console", "escape", "fail", "guarded", "out_console",
-           "print_problems", "run_app", "table"]
+           "print_problems", "print_rows", "run_app", "table"]

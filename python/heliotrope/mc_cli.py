@@ -27,9 +27,7 @@ def _print_report(out: Path, report: Path) -> None:
     from heliotrope import mc
 
     stats = json.loads((report.parent / "stats.json").read_text())
-    t = conv.table(f"{out}: {stats['ok']} ok, {stats['failed']} failed (2/3-sigma: 95.45 %/99.73 % quantiles "
-                   "on the worse side, 95 % CI)")
-    conv.add_columns(t, "metric", "worse", "mean", "2-sigma [CI]", "3-sigma [CI]", "worst run (seed)")
+    rows = []
     for key in mc.KEY_METRICS:
         s = stats["stats"].get(key)
         if not s or not s["n"]:
@@ -37,9 +35,11 @@ def _print_report(out: Path, report: Path) -> None:
         cells = [f"{mc._fmt(s[n]['value'])} [{mc._fmt(s[n]['ci_low'])}, {mc._fmt(s[n]['ci_high'])}]"
                  for n in ("2sigma", "3sigma")]
         w = stats["worst"].get(key) or [{}]
-        conv.add_row(t, key, s["worse"], mc._fmt(s["mean"]), *cells,
-                     f"{w[0].get('run_id')} ({w[0].get('seed')})" if w[0] else "")
-    conv.out_console().print(t)
+        rows.append([key, s["worse"], mc._fmt(s["mean"]), *cells,
+                     f"{w[0].get('run_id')} (seed {w[0].get('seed')})" if w[0] else ""])
+    conv.print_rows(conv.out_console(), f"{out}: {stats['ok']} ok, {stats['failed']} failed (2/3-sigma: 95.45 %/"
+                    "99.73 % quantiles on the worse side, 95 % CI)",
+                    ["metric", "worse", "mean", "2-sigma [CI]", "3-sigma [CI]", "worst run"], rows)
     err = conv.err_console()
     for f in stats["failed_runs"][:10]:
         err.print(f"[red]failed[/] run {f['run_id']} (seed {f['seed']}): {conv.escape(f['error'])}")
@@ -95,7 +95,7 @@ def mc_command(
         executor = mc.make_executor(workers=workers, dask=dask)
     except (TypeError, ValueError) as e:
         raise InputError(str(e)) from None
-    outdir.prepare(out, force=force, patterns=outdir.CAMPAIGN_OUTPUTS)
+    outdir.prepare(out, force=force, patterns=outdir.CAMPAIGN_OUTPUTS, existing_ok=resume)
 
     err = conv.err_console()
     columns = (TextColumn("[bold]runs"), BarColumn(), MofNCompleteColumn(),

@@ -54,10 +54,12 @@ def previous_outputs(out: Path, patterns: Sequence[str]) -> list[Path]:
     return sorted(found)
 
 
-def prepare(out: Path, *, force: bool, patterns: Sequence[str], what: str = "--out") -> list[Path]:
+def prepare(out: Path, *, force: bool, patterns: Sequence[str], what: str = "--out",
+            existing_ok: bool = False) -> list[Path]:
     """Creates ``out``, proves it writable, and with ``force`` removes the previous outputs first;
-    returns the files removed. Call ``check`` before any slow work."""
-    check(out, force=force, what=what)
+    returns the files removed. ``existing_ok``: files there are expected (a campaign resumed).
+    Call ``check`` before any slow work."""
+    check(out, force=force or existing_ok, what=what)
     try:
         out.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=out, prefix=".heliotrope-probe-"):

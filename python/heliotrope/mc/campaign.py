@@ -209,7 +209,7 @@ def run_campaign(
                          ".generate_state(1, uint64)[0] >> 1",
             "scenario": encode(scenario),
         }
-        store.prepare(meta, resume)
+        store.check(meta, resume)
         if resume:
             existing = store.read()
             if len(existing):
@@ -253,10 +253,13 @@ def run_campaign(
         done += 1
         failed += not outcome.ok
 
-    emit()
     try:
         if todo:
-            ex.open()
+            ex.open()                    # before anything is written: no cluster, no campaign directory
+        if store is not None:
+            store.prepare(meta)
+        emit()
+        if todo:
             bs = int(batch_size) if batch_size else _default_batch_size(len(todo), ex.workers)
             task_bs = min(bs, ex.max_batch or bs)
             while todo or retry_queue or ex.in_flight():

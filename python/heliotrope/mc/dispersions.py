@@ -159,6 +159,30 @@ def _check_param(name: str, value: Any, shape: tuple[int, ...], where: str, prob
     return arr
 
 
+#: A normal offset of a date is bounded at this many sigma when checking that it stays a date.
+_DATE_SIGMAS = 8.0
+
+
+def _check_date_offsets(nominal: _dt.datetime, kind: str, params: Mapping[str, Any], at: str,
+                        problems: list) -> None:
+    """Offsets [s] of a date dispersion must keep it a date (years 1 to 9999): ``offset_normal`` up to
+    ``_DATE_SIGMAS`` sigma from its mean, ``offset_uniform`` over its whole range."""
+    if kind == "offset_normal":
+        field = "sigma"
+        mean = float(params.get("mean", 0.0) or 0.0)
+        reach = [mean - _DATE_SIGMAS * float(params["sigma"]), mean + _DATE_SIGMAS * float(params["sigma"])]
+    else:
+        field = "high"
+        reach = [float(params["low"]), float(params["high"])]
+    try:
+        for offset in reach:
+            nominal + _dt.timedelta(seconds=offset)
+    except OverflowError:
+        span = "±" + f"{_DATE_SIGMAS:g} sigma" if kind == "offset_normal" else "[low, high]"
+        problems.append((f"{at}.{field}", f"offsets over {span} ({reach[0]:.3g} s to {reach[1]:.3g} s) from "
+                                          f"{nominal.isoformat()} leave the calendar (years 1 to 9999)"))
+
+
 def parse_dispersions(scenario: Mapping[str, Any]) -> list[Dispersion]:
     """The scenario's ``[[dispersion]]`` tables, checked; raises ``ConfigError`` listing every problem."""
     raw = scenario.get("dispersion", [])
@@ -283,6 +307,8 @@ def parse_dispersions(scenario: Mapping[str, Any]) -> list[Dispersion]:
                     if params["low"] is not None and params["high"] is not None and np.any(
                             params["low"] > params["high"]):
                         problems.append((f"{at}.high", "must be >= low"))
+                if dt is not None and len(problems) == n_before:
+                    _check_date_offsets(dt, kind, params, at, problems)
         if len(problems) == n_before:
             out.append(Dispersion(index=i, path=path, keys=keys, kind=kind, nominal=copy.deepcopy(nominal),
                                   params=params, elementwise=flags["elementwise"], symmetric=flags["symmetric"]))

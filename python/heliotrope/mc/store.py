@@ -86,10 +86,8 @@ class Store:
             return []
         return sorted(p for p in self.runs_dir.glob("*.parquet") if not p.name.startswith((".", "_")))
 
-    def prepare(self, meta: dict[str, Any], resume: bool) -> None:
-        self.runs_dir.mkdir(parents=True, exist_ok=True)
-        for stale in self.runs_dir.glob(".*.tmp"):      # temporaries of a killed campaign
-            stale.unlink(missing_ok=True)
+    def check(self, meta: dict[str, Any], resume: bool) -> None:
+        """Refuses results of another campaign, or any results without ``resume``; writes nothing."""
         meta_path = self.out / "campaign.json"
         if self.files():
             if not resume:
@@ -103,7 +101,13 @@ class Store:
                     raise CampaignMismatch(
                         f"{self.out} holds a different campaign (differs in: {', '.join(diffs)}); "
                         "resume needs the same scenario, seed, hours and runner")
-        atomic_write_bytes(meta_path, json.dumps(meta, indent=1, allow_nan=True).encode())
+
+    def prepare(self, meta: dict[str, Any]) -> None:
+        """Creates ``runs/``, removes a killed campaign's temporaries, writes ``campaign.json``."""
+        self.runs_dir.mkdir(parents=True, exist_ok=True)
+        for stale in self.runs_dir.glob(".*.tmp"):
+            stale.unlink(missing_ok=True)
+        atomic_write_bytes(self.out / "campaign.json", json.dumps(meta, indent=1, allow_nan=True).encode())
 
     def write(self, rows: list[dict[str, Any]], metric_keys: list[str]) -> Path:
         import pyarrow as pa
