@@ -93,14 +93,11 @@ def _fly(scenario: dict, cases, out: pathlib.Path, hours: Optional[float], force
     from heliotrope import outdir, run_outputs
 
     outdir.check(out, force=force)
-    pool = run_outputs.FigurePool() if figures else None
-    try:
-        outdir.prepare(out, force=force, patterns=outdir.MISSION_OUTPUTS)
-        results = _run_cases(scenario, cases, hours, seed)
-        report = run_outputs.write(out, results, scenario, pool)
-    finally:
-        if pool is not None:
-            pool.close()
+    if figures:
+        run_outputs.warm_up_figures()              # overlaps the simulation
+    outdir.prepare(out, force=force, patterns=outdir.MISSION_OUTPUTS)
+    results = _run_cases(scenario, cases, hours, seed)
+    report = run_outputs.write(out, results, scenario, figures)
     _print_summary(results)
     conv.err_console().print(f"wrote {conv.escape(out)}: summary.json, Parquet telemetry, "
                              f"{'figures, ' if figures else ''}{conv.escape(report.name)}")

@@ -1,16 +1,16 @@
 """A mission run's outputs in one directory, as ``heliotrope run`` and ``compare`` write them:
 Parquet telemetry, ``summary.json``, the figures and ``report.html``.
 
-Figures are rendered only when asked, by a ``FigurePool``: worker processes started before
-the simulation, so that their imports (matplotlib, pandas) overlap it, which then render the
-figures in parallel while this process writes the Parquet files.
+Figures are rendered only when asked, and their fixed cost is overlapped with other work rather
+than added to it: ``warm_up_figures`` imports matplotlib (and warms its font cache) in a thread
+while the simulation runs (the native loop releases the GIL), and ``write`` writes the Parquet
+files in a thread (pyarrow releases the GIL) while this thread renders the figures.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing
-from concurrent.futures import Future, ProcessPoolExecutor
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +33,6 @@ def failed_case(case: str, status: str, error: str) -> FailedCase:
 
 
 def _warm_up() -> None:
-    """Worker initializer: the imports and the font cache of the first figure, done once."""
     import io
 
     from matplotlib.figure import Figure
@@ -45,54 +44,45 @@ def _warm_up() -> None:
     fig.savefig(io.BytesIO(), format="png")
 
 
-def _ready() -> bool:
-    return True
+def warm_up_figures() -> threading.Thread:
+    """Starts importing the plotting stack and drawing a first tiny figure in a daemon thread."""
+    thread = threading.Thread(target=_warm_up, name="heliotrope-figures-warm-up", daemon=True)
+    thread.start()
+    return thread
 
 
-class FigurePool:
-    """Worker processes that render figures (``workers`` of them, started at once)."""
-
-    def __init__(self, workers: int = 2) -> None:
-        self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                                         initializer=_warm_up)
-        self._started = [self._pool.submit(_ready) for _ in range(workers)]   # one start per worker
-
-    @property
-    def executor(self) -> ProcessPoolExecutor:
-        return self._pool
-
-    def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
-
-    def __enter__(self) -> FigurePool:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+def _write_tables(out: Path, results: dict[str, Any], scenario: dict, errors: list) -> None:
+    try:
+        for r in results.values():
+            if isinstance(r, mission.MissionResult):
+                mission.write_case(r, out)
+        mission.write_summary(out, results, scenario)
+    except BaseException as e:  # noqa: BLE001 -- re-raised by the caller's thread
+        errors.append(e)
 
 
-def write(out: Path, results: dict[str, Any], scenario: dict, pool: FigurePool | None,
+def write(out: Path, results: dict[str, Any], scenario: dict, figures: bool,
           notes: tuple[str, ...] = ()) -> Path:
-    """Writes every output of ``results`` (``MissionResult`` or ``FailedCase`` by case name)
-    into ``out`` and returns the path of ``report.html``. Figures only with a ``pool``."""
+    """Writes every output of ``results`` (``MissionResult`` or ``FailedCase`` by case name) into
+    ``out`` and returns the path of ``report.html``; the figures only when ``figures``."""
     from heliotrope import report
 
     out.mkdir(parents=True, exist_ok=True)
+    errors: list[BaseException] = []
+    tables = threading.Thread(target=_write_tables, args=(out, results, scenario, errors), daemon=True)
+    tables.start()
     flown = {n: r for n, r in results.items() if isinstance(r, mission.MissionResult) and len(r.telemetry)}
-    figures: dict[str, Future] = {}
-    if pool is not None and flown:
+    paths = {}
+    if figures and flown:
         first = next(iter(flown.values()))
-        jobs = report.figure_jobs({n: r.telemetry for n, r in flown.items()}, first.targets,
-                                  {n: r.passes for n, r in flown.items()}, out)
-        figures = {key: pool.executor.submit(fn, *args) for key, (fn, args) in jobs.items()}
-    for r in results.values():
-        if isinstance(r, mission.MissionResult):
-            mission.write_case(r, out)
-    mission.write_summary(out, results, scenario)
-    paths = {key: f.result() for key, f in figures.items()}
-    note = "Figures not rendered (--no-figures)." if pool is None else "No figures: no case recorded telemetry."
+        paths = report.figures({n: r.telemetry for n, r in flown.items()}, first.targets,
+                               {n: r.passes for n, r in flown.items()}, out)
+    tables.join()
+    if errors:
+        raise errors[0]
+    note = "Figures not rendered (--no-figures)." if not figures else "No figures: no case recorded telemetry."
     return report.write_report(out, {n: r.summary for n, r in results.items()}, paths, scenario,
                                notes=notes, figures_note=note)
 
 
-__all__ = ["FailedCase", "FigurePool", "failed_case", "write"]
+__all__ = ["FailedCase", "failed_case", "warm_up_figures", "write"]
