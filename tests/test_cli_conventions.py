@@ -226,10 +226,17 @@ def test_demo_refuses_durations_it_cannot_or_should_not_run(hours):
     clean_error(cli("demo", "--hours", hours), 2, "--hours")
 
 
+def _interruptible() -> None:
+    """In the child: Ctrl-C as in a terminal, even when the test runner was started with SIGINT
+    ignored (a background job of a non-interactive shell)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_demo_stops_at_once_on_ctrl_c():
     env = {**os.environ, "COLUMNS": "120"}
     proc = subprocess.Popen([sys.executable, "-m", "heliotrope", "demo", "--hours", "200"], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                            preexec_fn=_interruptible)
     time.sleep(3.0)
     t0 = time.perf_counter()
     proc.send_signal(signal.SIGINT)
@@ -291,3 +298,17 @@ def test_run_mc_run_refuses_a_non_campaign_an_unknown_run_and_a_second_scenario(
     clean_error(cli("run", "--mc-run", tmp_path / "c", -1, "--out", tmp_path / "o"), 2, "no run -1")
     clean_error(cli("run", SAMPLE, "--mc-run", tmp_path / "c", 1, "--out", tmp_path / "o"), 2, "not both")
     assert not (tmp_path / "o").exists()
+
+
+def test_a_run_that_saw_no_target_says_so_in_its_report(tmp_path):
+    # The engine refuses a run with no visible pass today (exit 2, 'no target is visible'); a run
+    # that flies without one (the engine change the issue asks for) must be reported as such.
+    import dataclasses
+
+    from heliotrope import run_outputs
+
+    r = mission.run(hours=0.05, case="fixed")
+    blind = dataclasses.replace(r, passes=r.passes.iloc[:0])
+    path = run_outputs.write(tmp_path, {"fixed": blind}, mission.default_scenario(), figures=False)
+    text = path.read_text()
+    assert "No target was visible during the run" in text and "--no-figures" in text

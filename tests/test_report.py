@@ -326,7 +326,7 @@ def test_a_24_h_report_stands_beside_the_paper(mission, tmp_path):
 def test_a_diverged_or_interrupted_case_is_said_first(mission, tmp_path):
     _, _, _, summaries, scenario = mission
     cases = {"fixed": {**summaries["fixed"], "status": "interrupted", "interrupted": True},
-             "sun_track": {"status": "diverged", "error": "non-finite body rate at t = 812 s",
+             "sun_track": {"status": "diverged", "divergence": "non-finite body rate at t = 812 s",
                            "max_body_rate_deg_s": None}}
     text = report.write_report(tmp_path, cases, {}, scenario, notes=["no target was visible"]).read_text()
     body = text[text.index("<main>"):]

@@ -66,7 +66,7 @@ def _run_cases(scenario: dict, cases, hours: Optional[float], seed: Optional[int
             except heliotrope.DivergenceError as e:
                 kept = getattr(e, "result", None)
                 results[case] = kept if isinstance(kept, mission.MissionResult) else \
-                    run_outputs.failed_case(case, "diverged", str(e))
+                    run_outputs.failed_case(case, str(e))
                 err.print(f"[bold red]diverged[/]: {conv.escape(case)}: {conv.escape(e)}")
                 continue
             bar.update(task, completed=1.0)
@@ -82,7 +82,7 @@ def _print_summary(results: dict) -> None:
 
     summaries = {name: r.summary for name, r in results.items()}
     rows = [[metrics.label(key), *(metrics.format_value(key, s.get(key)) for s in summaries.values())]
-            for key in metrics.ordered_keys(summaries.values()) if key not in ("status", "error", "interrupted")]
+            for key in metrics.ordered_keys(summaries.values()) if key not in metrics.STATUS_KEYS]
     conv.print_rows(conv.out_console(), "Mission summary", ["metric", *summaries], rows)
 
 
@@ -90,12 +90,14 @@ def _fly(scenario: dict, cases, out: pathlib.Path, hours: Optional[float], force
          seed: Optional[int] = None) -> None:
     """The shared body of ``run`` and ``compare``: checks --out, flies the cases, writes every
     output, prints the summary; exit status 130 if interrupted, 3 if a case diverged."""
+    import rich.progress  # noqa: F401  (imported before the warm-up thread competes for the interpreter)
+
     from heliotrope import outdir, run_outputs
 
     outdir.check(out, force=force)
-    if figures:
-        run_outputs.warm_up_figures()              # overlaps the simulation
     outdir.prepare(out, force=force, patterns=outdir.MISSION_OUTPUTS)
+    if figures:
+        run_outputs.warm_up_figures()              # overlaps the simulation, which releases the GIL
     results = _run_cases(scenario, cases, hours, seed)
     report = run_outputs.write(out, results, scenario, figures)
     _print_summary(results)
@@ -103,7 +105,7 @@ def _fly(scenario: dict, cases, out: pathlib.Path, hours: Optional[float], force
                              f"{'figures, ' if figures else ''}{conv.escape(report.name)}")
     if any(r.interrupted for r in results.values()):
         raise typer.Exit(EXIT_INTERRUPTED)
-    if any(r.summary.get("status") == "diverged" for r in results.values()):
+    if any(run_outputs.status(r) == "diverged" for r in results.values()):
         raise typer.Exit(EXIT_DIVERGED)
 
 

@@ -43,6 +43,9 @@ METRICS: list[tuple[str, str, Callable[[float], str]]] = [
 
 _BY_KEY = {key: (label, fmt) for key, label, fmt in METRICS}
 
+#: Keys of a case's summary that describe the run rather than measure it.
+STATUS_KEYS = ("status", "interrupted", "divergence")
+
 
 def finite(v: Any) -> float | None:
     """``v`` as a float when it is a finite number (not a bool), else None."""
@@ -92,16 +95,16 @@ def summary_html(summaries: Mapping[str, Mapping[str, Any]], caption: str | None
     """The metrics of one or more cases side by side, as an HTML table."""
     names = list(summaries)
     rows = [[label(k), *(format_value(k, summaries[n].get(k)) for n in names)]
-            for k in ordered_keys(summaries.values())]
+            for k in ordered_keys(summaries.values()) if k not in STATUS_KEYS]
     return html_table(["metric", *names], rows, caption)
 
 
 def result_html(result: Any) -> str:
     """A mission result (``case``, ``summary``, ``interrupted``) as an HTML table: Jupyter's display."""
-    status = result.summary.get("status") or ("interrupted" if result.interrupted else "ok")
+    status = getattr(result, "status", None) or ("interrupted" if result.interrupted else "ok")
     n = len(getattr(result, "telemetry", ()))
     return summary_html({result.case: result.summary}, f"Mission result: case {result.case}, {status}, "
                                                       f"{n} telemetry samples")
 
 
-__all__ = ["METRICS", "finite", "format_value", "html_table", "label", "ordered_keys", "result_html", "summary_html"]
+__all__ = ["METRICS", "STATUS_KEYS", "finite", "format_value", "html_table", "label", "ordered_keys", "result_html", "summary_html"]

@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from heliotrope.metrics import METRICS, finite
+from heliotrope.metrics import METRICS, STATUS_KEYS, finite
 
 __all__ = ["figures", "figure_jobs", "write_report", "default_window", "is_paper_duration", "PAPER", "PAPER_DURATION_S",
            "SUMMARY_ROWS"]
@@ -707,8 +707,6 @@ def _find_key(obj: Any, pattern: str) -> Any:
     return None
 
 
-#: Summary keys that describe the run rather than measure it (shown in the banner).
-_STATUS_KEYS = ("status", "interrupted", "error")
 
 
 def _summary_table(summaries: Mapping[str, Mapping[str, Any]], paper: bool) -> str:
@@ -735,7 +733,7 @@ def _summary_table(summaries: Mapping[str, Mapping[str, Any]], paper: bool) -> s
                        if paper else "")
         rows.append(f"<tr><td>{html.escape(label)}</td>{cells}{paper_cells}"
                     f"<td class='note'>{html.escape(note)}</td></tr>")
-    extra = sorted({k for n in names for k in summaries[n]} - known - set(_STATUS_KEYS))
+    extra = sorted({k for n in names for k in summaries[n]} - known - set(STATUS_KEYS))
     for key in extra:
         vals = []
         for n in names:
@@ -768,7 +766,7 @@ def _banners(summaries: Mapping[str, Mapping[str, Any]], notes: list[str]) -> li
     out = []
     for name, s in summaries.items():
         status = s.get("status") or ("interrupted" if s.get("interrupted") else None)
-        detail = f": {s['error']}" if s.get("error") else ""
+        detail = f": {s['divergence']}" if s.get("divergence") else ""
         if status == "diverged":
             out.append(("bad", f"{_case_label(name)}: the simulation DIVERGED{detail}. The metrics and "
                                "figures cover the run up to the divergence only and are not results."))

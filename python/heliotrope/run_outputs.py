@@ -19,17 +19,35 @@ from heliotrope import mission
 
 @dataclasses.dataclass(frozen=True)
 class FailedCase:
-    """A case that stopped without a result (a divergence): its summary holds ``status`` and
-    ``error`` and its metrics are undefined (None)."""
+    """A case that stopped without a result (a divergence the engine reported with no recording):
+    its metrics are undefined (None) and ``divergence`` says why."""
 
     case: str
     summary: dict
+    divergence: str
     interrupted: bool = False
+    status: str = "diverged"
 
 
-def failed_case(case: str, status: str, error: str) -> FailedCase:
-    """The stand-in of a case that raised instead of returning a result."""
-    return FailedCase(case, {**{k: None for k in mission.SUMMARY_KEYS}, "status": status, "error": error})
+def failed_case(case: str, divergence: str) -> FailedCase:
+    """The stand-in of a diverged case that raised without its recording."""
+    summary = {**{k: None for k in mission.SUMMARY_KEYS}, "status": "diverged", "divergence": divergence}
+    return FailedCase(case, summary, divergence)
+
+
+def status(result: Any) -> str:
+    """``"ok"``, ``"interrupted"`` or ``"diverged"``: the result's own ``status`` where it has one."""
+    return getattr(result, "status", None) or ("interrupted" if result.interrupted else "ok")
+
+
+def summaries(results: dict[str, Any]) -> dict[str, dict]:
+    """Each case's metrics with its ``status`` and, for a diverged case, its ``divergence``."""
+    out = {}
+    for name, r in results.items():
+        out[name] = {**r.summary, "status": status(r), "interrupted": r.interrupted}
+        if getattr(r, "divergence", None):
+            out[name]["divergence"] = r.divergence
+    return out
 
 
 def _warm_up() -> None:
@@ -80,9 +98,12 @@ def write(out: Path, results: dict[str, Any], scenario: dict, figures: bool,
     tables.join()
     if errors:
         raise errors[0]
+    blind = [n for n, r in flown.items() if not len(r.passes)]
+    if blind:
+        notes = (*notes, f"No target was visible during the run ({', '.join(blind)}): there was no payload "
+                         "operation, so the pointing metrics are undefined.")
     note = "Figures not rendered (--no-figures)." if not figures else "No figures: no case recorded telemetry."
-    return report.write_report(out, {n: r.summary for n, r in results.items()}, paths, scenario,
-                               notes=notes, figures_note=note)
+    return report.write_report(out, summaries(results), paths, scenario, notes=notes, figures_note=note)
 
 
-__all__ = ["FailedCase", "failed_case", "warm_up_figures", "write"]
+__all__ = ["FailedCase", "failed_case", "status", "summaries", "warm_up_figures", "write"]
