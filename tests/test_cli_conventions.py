@@ -25,6 +25,15 @@ from tests import mc_fake  # noqa: E402
 
 SAMPLE = ROOT / "examples" / "scenarios" / "sample_mission.toml"
 MONTE_CARLO = ROOT / "examples" / "scenarios" / "monte_carlo.toml"
+DISPERSION = '\n[[dispersion]]\npath = "spacecraft.body[0].mass_kg"\nkind = "scale_normal"\nsigma = 0.05\n'
+
+
+@pytest.fixture
+def campaign_file(tmp_path):
+    """The sample mission with one dispersion (a campaign scenario whatever monte_carlo.toml holds)."""
+    path = tmp_path / "campaign.toml"
+    path.write_text(SAMPLE.read_text() + DISPERSION)
+    return path
 
 
 def cli(*args, columns=120, timeout=600, **kw):
@@ -250,9 +259,9 @@ def test_demo_stops_at_once_on_ctrl_c():
     (("--dask", "foo"), "foo"), (("--dask", "local:0"), "local:0"), (("--dask", "tcp://127.0.0.1:9"), "127.0.0.1:9"),
     (("--runner", "nosuchmod:fn"), "nosuchmod"),
 ])
-def test_bad_campaign_settings_are_refused_up_front(tmp_path, args, needle):
+def test_bad_campaign_settings_are_refused_up_front(tmp_path, campaign_file, args, needle):
     t0 = time.perf_counter()
-    res = cli("mc", MONTE_CARLO, "--runs", 2, "--out", tmp_path / "c", *args)
+    res = cli("mc", campaign_file, "--runs", 2, "--out", tmp_path / "c", *args)
     clean_error(res, 2, needle)
     assert time.perf_counter() - t0 < 60
     assert not (tmp_path / "c" / "runs").exists()
@@ -279,7 +288,7 @@ def test_an_epoch_dispersion_beyond_the_calendar_is_a_config_error():
 
 
 def test_each_dispersed_scenario_is_validated_and_an_absurd_one_recorded_as_failed():
-    s = mc.load_scenario(MONTE_CARLO)
+    s = mission.default_scenario()
     s["dispersion"] = [{"path": "spacecraft.body[0].mass_kg", "kind": "scale_normal", "sigma": 1e6}]
     disp = mc.parse_dispersions(s)
     masses = lambda seed: [mc.sample_run(disp, mc.run_seed(seed, i))["spacecraft.body[0].mass_kg"] for i in range(6)]
