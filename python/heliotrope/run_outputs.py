@@ -1,0 +1,117 @@
+"""A mission run's outputs in one directory, as ``heliotrope run`` and ``compare`` write them:
+Parquet telemetry, ``summary.json``, the figures, ``report.html``, the 3D ``replay.html`` and,
+per case, the orbit and attitude as CCSDS OEM/AEM and CZML.
+
+Figures are rendered only when asked, and their fixed cost is overlapped with other work rather
+than added to it: ``warm_up_figures`` imports matplotlib (and warms its font cache) in a thread
+while the simulation runs (the native loop releases the GIL), and ``write`` writes the Parquet
+files in a thread (pyarrow releases the GIL) while this thread renders the figures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+from pathlib import Path
+from typing import Any
+
+from heliotrope import mission
+
+
+@dataclasses.dataclass(frozen=True)
+class FailedCase:
+    """A case that stopped without a result (a divergence the engine reported with no recording):
+    its metrics are undefined (None) and ``divergence`` says why."""
+
+    case: str
+    summary: dict
+    divergence: str
+    interrupted: bool = False
+    status: str = "diverged"
+
+
+def failed_case(case: str, divergence: str) -> FailedCase:
+    """The stand-in of a diverged case that raised without its recording."""
+    summary = {**{k: None for k in mission.SUMMARY_KEYS}, "status": "diverged", "divergence": divergence}
+    return FailedCase(case, summary, divergence)
+
+
+def status(result: Any) -> str:
+    """``"ok"``, ``"interrupted"`` or ``"diverged"``: the result's own ``status`` where it has one."""
+    return getattr(result, "status", None) or ("interrupted" if result.interrupted else "ok")
+
+
+def summaries(results: dict[str, Any]) -> dict[str, dict]:
+    """Each case's metrics with its ``status`` and, for a diverged case, its ``divergence``."""
+    out = {}
+    for name, r in results.items():
+        out[name] = {**r.summary, "status": status(r), "interrupted": r.interrupted}
+        if getattr(r, "divergence", None):
+            out[name]["divergence"] = r.divergence
+    return out
+
+
+def _warm_up() -> None:
+    import io
+
+    from matplotlib.figure import Figure
+
+    import heliotrope.report  # noqa: F401  (the figure functions)
+
+    fig = Figure(figsize=(1, 1))
+    fig.subplots().set_title("warm-up")
+    fig.savefig(io.BytesIO(), format="png")
+
+
+def warm_up_figures() -> threading.Thread:
+    """Starts importing the plotting stack and drawing a first tiny figure in a daemon thread."""
+    thread = threading.Thread(target=_warm_up, name="heliotrope-figures-warm-up", daemon=True)
+    thread.start()
+    return thread
+
+
+def _write_tables(out: Path, results: dict[str, Any], scenario: dict, errors: list) -> None:
+    try:
+        for r in results.values():
+            if isinstance(r, mission.MissionResult):
+                mission.write_case(r, out)
+        mission.write_summary(out, results, scenario)
+    except BaseException as e:  # noqa: BLE001 -- re-raised by the caller's thread
+        errors.append(e)
+
+
+def write(out: Path, results: dict[str, Any], scenario: dict, figures: bool,
+          notes: tuple[str, ...] = ()) -> Path:
+    """Writes every output of ``results`` (``MissionResult`` or ``FailedCase`` by case name) into
+    ``out`` and returns the path of ``report.html``; the figures only when ``figures``."""
+    from heliotrope import report
+
+    out.mkdir(parents=True, exist_ok=True)
+    errors: list[BaseException] = []
+    tables = threading.Thread(target=_write_tables, args=(out, results, scenario, errors), daemon=True)
+    tables.start()
+    flown = {n: r for n, r in results.items() if isinstance(r, mission.MissionResult) and len(r.telemetry)}
+    paths = {}
+    if figures and flown:
+        first = next(iter(flown.values()))
+        paths = report.figures({n: r.telemetry for n, r in flown.items()}, first.targets,
+                               {n: r.passes for n, r in flown.items()}, out)
+    tables.join()
+    if errors:
+        raise errors[0]
+    blind = [n for n, r in flown.items() if not len(r.passes)]
+    if blind:
+        notes = (*notes, f"No target was visible during the run ({', '.join(blind)}): there was no payload "
+                         "operation, so the pointing metrics are undefined.")
+    note = "Figures not rendered (--no-figures)." if not figures else "No figures: no case recorded telemetry."
+    if flown:
+        from heliotrope import interchange, replay
+
+        first = next(iter(flown.values()))
+        telemetry = {n: r.telemetry for n, r in flown.items()}
+        replay.write_replay(out, telemetry, first.targets, scenario)
+        interchange.write_case_files(out, telemetry, scenario, first.targets)
+    return report.write_report(out, summaries(results), paths, scenario, notes=notes, figures_note=note)
+
+
+__all__ = ["FailedCase", "failed_case", "status", "summaries", "warm_up_figures", "write"]
