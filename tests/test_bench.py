@@ -76,8 +76,8 @@ def test_cli_bench_prints_a_figure_and_errors_cleanly():
     assert 'python -c "import heliotrope"' in ok.stdout and "target (issue 13)" in ok.stdout
     bad = subprocess.run([sys.executable, "-m", "heliotrope", "bench", "--only", "speed"],
                          cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert bad.returncode == 1
-    assert "unknown figure" in bad.stdout and "Traceback" not in bad.stdout + bad.stderr
+    assert bad.returncode == 2          # bad arguments (the CLI's exit statuses)
+    assert "unknown figure" in bad.stderr and "Traceback" not in bad.stdout + bad.stderr
 
 
 def test_peer_spec_is_the_scenarios_craft_orbit_rates_and_power():
