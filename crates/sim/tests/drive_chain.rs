@@ -34,7 +34,8 @@
 //!   that ringing averages out of the bus rate but not out of single 0.1 s
 //!   increments;
 //! * the ringing: period within 1 % (the trapezoidal sub-step lengthens it by
-//!   `(omega h)^2 / 12`, 0.3 %), envelope within 5 %.
+//!   `(omega h)^2 / 12`, 0.3 %), envelope within 5 % of the smooth reference
+//!   and 12 % of the staircase one (the staircase's ringing feeds the panel).
 
 use heliotrope_dynamics::integrate::Rk4;
 use heliotrope_dynamics::{Loads, Multibody, State};
@@ -173,15 +174,17 @@ fn a_four_degree_step_matches_the_fine_reference() {
     assert!(a.period < 0.01 && a.envelope < 0.05, "{a:?}");
     let a = four_degree_step(false);
     assert!(a.drive_microsteps < 3.0 && a.bus_rate < 0.02 && a.bus_increment < 0.12 && a.panel < 0.12, "{a:?}");
-    assert!(a.period < 0.01 && a.envelope < 0.05, "{a:?}");
+    assert!(a.period < 0.01 && a.envelope < 0.12, "{a:?}");
 }
 
-/// An external torque on a panel above the drive's holding torque makes the
-/// drive miss steps in whole electrical cycles, in the mission as in the
-/// reference; one below it misses none.
+/// An external torque on a panel that takes the drive past its holding
+/// torque makes it miss steps in whole electrical cycles, in the mission as
+/// in the reference; one well below it misses none.
 #[test]
 fn a_load_above_pull_out_misses_steps() {
-    for (factor, expect_slip) in [(0.6, false), (2.5, true)] {
+    // A step load on the panel reaches the drive through the panel's hinge,
+    // overshooting up to twice its static value: 0.3 of the holding torque stays below pull-out.
+    for (factor, expect_slip) in [(0.3, false), (2.5, true)] {
         let mut mission = truth("");
         let (j, t_h) = {
             let (j, d) = &mission.hw.array_drives[0];

@@ -9,7 +9,10 @@ fn sample_mission_loads() {
     assert_eq!(s.orbit, OrbitSpec::Sso { alt_m: 525e3, ltan_h: 15.0 });
     assert_eq!(s.duration_s, 86_400.0);
     assert_eq!(s.rates.dynamics_ns, 100_000_000);
-    assert_eq!(s.spacecraft.bodies.len(), 3);
+    // Truth: bus, and per array its drive output and its panel on a flexible hinge; the FSW: rigid arrays.
+    assert_eq!(s.spacecraft.bodies.len(), 5);
+    assert_eq!(s.fsw_spacecraft.bodies.len(), 3);
+    assert!(s.spacecraft.joint(2).is_flexible() && !s.spacecraft.joint(1).is_flexible());
     assert_eq!(s.spacecraft.bodies[0].plates.len(), 6);
     assert_eq!(s.hw.array_drives.len(), 2);
     assert!(s.targets.count >= 100);
@@ -48,16 +51,21 @@ fn bad_scenarios_name_every_field() {
 }
 
 #[test]
-fn dispersions_are_left_to_campaigns_and_the_fsw_model_defaults_to_truth() {
+fn the_fsw_model_is_required_and_truth_is_an_explicit_ablation() {
+    // [[dispersion]] tables are left to campaigns.
     let s = Scenario::from_toml_str(&format!("{SAMPLE_MISSION_TOML}\n[[dispersion]]\npath = \"x\"\nkind = \"normal\"\n")).unwrap();
-    assert_eq!(s.fsw_spacecraft, s.spacecraft);
-    // A separate nominal model: here the truth bus is 5 % heavier than the FSW believes.
+    assert_ne!(s.fsw_spacecraft, s.spacecraft);
     let doc = SAMPLE_MISSION_TOML.to_string();
-    let start = doc.find("[spacecraft]").unwrap();
-    let end = doc.find("[hw.gyro]").unwrap();
-    let nominal = doc[start..end].replace("[[spacecraft.", "[[fsw_spacecraft.").replace("[spacecraft.", "[fsw_spacecraft.").replace("[spacecraft]", "[fsw_spacecraft]");
-    let heavier = doc.replacen("mass_kg = 60.0", "mass_kg = 63.0", 1);
-    let s = Scenario::from_toml_str(&format!("{heavier}\n{nominal}")).unwrap();
-    assert_eq!(s.spacecraft.bodies[0].mass_kg, 63.0);
-    assert_eq!(s.fsw_spacecraft.bodies[0].mass_kg, 60.0);
+    let (start, end) = (doc.find("\n[fsw_spacecraft]\n").unwrap(), doc.find("\n[hw.gyro]").unwrap());
+    let without = format!("{}{}", &doc[..start], &doc[end..]);
+    let p = problems(&without);
+    assert!(p.iter().any(|s| s.starts_with("fsw_spacecraft: missing field")), "{p:?}");
+    // "truth": the truth's mass properties with the panels' hinges frozen.
+    let s = Scenario::from_toml_str(&format!("fsw_spacecraft = \"truth\"\n{without}")).unwrap();
+    assert_eq!(s.fsw_spacecraft, s.spacecraft.rigidized().unwrap());
+    assert_eq!(s.fsw_spacecraft.bodies.len(), 3);
+    assert!((s.fsw_spacecraft.total_mass_kg() - s.spacecraft.total_mass_kg()).abs() < 1e-12);
+    // An FSW appendage the truth does not have, or other wheels, are named.
+    let p = problems(&doc.replacen("name = \"array_my\"\nmass_kg = 4.0", "name = \"array_mz\"\nmass_kg = 4.0", 1));
+    assert!(p.iter().any(|s| s.starts_with("fsw_spacecraft: appendage 'array_mz'")), "{p:?}");
 }
