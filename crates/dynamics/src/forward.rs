@@ -17,6 +17,7 @@
 //! [`crate::noc`] builds the same quantities from the explicit dense N and
 //! Ndot; tests check the two agree.
 
+use heliotrope_model::linalg::spd_solve_in_place;
 use heliotrope_model::{attitude::dcm_from_quat, attitude::skew, Poses, Spacecraft};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -287,7 +288,7 @@ impl Multibody {
             out.joint_torque[j] = loads.joint_torque[j];
         }
         if loads.prescribed_theta_ddot.iter().all(Option::is_none) {
-            if !cholesky_solve_in_place(self.k.as_mut_slice(), self.rhs.as_mut_slice()) {
+            if !spd_solve_in_place(self.k.as_mut_slice(), self.rhs.as_mut_slice()) {
                 return Err(DynamicsError::SingularMassMatrix);
             }
         } else {
@@ -431,7 +432,7 @@ impl Multibody {
                 self.k_free[bi * nf + a] = k_at(r, c);
             }
         }
-        if !cholesky_solve_in_place(&mut self.k_free, &mut self.rhs_free) {
+        if !spd_solve_in_place(&mut self.k_free, &mut self.rhs_free) {
             return Err(DynamicsError::SingularMassMatrix);
         }
         let x = &mut self.x_full;
@@ -544,48 +545,4 @@ pub enum DynamicsError {
     #[error("mass matrix is not positive definite (degenerate spacecraft or non-finite state)")]
     SingularMassMatrix,
 
-}
-
-/// Solves `K x = b` for a small symmetric positive definite `K` (column-major,
-/// n x n, overwritten by its Cholesky factor), leaving `x` in `b`. Returns
-/// false if `K` is not positive definite. Written out because the system is
-/// tiny (3 + n_joints) and nalgebra's dynamic Cholesky costs more in
-/// bookkeeping than in arithmetic at this size (measured in `make bench`).
-fn cholesky_solve_in_place(k: &mut [f64], b: &mut [f64]) -> bool {
-    let n = b.len();
-    debug_assert_eq!(k.len(), n * n);
-    for j in 0..n {
-        let mut d = k[j * n + j];
-        for p in 0..j {
-            d -= k[p * n + j] * k[p * n + j];
-        }
-        if !(d > 0.0) {
-            return false;
-        }
-        let d = d.sqrt();
-        k[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = k[j * n + i];
-            for p in 0..j {
-                s -= k[p * n + i] * k[p * n + j];
-            }
-            k[j * n + i] = s / d;
-        }
-    }
-    // L y = b, then L^T x = y (L stored in the lower triangle, column-major).
-    for i in 0..n {
-        let mut s = b[i];
-        for p in 0..i {
-            s -= k[p * n + i] * b[p];
-        }
-        b[i] = s / k[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for p in i + 1..n {
-            s -= k[i * n + p] * b[p];
-        }
-        b[i] = s / k[i * n + i];
-    }
-    true
 }

@@ -39,6 +39,8 @@
 //! chain mode, tens of rad/s, damped by its driver) stay bounded and damped
 //! by their own damping; the caller resolves the modes that matter.
 
+use heliotrope_model::linalg::spd_inverse;
+
 use crate::forward::{DynamicsError, JointCoupling};
 
 /// The fast-joint sub-system of one base step, with preallocated scratch.
@@ -120,7 +122,7 @@ impl FastJoints {
             }
         }
         self.chol.copy_from_slice(&self.s_ff);
-        invert_spd(&mut self.chol, &mut self.m_inv, nf).then_some(()).ok_or(DynamicsError::SingularMassMatrix)
+        spd_inverse(&mut self.chol, &mut self.m_inv, nf).then_some(()).ok_or(DynamicsError::SingularMassMatrix)
     }
 
     /// Sub-steps the fast joints from `theta0`, `theta_dot0` (fast-joint
@@ -154,7 +156,7 @@ impl FastJoints {
                 self.chol[a * nf + b] = self.s_ff[a * nf + b] + if a == b { 0.5 * dt * damping[a] + 0.25 * dt * dt * stiffness[a] } else { 0.0 };
             }
         }
-        if !invert_spd(&mut self.chol, &mut self.m_inv, nf) {
+        if !spd_inverse(&mut self.chol, &mut self.m_inv, nf) {
             return Err(DynamicsError::SingularMassMatrix);
         }
         let (q, v) = self.x.split_at_mut(nf);
@@ -184,47 +186,6 @@ impl FastJoints {
     }
 }
 
-/// Inverts the SPD `a` (row-major n x n, destroyed) into `inv`; false if not positive definite.
-fn invert_spd(a: &mut [f64], inv: &mut [f64], n: usize) -> bool {
-    // Cholesky a = L L^T in the lower triangle.
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for p in 0..j {
-            d -= a[j * n + p] * a[j * n + p];
-        }
-        if !(d > 0.0) {
-            return false;
-        }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for p in 0..j {
-                s -= a[i * n + p] * a[j * n + p];
-            }
-            a[i * n + j] = s / d;
-        }
-    }
-    // Column by column: solve L L^T x = e_c.
-    for c in 0..n {
-        for i in 0..n {
-            let mut s = if i == c { 1.0 } else { 0.0 };
-            for p in 0..i {
-                s -= a[i * n + p] * inv[p * n + c];
-            }
-            inv[i * n + c] = s / a[i * n + i];
-        }
-        for i in (0..n).rev() {
-            let mut s = inv[i * n + c];
-            for p in i + 1..n {
-                s -= a[p * n + i] * inv[p * n + c];
-            }
-            inv[i * n + c] = s / a[i * n + i];
-        }
-    }
-    true
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -237,19 +198,5 @@ mod tests {
         let v = v0 + m.a * h + 0.5 * m.b * h * h;
         let th = t0 + v0 * h + 0.5 * m.a * h * h + m.b * h * h * h / 6.0;
         assert!((v - v1).abs() < 1e-15 && (th - t1).abs() < 1e-15);
-    }
-
-    #[test]
-    fn spd_inverse() {
-        let m = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
-        let mut a = m;
-        let mut inv = [0.0; 9];
-        assert!(invert_spd(&mut a, &mut inv, 3));
-        for r in 0..3 {
-            for c in 0..3 {
-                let p: f64 = (0..3).map(|k| m[r * 3 + k] * inv[k * 3 + c]).sum();
-                assert!((p - if r == c { 1.0 } else { 0.0 }).abs() < 1e-14);
-            }
-        }
     }
 }

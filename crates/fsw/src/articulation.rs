@@ -156,6 +156,8 @@ pub struct ArrayCommand {
     /// with `T = 0` the instantaneous values at `t`.
     pub theta_dot_pred_rad_s: f64,
     pub theta_ddot_pred_rad_s2: f64,
+    /// The drive model's instantaneous rate now [rad/s].
+    pub theta_dot_now_rad_s: f64,
     /// Holding (eclipse, Sun along the axis, or no Sun estimate).
     pub holding: bool,
 }
@@ -330,6 +332,7 @@ impl ArrayChannel {
             }
         };
         let (p, mut v, mut a) = self.advance(t_s);
+        let v_now = v;
         if self.ff_interval_s > 0.0 {
             let (p1, v1, _) = self.predict(t_s + self.ff_interval_s);
             a = (v1 - v) / self.ff_interval_s;
@@ -343,6 +346,7 @@ impl ArrayChannel {
             theta_pred_rad: p,
             theta_dot_pred_rad_s: v,
             theta_ddot_pred_rad_s2: a,
+            theta_dot_now_rad_s: v_now,
             holding,
         }
     }

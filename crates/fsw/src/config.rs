@@ -33,6 +33,7 @@
 //! gyroscopic = true                # w x (I_sys w + h_wheels)
 //! coupling_compensation = true     # articulation coupling feedforward
 //! coupling_rates = "profile"       # joint rates from the drive model or "encoder"
+//! adapt_coupling = true            # learn each array's coupling error from the momentum balance (coupling_id.rs)
 //! wheel_max_torque_nm = 0.02
 //! wheel_max_speed_rpm = 6000.0
 //! null_gain_per_s = 0.01           # null-space wheel momentum management
@@ -123,6 +124,8 @@ pub struct ControlConfig {
     pub gains: Gains,
     pub flags: ControlFlags,
     pub coupling_rates: CouplingRates,
+    /// Scale each array's coupling feedforward by its learnt error (`coupling_id`).
+    pub adapt_coupling: bool,
     pub wheel_max_torque_nm: f64,
     pub wheel_max_speed_rad_s: f64,
     pub null_gain_per_s: f64,
@@ -175,6 +178,7 @@ impl Default for FswConfig {
                 gains: Gains { natural_frequency_rad_s: 0.08 * std::f64::consts::TAU, damping: 0.9, integral_rad_s: 0.0 },
                 flags: ControlFlags::default(),
                 coupling_rates: CouplingRates::Profile,
+                adapt_coupling: true,
                 wheel_max_torque_nm: 0.02,
                 wheel_max_speed_rad_s: 6000.0 * std::f64::consts::TAU / 60.0,
                 null_gain_per_s: 0.01,
@@ -363,6 +367,7 @@ impl FswConfig {
                         CouplingRates::Profile
                     }
                 },
+                adapt_coupling: flag(&mut k, "adapt_coupling", dc.adapt_coupling, errs),
                 wheel_max_torque_nm: num(&mut k, "wheel_max_torque_nm", dc.wheel_max_torque_nm, 1.0, Check::Positive, errs),
                 wheel_max_speed_rad_s: num(&mut k, "wheel_max_speed_rpm", dc.wheel_max_speed_rad_s, tau / 60.0, Check::Positive, errs),
                 null_gain_per_s: num(&mut k, "null_gain_per_s", dc.null_gain_per_s, 1.0, Check::NonNegative, errs),

@@ -10,6 +10,7 @@ use crate::align::AttitudeReference;
 use crate::articulation::{ArrayChannel, ArrayCommand, ArrayMode};
 use crate::config::{CouplingRates, FswConfig, InitialMode};
 use crate::control::{AttitudeController, Bdot, MomentumManager, WheelAllocator};
+use crate::coupling_id::CouplingEstimator;
 use crate::earth;
 use crate::guidance::{Guidance, GuidanceInput, Mode, References, Rva, Sky};
 use crate::models::{OnboardEphemeris, OnboardOrbitModel};
@@ -169,6 +170,11 @@ pub struct Fsw {
     momentum: MomentumManager,
     bdot: Bdot,
     arrays: Vec<ArrayChannel>,
+    /// How far each array's true coupling is from the nominal one.
+    coupling_id: CouplingEstimator,
+    /// Scratch: the feedforward gain `1 + eps_j` and the coupling momentum `c_j theta_dot_j` per array.
+    coupling_gain: Vec<f64>,
+    coupling_phi: Vec<Vector3<f64>>,
     ephem: Box<dyn OnboardEphemeris>,
     tle: Option<Box<dyn OnboardOrbitModel>>,
     theta: Vec<f64>,
@@ -213,7 +219,11 @@ impl Fsw {
             guidance.refs.targets.clear();
         }
         let nw = alloc.n();
+        let rate_sigma = cfg.nav.mekf.arw_rad_rt_s * cfg.cycle_hz.sqrt();
         Ok(Fsw {
+            coupling_id: CouplingEstimator::new(n, rate_sigma),
+            coupling_gain: vec![1.0; n],
+            coupling_phi: vec![Vector3::zeros(); n],
             mekf: Mekf::new(cfg.nav.mekf),
             orbit: OrbitEstimator::new(cfg.nav.gps_timeout_s),
             joints: vec![JointEstimator::new(cfg.nav.encoder_alpha, cfg.nav.encoder_beta); n],
@@ -333,6 +343,28 @@ impl Fsw {
                 Some(b)
             }
         }
+    }
+
+    /// Feeds the coupling estimator one cycle: the momentum the nominal model
+    /// gives for the estimated bus rate, the drive models' rates now and the
+    /// wheels, against the magnetorquer torque of the cycle that just ended.
+    fn learn_coupling(&mut self, t_ns: i64, omega_b: &Vector3<f64>, omega_ref_b: &Vector3<f64>, h_wheels_b: &Vector3<f64>) {
+        let mut moving = false;
+        let mut h = self.nominal.i_sys_b_kg_m2() * omega_b + h_wheels_b;
+        for j in 0..self.coupling_phi.len() {
+            let rate = self.out.array[j].theta_dot_now_rad_s;
+            moving |= rate != 0.0 || self.out.array[j].theta_dot_pred_rad_s != 0.0;
+            self.coupling_phi[j] = self.nominal.joint_momentum_b(j) * rate;
+            h += self.coupling_phi[j];
+        }
+        let i_scale = self.nominal.i_sys_b_kg_m2().trace() / 3.0;
+        let tau_known = self.out.telemetry.mtq_torque_b_nm;
+        self.coupling_id.update(t_ns, moving, &h, omega_b, omega_ref_b, &tau_known, i_scale, &self.coupling_phi);
+    }
+
+    /// How far the flight software believes each array's coupling is from the nominal (`eps_j`).
+    pub fn coupling_error(&self) -> &[f64] {
+        &self.coupling_id.eps
     }
 
     /// One flight-software cycle at `t_ns`.
@@ -477,7 +509,13 @@ impl Fsw {
                 torque_cmd += omega_est.cross(&(i_sys * omega_est + h_w));
             }
             if self.ctrl.flags.coupling_compensation {
-                coupling = self.nominal.coupling_torque_b(&omega_est, &c.omega_dot_cmd_b, &self.theta_dot, &self.theta_ddot);
+                if self.cfg.control.adapt_coupling {
+                    self.learn_coupling(t_ns, &omega_est, &c.omega_ref_b_rad_s, &h_w);
+                }
+                for (g, e) in self.coupling_gain.iter_mut().zip(&self.coupling_id.eps) {
+                    *g = 1.0 + if self.cfg.control.adapt_coupling { *e } else { 0.0 };
+                }
+                coupling = self.nominal.coupling_torque_scaled_b(&omega_est, &c.omega_dot_cmd_b, &self.theta_dot, &self.theta_ddot, &self.coupling_gain);
                 torque_cmd += coupling;
             }
             self.last_omega_dot_cmd = c.omega_dot_cmd_b;

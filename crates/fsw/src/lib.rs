@@ -16,6 +16,7 @@ pub mod align;
 pub mod articulation;
 pub mod config;
 pub mod control;
+pub mod coupling_id;
 pub mod drive_id;
 pub mod earth;
 pub mod flight;

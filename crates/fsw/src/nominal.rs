@@ -54,6 +54,9 @@ pub struct Nominal {
     sub_f: Vec<Vector3<f64>>,
     zeros: Vec<f64>,
     zero_wheels: Vec<f64>,
+    /// Scratch: one joint's rate and acceleration, the others zero.
+    single_rate: Vec<f64>,
+    single_acc: Vec<f64>,
 }
 
 impl Nominal {
@@ -73,6 +76,8 @@ impl Nominal {
             sub_n: vec![Vector3::zeros(); nb],
             sub_f: vec![Vector3::zeros(); nb],
             zeros: vec![0.0; nb - 1],
+            single_rate: vec![0.0; nb - 1],
+            single_acc: vec![0.0; nb - 1],
             zero_wheels: vec![0.0; sc.n_wheels()],
             sc,
         };
@@ -182,6 +187,28 @@ impl Nominal {
         moving - self.sub_n[0]
     }
 
+    /// As [`Self::coupling_torque_b`] with each joint's share scaled by
+    /// `gain[j]`: `sum_j gain_j (u(joint j moving alone) - u(0, 0))` (the
+    /// cross terms between two moving joints, products of their rates, are
+    /// second order and left out).
+    pub fn coupling_torque_scaled_b(&mut self, omega_b: &Vector3<f64>, omega_dot_b: &Vector3<f64>, theta_dot: &[f64], theta_ddot: &[f64], gain: &[f64]) -> Vector3<f64> {
+        let (mut rate, mut acc) = (std::mem::take(&mut self.single_rate), std::mem::take(&mut self.single_acc));
+        self.sweep(omega_b, omega_dot_b, &rate, &acc, &Vector3::zeros());
+        let rest = self.sub_n[0];
+        let mut total = Vector3::zeros();
+        for j in 0..theta_dot.len() {
+            if theta_dot[j] == 0.0 && theta_ddot[j] == 0.0 {
+                continue;
+            }
+            (rate[j], acc[j]) = (theta_dot[j], theta_ddot[j]);
+            self.sweep(omega_b, omega_dot_b, &rate, &acc, &Vector3::zeros());
+            total += (self.sub_n[0] - rest) * gain[j];
+            (rate[j], acc[j]) = (0.0, 0.0);
+        }
+        (self.single_rate, self.single_acc) = (rate, acc);
+        total
+    }
+
     /// Joint wrenches (appendage order) for the given motion and external
     /// bus force, written into `out` (length n_joints).
     pub fn joint_wrenches_into(
@@ -198,6 +225,29 @@ impl Nominal {
             let p = self.poses.bodies[j + 1].joint_b_m;
             *w = JointWrench { force_b: self.sub_f[j + 1], moment_b: self.sub_n[j + 1] - p.cross(&self.sub_f[j + 1]) };
         }
+    }
+
+    /// The system's angular momentum about its CoM per unit rate of joint
+    /// `j` (appendage order) with the bus at rest, in B [kg m^2]:
+    /// `c_j = sum_{k in subtree(j)} I_k e_j + m_k (r_k - r_c) x (e_j x (r_k - p_j))`.
+    pub fn joint_momentum_b(&self, j: usize) -> Vector3<f64> {
+        let k0 = j + 1;
+        let (e, p) = (self.poses.bodies[k0].axis_b, self.poses.bodies[k0].joint_b_m);
+        let mut c = Vector3::zeros();
+        for k in k0..self.sc.bodies.len() {
+            // Body k is in joint j's subtree when its chain of parents reaches k0.
+            let mut a = k;
+            while a > k0 {
+                a = self.parent[a];
+            }
+            if a != k0 {
+                continue;
+            }
+            let pose = &self.poses.bodies[k];
+            let r = pose.com_b_m;
+            c += pose.inertia_b_kg_m2 * e + (r - self.com_sys_b).cross(&(e.cross(&(r - p)))) * self.sc.bodies[k].mass_kg;
+        }
+        c
     }
 
     /// Lumped rigid-body torque `I_eff wdot + w x (I_sys w + h_rel)` (the

@@ -9,6 +9,7 @@
 pub mod attitude;
 pub mod config;
 pub mod kinematics;
+pub mod linalg;
 pub mod mass;
 pub mod spacecraft;
 

@@ -35,8 +35,9 @@ const HEAD: [&str; 33] = [
 /// Per array `j` (the flight software's appendage order): its drive joint's
 /// angle, the desired angle and the error, the Sun angle of its power face
 /// (NaN in eclipse), the deflection of its flexible hinges, and the drive's
-/// rate limit and acceleration as the flight software knows them (identified).
-const PER_JOINT: [&str; 7] = ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg", "flex_deflection_deg", "drive_rate_fsw_deg_s", "drive_accel_fsw_deg_s2"];
+/// rate limit and acceleration as the flight software knows them (identified),
+/// and the flight software's estimate of its coupling error (`eps`, learnt).
+const PER_JOINT: [&str; 8] = ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg", "flex_deflection_deg", "drive_rate_fsw_deg_s", "drive_accel_fsw_deg_s2", "coupling_error_fsw"];
 
 fn channel_names(n_arrays: usize) -> Vec<String> {
     let mut v: Vec<String> = HEAD.map(String::from).to_vec();
@@ -219,6 +220,7 @@ impl Recorder {
             let drive = &fsw.articulation(j).drive;
             self.row[c + 5] = drive.rate_rad_s.to_degrees();
             self.row[c + 6] = drive.accel_rad_s2.to_degrees();
+            self.row[c + 7] = fsw.coupling_error()[j];
         }
         self.telemetry.record(&self.row);
         gen_w

@@ -1,0 +1,97 @@
+//! Small dense symmetric positive definite systems, solved in place without
+//! allocation (the joint-space and estimator systems have a handful of
+//! unknowns, where a general library's bookkeeping costs more than the
+//! arithmetic). Matrices are n x n slices, column-major; only the lower
+//! triangle (`a[c * n + r]`, `r >= c`) is read.
+
+/// Overwrites the lower triangle of `a` with its Cholesky factor `L`
+/// (`a = L L^T`); false if `a` is not positive definite.
+pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    debug_assert!(a.len() >= n * n);
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for p in 0..j {
+            d -= a[p * n + j] * a[p * n + j];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = a[j * n + i];
+            for p in 0..j {
+                s -= a[p * n + i] * a[p * n + j];
+            }
+            a[j * n + i] = s / d;
+        }
+    }
+    true
+}
+
+/// Solves `L L^T x = b` for the factor from [`cholesky_in_place`], leaving `x` in `b`.
+pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let mut s = b[i];
+        for p in 0..i {
+            s -= l[p * n + i] * b[p];
+        }
+        b[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for p in i + 1..n {
+            s -= l[i * n + p] * b[p];
+        }
+        b[i] = s / l[i * n + i];
+    }
+}
+
+/// Solves `a x = b` (a destroyed), leaving `x` in `b`; false if `a` is not positive definite.
+pub fn spd_solve_in_place(a: &mut [f64], b: &mut [f64]) -> bool {
+    let n = b.len();
+    if !cholesky_in_place(a, n) {
+        return false;
+    }
+    cholesky_solve(a, n, b);
+    true
+}
+
+/// Writes `a^-1` into `inv` (a destroyed; both n x n); false if `a` is not positive definite.
+pub fn spd_inverse(a: &mut [f64], inv: &mut [f64], n: usize) -> bool {
+    if !cholesky_in_place(a, n) {
+        return false;
+    }
+    for c in 0..n {
+        let col = &mut inv[c * n..(c + 1) * n];
+        col.fill(0.0);
+        col[c] = 1.0;
+        cholesky_solve(a, n, col);
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solve_and_inverse() {
+        let m = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
+        let (mut a, mut inv) = (m, [0.0; 9]);
+        assert!(spd_inverse(&mut a, &mut inv, 3));
+        for r in 0..3 {
+            for c in 0..3 {
+                let p: f64 = (0..3).map(|k| m[r * 3 + k] * inv[k * 3 + c]).sum();
+                assert!((p - if r == c { 1.0 } else { 0.0 }).abs() < 1e-14);
+            }
+        }
+        let (mut a, mut b) = (m, [1.0, 2.0, 3.0]);
+        assert!(spd_solve_in_place(&mut a, &mut b));
+        for r in 0..3 {
+            let p: f64 = (0..3).map(|k| m[r * 3 + k] * b[k]).sum();
+            assert!((p - [1.0, 2.0, 3.0][r]).abs() < 1e-14);
+        }
+        assert!(!spd_solve_in_place(&mut [1.0, 2.0, 2.0, 1.0], &mut [1.0, 1.0]));
+    }
+}
