@@ -28,6 +28,9 @@ SUMMARY_KEYS = (
     "power_coefficient_mean_sunlit", "energy_generated_wh", "dod_max", "dod_min", "payload_duty_cycle",
     "slew_count", "max_body_rate_deg_s", "max_slew_rate_deg_s", "attitude_knowledge_error_2sigma_deg",
     "estimator_3sigma_containment", "array_steps", "wheel_momentum_max_nms", "sim_duration_s", "wall_time_s",
+    "pointing_knowledge_error_2sigma_deg", "pointing_control_error_2sigma_deg", "pointing_error_2sigma_sunlit_deg",
+    "pointing_error_2sigma_eclipse_deg", "dod_max_after_first_orbit", "drive_missed_steps", "drive_torque_max_nm",
+    "joint_substeps_mean",
 )
 
 

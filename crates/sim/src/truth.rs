@@ -112,6 +112,10 @@ pub struct Truth {
     pub disturbance_b_nm: Vector3<f64>,
     /// The joints' integration state.
     pub joints: Joints,
+    /// Full steps the drives have missed since the start (each slip counted once, however it ends).
+    pub drive_missed_steps: u64,
+    /// Each drive's slip at the last step's end [full steps].
+    drive_slip: Vec<i64>,
 }
 
 impl Truth {
@@ -150,6 +154,8 @@ impl Truth {
             disturbance_b_nm: Vector3::zeros(),
             poses: Poses::new(&sc),
             joints,
+            drive_missed_steps: 0,
+            drive_slip: vec![0; hw.array_drives.len()],
             sc,
             mb,
             rk,
@@ -271,8 +277,11 @@ impl Truth {
             let (theta, theta_dot) = self.joints.end_state(j);
             self.set_joint(j, theta, theta_dot);
         }
-        for (j, drive) in self.hw.array_drives.iter_mut() {
+        for ((j, drive), last) in self.hw.array_drives.iter_mut().zip(self.drive_slip.iter_mut()) {
             drive.commit(t_ns + dt_ns, self.state.theta[*j]);
+            let slip = drive.slip_full_steps(self.state.theta[*j]);
+            self.drive_missed_steps += (slip - *last).unsigned_abs();
+            *last = slip;
         }
         Ok(())
     }

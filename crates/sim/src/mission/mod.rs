@@ -75,7 +75,12 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
     let mut sensing = Sensing::default();
     let mut cmd = Commands::new(s.spacecraft.n_wheels());
     let mut battery = Battery::new(s.battery.clone());
-    let mut rec = Recorder::new(&s.spacecraft, &plan.arrays, duration_s, s.rates.telemetry_ns, s.array_power.p_max_w(), s.targets.mask_rad, s.hw.payload.axis_b(), battery.dod);
+    let first_orbit_s = {
+        let (r, v) = (truth.r_gcrf_m.norm(), truth.v_gcrf_m_s.norm());
+        let a = 1.0 / (2.0 / r - v * v / heliotrope_env::orbit::EARTH_MU_M3_S2);
+        std::f64::consts::TAU * (a * a * a / heliotrope_env::orbit::EARTH_MU_M3_S2).sqrt()
+    };
+    let mut rec = Recorder::new(&s.spacecraft, &plan.arrays, duration_s, s.rates.telemetry_ns, s.array_power.p_max_w(), s.targets.mask_rad, s.hw.payload.axis_b(), battery.dod, first_orbit_s);
     let n_steps = (duration_s / dt_s).round() as i64;
     let progress_every = (60.0 / dt_s).max(1.0) as i64;
     let mut interrupted = false;
@@ -105,7 +110,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
         }
         truth.step_dynamics(t_ns, dt_ns)?;
         let dod = battery.step(gen_w, dt_s);
-        rec.power_step(gen_w, dt_s, dod);
+        rec.power_step(t_ns + dt_ns, gen_w, dt_s, dod);
     }
 
     let summary = rec.summary(&fsw, &truth, cmd.array_steps, sensing.st_samples, sensing.st_valid);

@@ -39,10 +39,17 @@ const HEAD: [&str; 33] = [
 /// and the flight software's estimate of its coupling error (`eps`, learnt).
 const PER_JOINT: [&str; 8] = ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg", "flex_deflection_deg", "drive_rate_fsw_deg_s", "drive_accel_fsw_deg_s2", "coupling_error_fsw"];
 
-fn channel_names(n_arrays: usize) -> Vec<String> {
+/// Per reaction wheel (named as in `[[spacecraft.wheel]]`): its speed
+/// relative to the bus and the torque on its rotor (motor and friction).
+const PER_WHEEL: [&str; 2] = ["wheel_speed_rpm", "wheel_torque_nm"];
+
+fn channel_names(n_arrays: usize, wheels: &[String]) -> Vec<String> {
     let mut v: Vec<String> = HEAD.map(String::from).to_vec();
     for j in 0..n_arrays {
         v.extend(PER_JOINT.iter().map(|base| format!("{base}_{j}")));
+    }
+    for w in wheels {
+        v.extend(PER_WHEEL.iter().map(|base| format!("{base}_{w}")));
     }
     v
 }
@@ -51,7 +58,14 @@ fn channel_names(n_arrays: usize) -> Vec<String> {
 #[derive(Debug, Default)]
 struct Metrics {
     pointing_ops_deg: Vec<f64>,
+    pointing_sunlit_deg: Vec<f64>,
+    pointing_eclipse_deg: Vec<f64>,
+    /// True against estimated payload axis, and estimated axis against the reference, over payload operations.
+    pointing_knowledge_deg: Vec<f64>,
+    pointing_control_deg: Vec<f64>,
     knowledge_deg: Vec<f64>,
+    dod_max_after_first_orbit: f64,
+    drive_torque_max_nm: f64,
     contained: u64,
     contained_n: u64,
     sun_angle_sum_deg: f64,
@@ -75,6 +89,8 @@ pub struct Recorder {
     poses: Poses,
     p_max_w: f64,
     mask_rad: f64,
+    /// The first orbit's end [ns] (DoD after it is the design's steady state).
+    first_orbit_ns: i64,
     /// The payload's true line of sight, B (unit).
     payload_axis_b: Vector3<f64>,
     telemetry_ns: i64,
@@ -88,8 +104,9 @@ impl Recorder {
     /// is one array's power at normal incidence, `mask_rad` the payload's
     /// elevation mask, `payload_axis_b` its true line of sight.
     #[allow(clippy::too_many_arguments)]
-    pub fn new(sc: &Spacecraft, arrays: &Arrays, duration_s: f64, telemetry_ns: i64, p_max_w: f64, mask_rad: f64, payload_axis_b: Vector3<f64>, initial_dod: f64) -> Self {
-        let names = channel_names(arrays.len());
+    pub fn new(sc: &Spacecraft, arrays: &Arrays, duration_s: f64, telemetry_ns: i64, p_max_w: f64, mask_rad: f64, payload_axis_b: Vector3<f64>, initial_dod: f64, first_orbit_s: f64) -> Self {
+        let wheels: Vec<String> = sc.wheels.iter().map(|w| w.name.clone()).collect();
+        let names = channel_names(arrays.len(), &wheels);
         let capacity = (duration_s / (telemetry_ns as f64 * 1e-9)) as usize + 2;
         Recorder {
             poses: Poses::new(sc),
@@ -97,6 +114,7 @@ impl Recorder {
             arrays: arrays.clone(),
             p_max_w,
             mask_rad,
+            first_orbit_ns: (first_orbit_s * 1e9) as i64,
             payload_axis_b,
             telemetry_ns,
             metrics: Metrics { dod_min: initial_dod, dod_max: initial_dod, ..Default::default() },
@@ -154,6 +172,9 @@ impl Recorder {
         };
         let payload_op = fsw_tm.payload_operation && visible;
         m.payload_steps += u64::from(payload_op);
+        if let Some(&peak) = truth.joints.drive_torque_peak_nm.iter().max_by(|a, b| a.total_cmp(b)) {
+            m.drive_torque_max_nm = m.drive_torque_max_nm.max(peak);
+        }
         let err_b = error_rotation_vector(&fsw_tm.q_bi_est, &truth.state.q_bi);
         let knowledge_deg = err_b.norm().to_degrees();
         let contained = (0..3).all(|i| err_b[i].abs() <= fsw_tm.attitude_3sigma_b_rad[i]);
@@ -165,6 +186,11 @@ impl Recorder {
         }
         if payload_op {
             m.pointing_ops_deg.push(pointing_deg);
+            if sunlit { &mut m.pointing_sunlit_deg } else { &mut m.pointing_eclipse_deg }.push(pointing_deg);
+            let axis_true_i = geo.c_bi.transpose() * self.payload_axis_b;
+            let axis_est_i = heliotrope_model::attitude::dcm_from_quat(&fsw_tm.q_bi_est).transpose() * fsw.cfg.guidance.payload_axis_b;
+            m.pointing_knowledge_deg.push(axis_true_i.angle(&axis_est_i).to_degrees());
+            m.pointing_control_deg.push(fsw_tm.pointing_error_est_rad.to_degrees());
         }
         if fsw_tm.nav_mode != NavMode::Uninitialised {
             m.knowledge_deg.push(knowledge_deg);
@@ -222,16 +248,24 @@ impl Recorder {
             self.row[c + 6] = drive.accel_rad_s2.to_degrees();
             self.row[c + 7] = fsw.coupling_error()[j];
         }
+        let w0 = tm_joint0 + PER_JOINT.len() * nj;
+        for (w, speed) in truth.state.wheel_speed.iter().enumerate() {
+            self.row[w0 + 2 * w] = speed * 60.0 / std::f64::consts::TAU;
+            self.row[w0 + 2 * w + 1] = truth.loads.wheel_torque[w];
+        }
         self.telemetry.record(&self.row);
         gen_w
     }
 
-    /// Accounts one step of `dt_s` at `gen_w` that left the battery at `dod`.
-    pub fn power_step(&mut self, gen_w: f64, dt_s: f64, dod: f64) {
+    /// Accounts the step ending at `t_ns`, of `dt_s` at `gen_w`, that left the battery at `dod`.
+    pub fn power_step(&mut self, t_ns: i64, gen_w: f64, dt_s: f64, dod: f64) {
         let m = &mut self.metrics;
         m.energy_wh += gen_w * dt_s / 3600.0;
         m.dod_max = m.dod_max.max(dod);
         m.dod_min = m.dod_min.min(dod);
+        if t_ns > self.first_orbit_ns {
+            m.dod_max_after_first_orbit = m.dod_max_after_first_orbit.max(dod);
+        }
     }
 
     /// The `summary.json` metrics, in contract order.
@@ -239,6 +273,7 @@ impl Recorder {
         let m = &self.metrics;
         let mut ops = m.pointing_ops_deg.clone();
         let mut know = m.knowledge_deg.clone();
+        let p2 = |v: &[f64]| percentile(&mut v.to_vec(), 95.45);
         vec![
             ("pointing_error_2sigma_deg", percentile(&mut ops, 95.45)),
             ("pointing_error_max_deg", ops.iter().copied().fold(f64::NAN, f64::max)),
@@ -258,6 +293,18 @@ impl Recorder {
             ("star_tracker_valid_fraction", st_valid as f64 / st_samples.max(1) as f64),
             ("sim_duration_s", self.telemetry.column("t_s").and_then(|t| t.last().copied()).unwrap_or(0.0)),
             ("joint_substeps_mean", truth.joints.substeps_total as f64 / truth.joints.steps_total.max(1) as f64),
+            ("pointing_knowledge_error_2sigma_deg", p2(&m.pointing_knowledge_deg)),
+            ("pointing_control_error_2sigma_deg", p2(&m.pointing_control_deg)),
+            ("pointing_error_2sigma_sunlit_deg", p2(&m.pointing_sunlit_deg)),
+            ("pointing_error_2sigma_eclipse_deg", p2(&m.pointing_eclipse_deg)),
+            ("dod_max_after_first_orbit", if truth_ran_past(&self.telemetry, self.first_orbit_ns) { m.dod_max_after_first_orbit } else { f64::NAN }),
+            ("drive_missed_steps", truth.drive_missed_steps as f64),
+            ("drive_torque_max_nm", m.drive_torque_max_nm),
         ]
     }
+}
+
+/// Whether the recording reaches past `t_ns`.
+fn truth_ran_past(telemetry: &Telemetry, t_ns: i64) -> bool {
+    telemetry.column("t_s").and_then(|t| t.last()).is_some_and(|&t| t * 1e9 > t_ns as f64)
 }
