@@ -71,11 +71,11 @@ impl Loop {
         let (r, v, _) = self.orbit.rva(t_ns as f64 * 1e-9);
         let m = &mut self.meas;
         m.clear();
-        m.gyro = Some(GyroSample { t_ns, omega_b_rad_s: self.fsw.output().telemetry.reference.omega_r_rad_s });
+        m.gyros[0] = Some(GyroSample { t_ns, omega_b_rad_s: self.fsw.output().telemetry.reference.omega_r_rad_s });
         if self.k % 2 == 0 {
-            m.star_tracker = Some(StarTrackerSample { t_ns, q_bi: self.q });
+            m.star_trackers[0] = Some(StarTrackerSample { t_ns, q_bi: self.q });
         }
-        m.magnetometer = Some(MagnetometerSample { t_ns, b_b_t: dcm_from_quat(&self.q) * self.eph.b_field_eci_t(t_ns, &r) });
+        m.magnetometers[0] = Some(MagnetometerSample { t_ns, b_b_t: dcm_from_quat(&self.q) * self.eph.b_field_eci_t(t_ns, &r) });
         if self.k % 10 == 0 {
             let c = self.eph.c_ecef_eci(t_ns);
             let re = c * r;

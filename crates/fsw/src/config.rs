@@ -12,6 +12,10 @@
 //! star_tracker_cross_arcsec = 6.0  # 1 sigma across the boresight
 //! star_tracker_about_arcsec = 40.0 # 1 sigma about the boresight
 //! star_tracker_boresight_b = [0.0, 0.0, -1.0]
+//! [[fsw.nav.star_tracker]]          # one table per head, in [hw] order (several heads);
+//! boresight_b = [0.0, 0.0, -1.0]    #   absent keys take the star_tracker_* values above
+//! cross_arcsec = 6.0
+//! about_arcsec = 40.0
 //! sun_sensor_sigma_deg = 0.5       # fine Sun sensor direction noise
 //! css_sigma_deg = 5.0              # coarse Sun sensor solution noise
 //! css_normals_b = [[1,0,0], ...]   # coarse Sun sensor normals (optional)
@@ -108,9 +112,19 @@ pub enum InitialMode {
     Safe,
 }
 
+/// A star-tracker head as the flight software knows it: its design mounting and noise.
 #[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StarTrackerHead {
+    pub boresight_b: Vector3<f64>,
+    pub cross_rad: f64,
+    pub about_rad: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
 pub struct NavConfig {
     pub mekf: MekfSettings,
+    /// The star-tracker heads, in the hardware's order (default: the one of `mekf`).
+    pub star_trackers: Vec<StarTrackerHead>,
     pub css_sigma_rad: f64,
     pub css_threshold: f64,
     pub fallback_after_s: f64,
@@ -172,7 +186,7 @@ impl Default for FswConfig {
         FswConfig {
             cycle_hz: 10.0,
             initial_mode: InitialMode::Schedule,
-            nav: NavConfig { mekf: MekfSettings::default(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, fallback_after_s: 2.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1 },
+            nav: NavConfig { mekf: MekfSettings::default(), star_trackers: Vec::new(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, fallback_after_s: 2.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1 },
             css_normals_b: Vec::new(),
             control: ControlConfig {
                 gains: Gains { natural_frequency_rad_s: 0.08 * std::f64::consts::TAU, damping: 0.9, integral_rad_s: 0.0 },
@@ -304,7 +318,7 @@ impl FswConfig {
             }
         };
         if let Some(mut n) = sub(t, "nav", errs) {
-            let (dn, dm) = (d.nav, d.nav.mekf);
+            let (dn, dm) = (d.nav.clone(), d.nav.mekf);
             let m = MekfSettings {
                 arw_rad_rt_s: num(&mut n, "gyro_arw_deg_rt_h", dm.arw_rad_rt_s, DEG / 60.0, Check::NonNegative, errs),
                 rrw_rad_s_rt_s: num(&mut n, "gyro_rrw_deg_h_rt_h", dm.rrw_rad_s_rt_s, DEG / 3600.0 / 60.0, Check::NonNegative, errs),
@@ -317,8 +331,22 @@ impl FswConfig {
                 init_bias_sigma_rad_s: num(&mut n, "initial_bias_sigma_deg_h", dm.init_bias_sigma_rad_s, DEG / 3600.0, Check::Positive, errs),
                 gate_chi2: num(&mut n, "gate_chi2", dm.gate_chi2, 1.0, Check::Positive, errs),
             };
+            let heads = n
+                .tables("star_tracker", errs)
+                .into_iter()
+                .map(|mut h| {
+                    let head = StarTrackerHead {
+                        boresight_b: axis(&mut h, "boresight_b", m.st_boresight_b, errs),
+                        cross_rad: num(&mut h, "cross_arcsec", m.st_cross_rad, ARCSEC, Check::Positive, errs),
+                        about_rad: num(&mut h, "about_arcsec", m.st_about_rad, ARCSEC, Check::Positive, errs),
+                    };
+                    h.finish(errs);
+                    head
+                })
+                .collect();
             c.nav = NavConfig {
                 mekf: m,
+                star_trackers: heads,
                 css_sigma_rad: num(&mut n, "css_sigma_deg", dn.css_sigma_rad, DEG, Check::Positive, errs),
                 css_threshold: num(&mut n, "css_threshold", dn.css_threshold, 1.0, Check::NonNegative, errs),
                 fallback_after_s: num(&mut n, "fallback_after_s", dn.fallback_after_s, 1.0, Check::NonNegative, errs),

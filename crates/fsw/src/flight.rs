@@ -14,7 +14,7 @@ use crate::coupling_id::CouplingEstimator;
 use crate::earth;
 use crate::guidance::{Guidance, GuidanceInput, Mode, References, Rva, Sky};
 use crate::models::{OnboardEphemeris, OnboardOrbitModel};
-use crate::nav::{css_sun_vector_b, triad, GpsFix, JointEstimator, Mekf, OrbitEstimator, OrbitSource};
+use crate::nav::{css_sun_vector_b, star_tracker_covariance_b, triad, GpsFix, JointEstimator, Mekf, OrbitEstimator, OrbitSource};
 use crate::nominal::Nominal;
 use heliotrope_model::attitude as quat;
 
@@ -39,18 +39,21 @@ pub struct MagnetometerSample {
     pub b_b_t: Vector3<f64>,
 }
 
-/// Everything the sensors delivered this cycle (`None`: nothing new or invalid).
-/// Preallocate with [`Measurements::new`] and reuse.
+/// Everything the sensors delivered this cycle (`None`: nothing new or
+/// invalid), one slot per unit of each kind: every unit is used (gyros and
+/// magnetometers averaged, each star-tracker head and fine Sun sensor an
+/// update of its own). Preallocate with [`Measurements::new`] and reuse.
 #[derive(Debug, Clone)]
 pub struct Measurements {
-    pub gyro: Option<GyroSample>,
-    pub star_tracker: Option<StarTrackerSample>,
-    /// Fine Sun sensor direction in B (unit).
-    pub fine_sun_b: Option<Vector3<f64>>,
+    pub gyros: Vec<Option<GyroSample>>,
+    /// One per star-tracker head, in the order of `[fsw.nav] star_tracker`.
+    pub star_trackers: Vec<Option<StarTrackerSample>>,
+    /// Fine Sun sensor directions in B (unit), one per head.
+    pub fine_sun_b: Vec<Option<Vector3<f64>>>,
     /// Coarse Sun sensor currents (same order as `css_normals_b`); `css_valid` says whether they are new.
     pub css_currents: Vec<f64>,
     pub css_valid: bool,
-    pub magnetometer: Option<MagnetometerSample>,
+    pub magnetometers: Vec<Option<MagnetometerSample>>,
     pub gps: Option<GpsFix>,
     /// Encoder angle of each appendage joint [rad] (body order without the bus).
     pub encoder_rad: Vec<Option<f64>>,
@@ -59,14 +62,20 @@ pub struct Measurements {
 }
 
 impl Measurements {
+    /// One gyro, fine Sun sensor and magnetometer, and the flight software's star-tracker heads.
     pub fn new(fsw: &Fsw) -> Self {
+        Self::with_units(fsw, 1, 1, 1)
+    }
+
+    /// For `gyros`, `fine_sun_sensors` and `magnetometers` units.
+    pub fn with_units(fsw: &Fsw, gyros: usize, fine_sun_sensors: usize, magnetometers: usize) -> Self {
         Measurements {
-            gyro: None,
-            star_tracker: None,
-            fine_sun_b: None,
+            gyros: vec![None; gyros],
+            star_trackers: vec![None; fsw.star_tracker_heads()],
+            fine_sun_b: vec![None; fine_sun_sensors],
             css_currents: vec![0.0; fsw.cfg.css_normals_b.len()],
             css_valid: false,
-            magnetometer: None,
+            magnetometers: vec![None; magnetometers],
             gps: None,
             encoder_rad: vec![None; fsw.nominal.n_joints()],
             wheel_speed_rad_s: vec![0.0; fsw.alloc.n()],
@@ -75,13 +84,32 @@ impl Measurements {
 
     /// Marks every sample as not new (keeps the buffers).
     pub fn clear(&mut self) {
-        self.gyro = None;
-        self.star_tracker = None;
-        self.fine_sun_b = None;
+        self.gyros.iter_mut().for_each(|g| *g = None);
+        self.star_trackers.iter_mut().for_each(|s| *s = None);
+        self.fine_sun_b.iter_mut().for_each(|s| *s = None);
         self.css_valid = false;
-        self.magnetometer = None;
+        self.magnetometers.iter_mut().for_each(|m| *m = None);
         self.gps = None;
         self.encoder_rad.iter_mut().for_each(|e| *e = None);
+    }
+
+    /// The mean of this cycle's gyro samples (those of the latest sample time).
+    pub fn gyro(&self) -> Option<GyroSample> {
+        let t = self.gyros.iter().flatten().map(|g| g.t_ns).max()?;
+        let (sum, n) = self.gyros.iter().flatten().filter(|g| g.t_ns == t).fold((Vector3::zeros(), 0.0), |(s, n), g| (s + g.omega_b_rad_s, n + 1.0));
+        Some(GyroSample { t_ns: t, omega_b_rad_s: sum / n })
+    }
+
+    /// The mean of this cycle's magnetometer samples (those of the latest sample time).
+    pub fn magnetometer(&self) -> Option<MagnetometerSample> {
+        let t = self.magnetometers.iter().flatten().map(|m| m.t_ns).max()?;
+        let (sum, n) = self.magnetometers.iter().flatten().filter(|m| m.t_ns == t).fold((Vector3::zeros(), 0.0), |(s, n), m| (s + m.b_b_t, n + 1.0));
+        Some(MagnetometerSample { t_ns: t, b_b_t: sum / n })
+    }
+
+    /// The first fine Sun sensor with a valid direction this cycle.
+    pub fn fine_sun(&self) -> Option<Vector3<f64>> {
+        self.fine_sun_b.iter().flatten().next().copied()
     }
 }
 
@@ -177,6 +205,8 @@ pub struct Fsw {
     coupling_phi: Vec<Vector3<f64>>,
     ephem: Box<dyn OnboardEphemeris>,
     tle: Option<Box<dyn OnboardOrbitModel>>,
+    /// Each star-tracker head's noise covariance in B.
+    st_heads: Vec<Matrix3<f64>>,
     theta: Vec<f64>,
     theta_dot: Vec<f64>,
     theta_ddot: Vec<f64>,
@@ -220,7 +250,14 @@ impl Fsw {
         }
         let nw = alloc.n();
         let rate_sigma = cfg.nav.mekf.arw_rad_rt_s * cfg.cycle_hz.sqrt();
+        let m = &cfg.nav.mekf;
+        let st_heads = if cfg.nav.star_trackers.is_empty() {
+            vec![star_tracker_covariance_b(&m.st_boresight_b, m.st_cross_rad, m.st_about_rad)]
+        } else {
+            cfg.nav.star_trackers.iter().map(|h| star_tracker_covariance_b(&h.boresight_b, h.cross_rad, h.about_rad)).collect()
+        };
         Ok(Fsw {
+            st_heads,
             coupling_id: CouplingEstimator::new(n, rate_sigma),
             coupling_gain: vec![1.0; n],
             coupling_phi: vec![Vector3::zeros(); n],
@@ -285,6 +322,11 @@ impl Fsw {
             field_cache: None,
             last_omega_dot_cmd: Vector3::zeros(),
         })
+    }
+
+    /// The star-tracker heads the flight software knows (at least one).
+    pub fn star_tracker_heads(&self) -> usize {
+        self.st_heads.len()
     }
 
     pub fn cycle_ns(&self) -> i64 {
@@ -385,8 +427,10 @@ impl Fsw {
         let i_sys = self.nominal.i_sys_b_kg_m2();
 
         // --- Attitude determination.
+        let gyro = m.gyro();
+        let magnetometer = m.magnetometer();
         if self.mekf.is_initialised() {
-            match m.gyro {
+            match gyro {
                 Some(g) => self.mekf.propagate_gyro(t_ns, &g.omega_b_rad_s),
                 None => {
                     let w = self.mekf.omega_b_rad_s() + self.last_omega_dot_cmd * dt;
@@ -397,16 +441,15 @@ impl Fsw {
         let sun_eci = self.ephem.sun_dir_eci(t_ns);
         let field_eci = self.field_eci(t_ns);
         let mut nav_mode = if self.mekf.is_initialised() { NavMode::Propagating } else { NavMode::Uninitialised };
-        if let Some(st) = m.star_tracker {
-            if self.mekf.update_star_tracker(st.t_ns.min(t_ns), &st.q_bi) {
-                self.last_st_ns = Some(t_ns);
-                nav_mode = NavMode::StarTracker;
-                if m.gyro.is_none() {
-                    // Without a gyro sample this cycle the filter starts its clock here.
+        for (st, r_b) in m.star_trackers.iter().zip(&self.st_heads) {
+            if let Some(st) = st {
+                if self.mekf.update_star_tracker_head(st.t_ns.min(t_ns), &st.q_bi, r_b) {
+                    self.last_st_ns = Some(t_ns);
+                    nav_mode = NavMode::StarTracker;
                 }
             }
         }
-        let sun_meas_b = m.fine_sun_b.map(|s| (s, self.mekf.settings.sun_sigma_rad)).or_else(|| {
+        let sun_meas_b = m.fine_sun().map(|s| (s, self.mekf.settings.sun_sigma_rad)).or_else(|| {
             if m.css_valid && !self.cfg.css_normals_b.is_empty() {
                 let peak = m.css_currents.iter().fold(0.0_f64, |a, b| a.max(*b));
                 css_sun_vector_b(&self.cfg.css_normals_b, &m.css_currents, self.cfg.nav.css_threshold * peak).map(|s| (s, self.cfg.nav.css_sigma_rad))
@@ -417,7 +460,7 @@ impl Fsw {
         let st_stale = self.last_st_ns.is_none_or(|t| (t_ns - t) as f64 * 1e-9 > self.cfg.nav.fallback_after_s);
         if st_stale {
             if !self.mekf.is_initialised() {
-                if let (Some((s, _)), Some(mag), Some(b_i)) = (sun_meas_b, m.magnetometer, field_eci) {
+                if let (Some((s, _)), Some(mag), Some(b_i)) = (sun_meas_b, magnetometer, field_eci) {
                     if let Some(q) = triad(&s, &sun_eci, &mag.b_b_t, &b_i) {
                         self.mekf.initialise(t_ns, &q);
                         nav_mode = NavMode::Fallback;
@@ -430,10 +473,10 @@ impl Fsw {
                 // of view cut-offs, no albedo model) that 10 Hz updates treated as
                 // white noise would average into the estimate. The coarse
                 // solution initialises the filter (above).
-                if let Some(s) = m.fine_sun_b {
-                    used |= self.mekf.update_vector(&s, &sun_eci, self.mekf.settings.sun_sigma_rad);
+                for s in m.fine_sun_b.iter().flatten() {
+                    used |= self.mekf.update_vector(s, &sun_eci, self.mekf.settings.sun_sigma_rad);
                 }
-                if let (Some(mag), Some(b_i)) = (m.magnetometer, field_eci) {
+                if let (Some(mag), Some(b_i)) = (magnetometer, field_eci) {
                     used |= self.mekf.update_vector(&mag.b_b_t, &b_i, self.mekf.settings.mag_sigma_rad);
                 }
                 if used {
@@ -442,7 +485,7 @@ impl Fsw {
             }
         }
         let q_est = self.mekf.q_bi();
-        let omega_est = match (self.mekf.is_initialised(), m.gyro) {
+        let omega_est = match (self.mekf.is_initialised(), gyro) {
             (true, _) => self.mekf.omega_b_rad_s(),
             (false, Some(g)) => g.omega_b_rad_s,
             (false, None) => Vector3::zeros(),
@@ -484,7 +527,7 @@ impl Fsw {
         }
 
         // --- Control.
-        let b_b = field_eci.map(|b| c_bi * b).or(m.magnetometer.map(|s| s.b_b_t));
+        let b_b = field_eci.map(|b| c_bi * b).or(magnetometer.map(|s| s.b_b_t));
         let mut torque_cmd = Vector3::zeros();
         let mut coupling = Vector3::zeros();
         let mut mtq_torque = Vector3::zeros();
@@ -492,7 +535,7 @@ impl Fsw {
         let mut wheel_scale = 1.0;
         let mut speed_sat = false;
         if mode == Mode::Detumble {
-            if let Some(mag) = m.magnetometer {
+            if let Some(mag) = magnetometer {
                 self.out.mtq_dipole_b_am2 = self.bdot.update(mag.t_ns, &mag.b_b_t);
             }
             self.out.wheel_torque_nm.iter_mut().for_each(|t| *t = 0.0);

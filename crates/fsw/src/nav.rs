@@ -73,8 +73,7 @@ pub struct Mekf {
 
 impl Mekf {
     pub fn new(settings: MekfSettings) -> Self {
-        let c_bs = sensor_frame_b(&settings.st_boresight_b);
-        let r_s = Matrix3::from_diagonal(&Vector3::new(settings.st_cross_rad.powi(2), settings.st_cross_rad.powi(2), settings.st_about_rad.powi(2)));
+        let r_st_b = star_tracker_covariance_b(&settings.st_boresight_b, settings.st_cross_rad, settings.st_about_rad);
         let mut m = Mekf {
             settings,
             q_bi: Vector4::new(0.0, 0.0, 0.0, 1.0),
@@ -83,7 +82,7 @@ impl Mekf {
             omega_b: Vector3::zeros(),
             t_ns: 0,
             initialised: false,
-            r_st_b: c_bs * r_s * c_bs.transpose(),
+            r_st_b,
             hist: [(0, Vector4::new(0.0, 0.0, 0.0, 1.0), Vector3::zeros()); HISTORY],
             hist_len: 0,
             hist_head: 0,
@@ -256,8 +255,16 @@ impl Mekf {
     }
 
     /// Star-tracker update with the measured `q_bi` taken at `t_meas_ns`
-    /// (at or before the filter time; latency handled through the history).
+    /// (at or before the filter time; latency handled through the history),
+    /// with the settings' head ([`MekfSettings::st_boresight_b`]).
     pub fn update_star_tracker(&mut self, t_meas_ns: i64, q_meas_bi: &Vector4<f64>) -> bool {
+        let r = self.r_st_b;
+        self.update_star_tracker_head(t_meas_ns, q_meas_bi, &r)
+    }
+
+    /// As [`Self::update_star_tracker`] for a head whose noise covariance in
+    /// B is `r_b` ([`star_tracker_covariance_b`]).
+    pub fn update_star_tracker_head(&mut self, t_meas_ns: i64, q_meas_bi: &Vector4<f64>, r_b: &Matrix3<f64>) -> bool {
         if !self.initialised {
             self.initialise(t_meas_ns.max(self.t_ns), q_meas_bi);
             return true;
@@ -270,8 +277,7 @@ impl Mekf {
         // Express the residual in today's body axes.
         let c_now_then = dcm_from_quat(&self.q_bi) * dcm_from_quat(&q_then).transpose();
         let y = c_now_then * y_then;
-        let r = self.r_st_b;
-        self.update3(&y, &Matrix3::identity(), &r)
+        self.update3(&y, &Matrix3::identity(), r_b)
     }
 
     /// Unit-vector update: `meas_b` measured in B, `ref_i` the same direction
@@ -286,6 +292,13 @@ impl Mekf {
         let rcov = Matrix3::identity() * (sigma_rad * sigma_rad);
         self.update3(&y, &skew(&pred), &rcov)
     }
+}
+
+/// A star-tracker head's attitude noise covariance in B: `cross_rad` (1 sigma)
+/// about the two axes across its boresight, `about_rad` about it.
+pub fn star_tracker_covariance_b(boresight_b: &Vector3<f64>, cross_rad: f64, about_rad: f64) -> Matrix3<f64> {
+    let c_bs = sensor_frame_b(boresight_b);
+    c_bs * Matrix3::from_diagonal(&Vector3::new(cross_rad * cross_rad, cross_rad * cross_rad, about_rad * about_rad)) * c_bs.transpose()
 }
 
 /// DCM from sensor to body components for a sensor with +Z along `boresight_b`

@@ -45,11 +45,11 @@ fn step_does_not_allocate() {
         let t_ns = k * 100_000_000;
         let (r, v, _) = orbit.rva(t_ns as f64 * 1e-9);
         m.clear();
-        m.gyro = Some(GyroSample { t_ns, omega_b_rad_s: fsw.output().telemetry.reference.omega_r_rad_s });
+        m.gyros[0] = Some(GyroSample { t_ns, omega_b_rad_s: fsw.output().telemetry.reference.omega_r_rad_s });
         if k % 2 == 0 {
-            m.star_tracker = Some(StarTrackerSample { t_ns, q_bi: q });
+            m.star_trackers[0] = Some(StarTrackerSample { t_ns, q_bi: q });
         }
-        m.magnetometer = Some(MagnetometerSample { t_ns, b_b_t: dcm_from_quat(&q) * eph.b_field_eci_t(t_ns, &r) });
+        m.magnetometers[0] = Some(MagnetometerSample { t_ns, b_b_t: dcm_from_quat(&q) * eph.b_field_eci_t(t_ns, &r) });
         if k % 10 == 0 {
             let c = eph.c_ecef_eci(t_ns);
             let re = c * r;

@@ -117,16 +117,16 @@ impl PyFsw {
             let (fsw, m) = &mut *g;
             m.clear();
             if let Some(o) = some(gyro_omega_b) {
-                m.gyro = Some(GyroSample { t_ns, omega_b_rad_s: vec3(o, "gyro_omega_b")? });
+                m.gyros[0] = Some(GyroSample { t_ns, omega_b_rad_s: vec3(o, "gyro_omega_b")? });
             }
             if let Some(o) = some(star_tracker_q_bi) {
-                m.star_tracker = Some(StarTrackerSample { t_ns: star_tracker_t_ns.unwrap_or(t_ns), q_bi: quat(o, "star_tracker_q_bi")? });
+                m.star_trackers[0] = Some(StarTrackerSample { t_ns: star_tracker_t_ns.unwrap_or(t_ns), q_bi: quat(o, "star_tracker_q_bi")? });
             }
             if let Some(o) = some(fine_sun_b) {
-                m.fine_sun_b = Some(vec3(o, "fine_sun_b")?);
+                m.fine_sun_b[0] = Some(vec3(o, "fine_sun_b")?);
             }
             if let Some(o) = some(magnetometer_b_b_t) {
-                m.magnetometer = Some(MagnetometerSample { t_ns, b_b_t: vec3(o, "magnetometer_b_b_t")? });
+                m.magnetometers[0] = Some(MagnetometerSample { t_ns, b_b_t: vec3(o, "magnetometer_b_b_t")? });
             }
             match (some(gps_r_ecef_m), some(gps_v_ecef_m_s)) {
                 (Some(r), Some(v)) => m.gps = Some(GpsFix { t_ns, r_ecef_m: vec3(r, "gps_r_ecef_m")?, v_ecef_m_s: vec3(v, "gps_v_ecef_m_s")? }),

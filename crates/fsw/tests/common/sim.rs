@@ -204,13 +204,13 @@ pub fn run(o: &Options) -> Outcome {
             // Gyro: mean rate over the last cycle (accumulated) + bias + ARW.
             let w_mean = if k == 0 { state.omega_b } else { angle_sum / dt_c };
             angle_sum = Vector3::zeros();
-            meas.gyro = Some(GyroSample { t_ns, omega_b_rad_s: w_mean + bias + noise.n3() * (ms.arw_rad_rt_s / dt_c.sqrt()) });
+            meas.gyros[0] = Some(GyroSample { t_ns, omega_b_rad_s: w_mean + bias + noise.n3() * (ms.arw_rad_rt_s / dt_c.sqrt()) });
             if cycle % 2 == 0 {
                 let e = Vector3::new(noise.n() * ms.st_cross_rad, noise.n() * ms.st_cross_rad, noise.n() * ms.st_about_rad);
-                meas.star_tracker = Some(StarTrackerSample { t_ns, q_bi: quat::mul(&quat::from_rotation_vector(&(c_bs * e)), &state.q_bi) });
+                meas.star_trackers[0] = Some(StarTrackerSample { t_ns, q_bi: quat::mul(&quat::from_rotation_vector(&(c_bs * e)), &state.q_bi) });
             }
             let b_i = o.eph.b_field_eci_t(t_ns, &r);
-            meas.magnetometer = Some(MagnetometerSample { t_ns, b_b_t: c_bi * b_i + noise.n3() * 5e-8 });
+            meas.magnetometers[0] = Some(MagnetometerSample { t_ns, b_b_t: c_bi * b_i + noise.n3() * 5e-8 });
             if cycle % 10 == 0 {
                 let c_ei = o.eph.c_ecef_eci(t_ns);
                 let we = Vector3::new(0.0, 0.0, earth::OMEGA_EARTH_RAD_S);

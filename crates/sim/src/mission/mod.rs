@@ -71,8 +71,15 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
     let dt_ns = s.rates.dynamics_ns;
     let dt_s = dt_ns as f64 * 1e-9;
     let (plan, mut fsw, mut truth) = build::build(s, duration_s)?;
-    let mut meas = Measurements::new(&fsw);
-    let mut sensing = Sensing::default();
+    let hw = &truth.hw;
+    if hw.star_trackers.len() != fsw.star_tracker_heads() && !hw.star_trackers.is_empty() {
+        return Err(config_error(
+            "fsw.nav.star_tracker",
+            format!("the flight software knows {} star-tracker head(s), [hw] has {}: give one [[fsw.nav.star_tracker]] per head", fsw.star_tracker_heads(), hw.star_trackers.len()),
+        ));
+    }
+    let mut meas = Measurements::with_units(&fsw, hw.gyros.len(), hw.fine_sun_sensors.len(), hw.magnetometers.len());
+    let mut sensing = Sensing::new(hw.star_trackers.len(), hw.gps.len());
     let mut cmd = Commands::new(s.spacecraft.n_wheels());
     let mut battery = Battery::new(s.battery.clone());
     let first_orbit_s = {
@@ -80,7 +87,8 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
         let a = 1.0 / (2.0 / r - v * v / heliotrope_env::orbit::EARTH_MU_M3_S2);
         std::f64::consts::TAU * (a * a * a / heliotrope_env::orbit::EARTH_MU_M3_S2).sqrt()
     };
-    let mut rec = Recorder::new(&s.spacecraft, &plan.arrays, duration_s, s.rates.telemetry_ns, s.array_power.p_max_w(), s.targets.mask_rad, s.hw.payload.axis_b(), battery.dod, first_orbit_s);
+    let heads: Vec<String> = s.hw.star_trackers.iter().map(|(name, _)| name.clone()).collect();
+    let mut rec = Recorder::new(&s.spacecraft, &plan.arrays, &heads, duration_s, s.rates.telemetry_ns, s.array_power.p_max_w(), s.targets.mask_rad, s.hw.payload.axis_b(), battery.dod, first_orbit_s);
     let n_steps = (duration_s / dt_s).round() as i64;
     let progress_every = (60.0 / dt_s).max(1.0) as i64;
     let mut interrupted = false;
@@ -104,7 +112,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
             cmd.latch(t_ns, fsw.output(), &plan.arrays.fsw_joint_of, &mut truth);
         }
         actuate(t_ns, &cmd, &geo.b_b_t, &mut truth);
-        let gen_w = rec.observe(t_ns, &truth, &geo, &fsw, &plan, battery.dod);
+        let gen_w = rec.observe(t_ns, &truth, &geo, &fsw, &plan, battery.dod, &sensing.st_head_valid);
         if step == n_steps {
             break;
         }

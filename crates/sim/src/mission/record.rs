@@ -43,7 +43,10 @@ const PER_JOINT: [&str; 8] = ["theta_deg", "theta_des_deg", "artic_error_deg", "
 /// relative to the bus and the torque on its rotor (motor and friction).
 const PER_WHEEL: [&str; 2] = ["wheel_speed_rpm", "wheel_torque_nm"];
 
-fn channel_names(n_arrays: usize, wheels: &[String]) -> Vec<String> {
+/// Per star-tracker head (named as in `[hw.star_tracker]`): whether its latest output was valid (0/1).
+const PER_HEAD: &str = "star_tracker_valid";
+
+fn channel_names(n_arrays: usize, wheels: &[String], heads: &[String]) -> Vec<String> {
     let mut v: Vec<String> = HEAD.map(String::from).to_vec();
     for j in 0..n_arrays {
         v.extend(PER_JOINT.iter().map(|base| format!("{base}_{j}")));
@@ -51,6 +54,7 @@ fn channel_names(n_arrays: usize, wheels: &[String]) -> Vec<String> {
     for w in wheels {
         v.extend(PER_WHEEL.iter().map(|base| format!("{base}_{w}")));
     }
+    v.extend(heads.iter().map(|h| format!("{PER_HEAD}_{h}")));
     v
 }
 
@@ -104,9 +108,9 @@ impl Recorder {
     /// is one array's power at normal incidence, `mask_rad` the payload's
     /// elevation mask, `payload_axis_b` its true line of sight.
     #[allow(clippy::too_many_arguments)]
-    pub fn new(sc: &Spacecraft, arrays: &Arrays, duration_s: f64, telemetry_ns: i64, p_max_w: f64, mask_rad: f64, payload_axis_b: Vector3<f64>, initial_dod: f64, first_orbit_s: f64) -> Self {
+    pub fn new(sc: &Spacecraft, arrays: &Arrays, heads: &[String], duration_s: f64, telemetry_ns: i64, p_max_w: f64, mask_rad: f64, payload_axis_b: Vector3<f64>, initial_dod: f64, first_orbit_s: f64) -> Self {
         let wheels: Vec<String> = sc.wheels.iter().map(|w| w.name.clone()).collect();
-        let names = channel_names(arrays.len(), &wheels);
+        let names = channel_names(arrays.len(), &wheels, heads);
         let capacity = (duration_s / (telemetry_ns as f64 * 1e-9)) as usize + 2;
         Recorder {
             poses: Poses::new(sc),
@@ -123,8 +127,10 @@ impl Recorder {
         }
     }
 
-    /// Records the instant `t_ns` (before the step); returns the array power generated [W].
-    pub fn observe(&mut self, t_ns: i64, truth: &Truth, geo: &Geometry, fsw: &Fsw, plan: &Plan, dod: f64) -> f64 {
+    /// Records the instant `t_ns` (before the step); `st_valid` is each
+    /// star-tracker head's latest validity. Returns the array power generated [W].
+    #[allow(clippy::too_many_arguments)]
+    pub fn observe(&mut self, t_ns: i64, truth: &Truth, geo: &Geometry, fsw: &Fsw, plan: &Plan, dod: f64, st_valid: &[bool]) -> f64 {
         let m = &mut self.metrics;
         let fsw_tm = fsw.output().telemetry;
         let rate_deg_s = truth.state.omega_b.norm().to_degrees();
@@ -252,6 +258,10 @@ impl Recorder {
         for (w, speed) in truth.state.wheel_speed.iter().enumerate() {
             self.row[w0 + 2 * w] = speed * 60.0 / std::f64::consts::TAU;
             self.row[w0 + 2 * w + 1] = truth.loads.wheel_torque[w];
+        }
+        let h0 = w0 + PER_WHEEL.len() * truth.state.wheel_speed.len();
+        for (h, valid) in st_valid.iter().enumerate() {
+            self.row[h0 + h] = f64::from(u8::from(*valid));
         }
         self.telemetry.record(&self.row);
         gen_w

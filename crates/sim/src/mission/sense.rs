@@ -38,74 +38,88 @@ impl Geometry {
     }
 }
 
-/// Sensor outputs in flight (latency) and availability counts.
+/// Sensor outputs in flight (latency, per unit) and availability counts.
 #[derive(Debug, Default)]
 pub struct Sensing {
-    pending_st: Option<StarTrackerMeasurement>,
-    pending_gps: Option<GpsMeasurement>,
-    /// Star-tracker outputs delivered and, of those, valid.
+    pending_st: Vec<Option<StarTrackerMeasurement>>,
+    pending_gps: Vec<Option<GpsMeasurement>>,
+    /// Star-tracker outputs delivered and, of those, valid (all heads).
     pub st_samples: u64,
     pub st_valid: u64,
+    /// Whether each head's latest output was valid.
+    pub st_head_valid: Vec<bool>,
 }
 
 impl Sensing {
-    /// Samples every sensor due at `t_ns` into `meas`.
+    pub fn new(star_trackers: usize, gps: usize) -> Self {
+        Sensing { pending_st: vec![None; star_trackers], pending_gps: vec![None; gps], st_head_valid: vec![false; star_trackers], ..Default::default() }
+    }
+
+    /// Samples every unit of every sensor due at `t_ns` into `meas`.
     /// `fsw_joint_of` maps each truth joint to the flight software's (encoders read truth joints).
     pub fn sample(&mut self, t_ns: i64, truth: &mut Truth, geo: &Geometry, fsw_joint_of: &[Option<usize>], meas: &mut Measurements) {
         let (q_bi, omega_b, theta) = (truth.state.q_bi, truth.state.omega_b, &truth.state.theta);
         let illumination = truth.env.illumination;
         let hw = &mut truth.hw;
-        for g in hw.gyros.iter_mut().take(1) {
+        for (g, slot) in hw.gyros.iter_mut().zip(meas.gyros.iter_mut()) {
             if t_ns % g.period_ns() == 0 {
                 let x = g.sample_attitude(t_ns, &q_bi, &omega_b);
-                meas.gyro = Some(GyroSample { t_ns: x.t_ns, omega_b_rad_s: x.omega_b });
+                *slot = Some(GyroSample { t_ns: x.t_ns, omega_b_rad_s: x.omega_b });
             }
         }
-        for st in hw.star_trackers.iter_mut().take(1) {
+        let tr = StarTrackerTruth { q_bi, omega_b, sun_b: geo.sun_b, nadir_b: geo.nadir_b, earth_angular_radius_rad: geo.earth_radius_rad, moon_b: Some(geo.moon_b) };
+        for (h, st) in hw.star_trackers.iter_mut().enumerate() {
             if t_ns % st.period_ns() == 0 {
-                let tr = StarTrackerTruth { q_bi, omega_b, sun_b: geo.sun_b, nadir_b: geo.nadir_b, earth_angular_radius_rad: geo.earth_radius_rad, moon_b: Some(geo.moon_b) };
-                self.pending_st = Some(st.sample(t_ns, &tr));
+                self.pending_st[h] = Some(st.sample(t_ns, &tr));
+            }
+            if let Some(x) = self.pending_st[h].filter(|x| x.available_ns <= t_ns) {
+                self.st_samples += 1;
+                self.st_valid += u64::from(x.valid);
+                self.st_head_valid[h] = x.valid;
+                if x.valid {
+                    meas.star_trackers[h] = Some(StarTrackerSample { t_ns: x.t_ns, q_bi: x.q_bi });
+                }
+                self.pending_st[h] = None;
             }
         }
-        if let Some(x) = self.pending_st.filter(|x| x.available_ns <= t_ns) {
-            self.st_samples += 1;
-            self.st_valid += u64::from(x.valid);
-            if x.valid {
-                meas.star_tracker = Some(StarTrackerSample { t_ns: x.t_ns, q_bi: x.q_bi });
-            }
-            self.pending_st = None;
-        }
-        for css in hw.coarse_sun_sensors.iter_mut().take(1) {
+        // The coarse cells of every set, in order.
+        let mut offset = 0;
+        for css in hw.coarse_sun_sensors.iter_mut() {
+            let n_cells = css.spec().normals_b.len();
             if t_ns % css.period_ns() == 0 {
                 let x = css.sample(t_ns, &geo.sun_b, illumination);
-                let n = meas.css_currents.len().min(x.currents().len());
-                meas.css_currents[..n].copy_from_slice(&x.currents()[..n]);
+                let end = meas.css_currents.len().min(offset + x.currents().len());
+                if end > offset {
+                    meas.css_currents[offset..end].copy_from_slice(&x.currents()[..end - offset]);
+                }
                 meas.css_valid = true;
             }
+            offset += n_cells;
         }
-        for fss in hw.fine_sun_sensors.iter_mut().take(1) {
+        for (fss, slot) in hw.fine_sun_sensors.iter_mut().zip(meas.fine_sun_b.iter_mut()) {
             if t_ns % fss.period_ns() == 0 {
                 let x = fss.sample(t_ns, &geo.sun_b, illumination);
-                meas.fine_sun_b = x.valid.then_some(x.sun_b);
+                *slot = x.valid.then_some(x.sun_b);
             }
         }
         let mtq_b = hw.magnetorquers.as_ref().map_or(Vector3::zeros(), |q| q.dipole_b_am2());
-        for mag in hw.magnetometers.iter_mut().take(1) {
+        for (mag, slot) in hw.magnetometers.iter_mut().zip(meas.magnetometers.iter_mut()) {
             if t_ns % mag.period_ns() == 0 {
                 let x = mag.sample(t_ns, &geo.b_b_t, &mtq_b);
-                meas.magnetometer = x.valid.then_some(MagnetometerSample { t_ns: x.t_ns, b_b_t: x.b_b_t });
+                *slot = x.valid.then_some(MagnetometerSample { t_ns: x.t_ns, b_b_t: x.b_b_t });
             }
         }
-        for gps in hw.gps.iter_mut().take(1) {
+        // Every receiver; the flight software takes the first valid fix.
+        for (g, gps) in hw.gps.iter_mut().enumerate() {
             if t_ns % gps.period_ns() == 0 {
-                self.pending_gps = Some(gps.sample(t_ns, &geo.r_itrf_m, &geo.v_itrf_m_s));
+                self.pending_gps[g] = Some(gps.sample(t_ns, &geo.r_itrf_m, &geo.v_itrf_m_s));
             }
-        }
-        if let Some(x) = self.pending_gps.filter(|x| x.available_ns <= t_ns) {
-            if x.valid {
-                meas.gps = Some(GpsFix { t_ns: x.t_ns, r_ecef_m: x.r_m, v_ecef_m_s: x.v_m_s });
+            if let Some(x) = self.pending_gps[g].filter(|x| x.available_ns <= t_ns) {
+                if x.valid && meas.gps.is_none() {
+                    meas.gps = Some(GpsFix { t_ns: x.t_ns, r_ecef_m: x.r_m, v_ecef_m_s: x.v_m_s });
+                }
+                self.pending_gps[g] = None;
             }
-            self.pending_gps = None;
         }
         for (j, enc) in hw.encoders.iter_mut() {
             if let (Some(f), true) = (fsw_joint_of[*j], t_ns % enc.period_ns() == 0) {
