@@ -61,7 +61,7 @@ def run_summary(scenario: dict, *, hours: float | None, seed: int) -> dict:
     inertia = np.asarray(_get(scenario, "spacecraft", "body", 0, "inertia_kg_m2", default=[[6.0]]), float)
     bias = np.asarray(_get(scenario, "hw", "gyro", "bias_deg_h", default=[0.0]), float)
     omega = np.asarray(_get(scenario, "initial", "omega_b_deg_s", default=[0.0]), float)
-    st_noise = float(_get(scenario, "hw", "star_tracker", "cross_boresight_arcsec", default=6.0))
+    st_noise = float(_get(scenario, "hw", "star_tracker", 0, "cross_boresight_arcsec", default=6.0))
     offset = float(_get(scenario, "hw", "encoder", 0, "offset_rad", default=0.0))
     target_seed = int(_get(scenario, "targets", "seed", default=0))
     duration_s = 3600.0 * (hours if hours is not None else float(_get(scenario, "mission", "duration_h",
@@ -93,6 +93,14 @@ def run_summary(scenario: dict, *, hours: float | None, seed: int) -> dict:
         "wheel_momentum_max_nms": float(0.01 * np.trace(inertia) * (1.0 + 0.1 * rng.random())),
         "sim_duration_s": duration_s,
         "wall_time_s": time.perf_counter() - t0,
+        "pointing_knowledge_error_2sigma_deg": float(np.quantile(err, 0.9545) * 0.3),
+        "pointing_control_error_2sigma_deg": float(np.quantile(err, 0.9545) * 0.9),
+        "pointing_error_2sigma_sunlit_deg": float(np.quantile(err[: n // 2], 0.9545)),
+        "pointing_error_2sigma_eclipse_deg": float(np.quantile(err[n // 2:], 0.9545)),
+        "dod_max_after_first_orbit": float(dod * 0.8),
+        "drive_missed_steps": int(rng.integers(0, 3)),
+        "drive_torque_max_nm": float(0.05 + 0.01 * rng.random()),
+        "joint_substeps_mean": float(4.0 + rng.random()),
     }
 
 

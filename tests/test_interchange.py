@@ -160,7 +160,8 @@ def test_aem_quaternion_reproduces_the_payload_axis_and_the_pointing_error(run, 
     scenario, df, targets, paths = run
     q = aem_quaternions[0]
     axis_b = interchange.payload_axis_b(scenario)                  # the true line of sight, [hw.payload]
-    assert np.allclose(axis_b, [0.0, 0.0, 1.0])                    # the sample mission's (default) one
+    mis = np.asarray(scenario["hw"]["payload"]["misalignment_rad"])       # the sample mission's 25 arcsec
+    assert np.degrees(np.arccos(axis_b[2])) == pytest.approx(np.degrees(np.linalg.norm(mis)), rel=1e-6)
     # A2B quaternion = frame rotation ICRF -> body, so the body axis in ICRF is its active rotation.
     payload_i = Rotation.from_quat(q).apply(axis_b)
     assert np.max(_angle_deg(payload_i, _payload_i_from_telemetry(df, axis_b))) < 1e-8

@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 
 import heliotrope
 from cdp import Browser, chromium
-from heliotrope import hw, mission, replay
+from heliotrope import hw, interchange, mission, replay
 from heliotrope.cli import app
 from heliotrope.replay import craft, data
 
@@ -125,8 +125,12 @@ def test_craft_geometry_from_the_scenario():
         assert len(cells) == 1 and cells[0]["normal"] == [0.0, 0.0, 1.0]
         assert cells[0]["length_m"] * cells[0]["width_m"] == pytest.approx(0.5)
         assert cells[0]["u"] == [0.0, 1.0 if side == "py" else -1.0, 0.0]
-    assert g["payload_axis_b"] == [0.0, 0.0, 1.0]
-    assert g["star_trackers"] == [{"name": "star_tracker", **craft.STAR_TRACKER_DEFAULTS}]
+    s = mission.default_scenario()
+    assert np.allclose(g["payload_axis_b"], interchange.payload_axis_b(s), atol=1e-12)   # misaligned +Z
+    assert [h["name"] for h in g["star_trackers"]] == ["st_a", "st_b"]
+    for head, spec in zip(g["star_trackers"], s["hw"]["star_tracker"]):
+        assert np.allclose(head["boresight_b"], np.asarray(spec["boresight_b"]) / np.linalg.norm(spec["boresight_b"]))
+        assert head["sun_keepout_deg"] == craft.STAR_TRACKER_DEFAULTS["sun_keepout_deg"]
     # A tree without plates (rods to the CoMs), two star-tracker heads, a misaligned payload.
     deep = tomllib.loads((ROOT / "examples/spacecraft/deep_tree.toml").read_text())
     g = craft.craft_geometry({"spacecraft": deep, "fsw_spacecraft": "truth",
@@ -317,9 +321,10 @@ def test_page_geometry_matches_the_telemetry(compare, browser, tmp_path):
     probes = b.evaluate(f"{json.dumps(on_grid.astype(float).tolist())}.map((t) => heliotropeReplay.probe(t))")
     q = df[["q_bi_e1", "q_bi_e2", "q_bi_e3", "q_bi_eta"]].to_numpy()[on_grid]
     e, eta = q[:, :3], q[:, 3:]
-    # C_BI^T z for C_BI = (eta^2 - e.e) 1 + 2 e e^T - 2 eta e^x: the body z axis in GCRF.
-    z = np.array([0.0, 0.0, 1.0])
-    want = (eta**2 - np.sum(e * e, 1, keepdims=True)) * z + 2 * e * e[:, 2:3] + 2 * eta * np.cross(e, z)
+    # C_BI^T z for C_BI = (eta^2 - e.e) 1 + 2 e e^T - 2 eta e^x: the true payload axis in GCRF.
+    z = interchange.payload_axis_b(scenario)
+    want = ((eta**2 - np.sum(e * e, 1, keepdims=True)) * z + 2 * e * (e @ z)[:, None]
+            + 2 * eta * np.cross(e, z))
     got = np.array([p["payload_gcrf"] for p in probes])
     assert np.max(np.degrees(np.arccos(np.clip(np.sum(got * want, 1), -1, 1)))) < 1e-3
     theta = np.array([p["theta_deg"] for p in probes])

@@ -26,8 +26,9 @@
 //! gate_chi2 = 50.0                 # innovation gate (squared Mahalanobis)
 //! fallback_after_s = 2.0           # Sun+mag updates after this long without a star tracker
 //! gps_timeout_s = 60.0             # then the onboard TLE model
-//! encoder_alpha = 0.5              # joint alpha-beta tracker
+//! encoder_alpha = 0.5              # joint alpha-beta-gamma tracker
 //! encoder_beta = 0.1
+//! encoder_gamma = 0.005            # acceleration gain (0: alpha-beta; coupling_rates = "encoder" uses it)
 //!
 //! [fsw.control]
 //! natural_frequency_hz = 0.08      # closed-loop bandwidth per axis
@@ -131,6 +132,7 @@ pub struct NavConfig {
     pub gps_timeout_s: f64,
     pub encoder_alpha: f64,
     pub encoder_beta: f64,
+    pub encoder_gamma: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -186,7 +188,7 @@ impl Default for FswConfig {
         FswConfig {
             cycle_hz: 10.0,
             initial_mode: InitialMode::Schedule,
-            nav: NavConfig { mekf: MekfSettings::default(), star_trackers: Vec::new(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, fallback_after_s: 2.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1 },
+            nav: NavConfig { mekf: MekfSettings::default(), star_trackers: Vec::new(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, fallback_after_s: 2.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1, encoder_gamma: 0.005 },
             css_normals_b: Vec::new(),
             control: ControlConfig {
                 gains: Gains { natural_frequency_rad_s: 0.08 * std::f64::consts::TAU, damping: 0.9, integral_rad_s: 0.0 },
@@ -353,6 +355,7 @@ impl FswConfig {
                 gps_timeout_s: num(&mut n, "gps_timeout_s", dn.gps_timeout_s, 1.0, Check::NonNegative, errs),
                 encoder_alpha: num(&mut n, "encoder_alpha", dn.encoder_alpha, 1.0, Check::Fraction, errs),
                 encoder_beta: num(&mut n, "encoder_beta", dn.encoder_beta, 1.0, Check::NonNegative, errs),
+                encoder_gamma: num(&mut n, "encoder_gamma", dn.encoder_gamma, 1.0, Check::NonNegative, errs),
             };
             if let Some(v) = n.raw("css_normals_b") {
                 let path = n.key_path("css_normals_b");

@@ -263,7 +263,7 @@ impl Fsw {
             coupling_phi: vec![Vector3::zeros(); n],
             mekf: Mekf::new(cfg.nav.mekf),
             orbit: OrbitEstimator::new(cfg.nav.gps_timeout_s),
-            joints: vec![JointEstimator::new(cfg.nav.encoder_alpha, cfg.nav.encoder_beta); n],
+            joints: vec![JointEstimator::new(cfg.nav.encoder_alpha, cfg.nav.encoder_beta, cfg.nav.encoder_gamma); n],
             guidance,
             ctrl: AttitudeController::new(c.gains, c.flags),
             momentum: MomentumManager { gain_per_s: c.momentum_gain_per_s, set_point_b_nms: c.momentum_set_point_b_nms, max_dipole_am2: c.mtq_max_dipole_am2 },
@@ -517,11 +517,10 @@ impl Fsw {
             ch.normal0_b = self.nominal.poses().bodies[parent].c_bk * self.cfg.articulation.power_normal_a;
             let cmd = ch.update(t_ns as f64 * 1e-9, sun_b.as_ref(), sunlit, self.theta[j]);
             self.out.array[j] = cmd;
-            self.theta_dot[j] = match self.cfg.control.coupling_rates {
-                CouplingRates::Profile => cmd.theta_dot_pred_rad_s,
-                CouplingRates::Encoder => self.joints[j].theta_dot_rad_s,
+            (self.theta_dot[j], self.theta_ddot[j]) = match self.cfg.control.coupling_rates {
+                CouplingRates::Profile => (cmd.theta_dot_pred_rad_s, cmd.theta_ddot_pred_rad_s2),
+                CouplingRates::Encoder => (self.joints[j].theta_dot_rad_s, self.joints[j].theta_ddot_rad_s2),
             };
-            self.theta_ddot[j] = cmd.theta_ddot_pred_rad_s2;
             self.out.theta_est_rad[j] = self.theta[j];
             self.out.theta_dot_est_rad_s[j] = self.joints[j].theta_dot_rad_s;
         }

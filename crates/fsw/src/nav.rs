@@ -446,19 +446,21 @@ impl OrbitPredictor {
     }
 }
 
-/// Alpha-beta tracker of one joint from encoder angles.
+/// Alpha-beta-gamma tracker of one joint from encoder angles (gamma 0: alpha-beta, no acceleration).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointEstimator {
     pub theta_rad: f64,
     pub theta_dot_rad_s: f64,
+    pub theta_ddot_rad_s2: f64,
     pub alpha: f64,
     pub beta: f64,
+    pub gamma: f64,
     t_ns: Option<i64>,
 }
 
 impl JointEstimator {
-    pub fn new(alpha: f64, beta: f64) -> Self {
-        JointEstimator { theta_rad: 0.0, theta_dot_rad_s: 0.0, alpha, beta, t_ns: None }
+    pub fn new(alpha: f64, beta: f64, gamma: f64) -> Self {
+        JointEstimator { theta_rad: 0.0, theta_dot_rad_s: 0.0, theta_ddot_rad_s2: 0.0, alpha, beta, gamma, t_ns: None }
     }
 
     pub fn is_initialised(&self) -> bool {
@@ -476,10 +478,11 @@ impl JointEstimator {
                 if dt <= 0.0 {
                     return;
                 }
-                let pred = self.theta_rad + self.theta_dot_rad_s * dt;
+                let pred = self.theta_rad + (self.theta_dot_rad_s + 0.5 * self.theta_ddot_rad_s2 * dt) * dt;
                 let r = angle_rad - pred;
                 self.theta_rad = pred + self.alpha * r;
-                self.theta_dot_rad_s += self.beta * r / dt;
+                self.theta_dot_rad_s += self.theta_ddot_rad_s2 * dt + self.beta * r / dt;
+                self.theta_ddot_rad_s2 += 2.0 * self.gamma * r / (dt * dt);
             }
         }
         self.t_ns = Some(t_ns);
