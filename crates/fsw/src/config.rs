@@ -16,10 +16,12 @@
 //! css_sigma_deg = 5.0              # coarse Sun sensor solution noise
 //! css_normals_b = [[1,0,0], ...]   # coarse Sun sensor normals (optional)
 //! css_threshold = 0.05             # lit when current > threshold x peak
+//! css_min_peak = 0.3               # no Sun solution unless the brightest cell reads this (full scale)
 //! magnetometer_sigma_deg = 2.0     # direction noise incl. onboard field model error
 //! initial_attitude_sigma_deg = 2.0
 //! initial_bias_sigma_deg_h = 20.0
 //! gate_chi2 = 50.0                 # innovation gate (squared Mahalanobis)
+//! star_tracker_reset_after = 5     # restart from the tracker after this many gated in a row
 //! fallback_after_s = 2.0           # Sun+mag updates after this long without a star tracker
 //! gps_timeout_s = 60.0             # then the onboard TLE model
 //! encoder_alpha = 0.5              # joint alpha-beta tracker
@@ -79,7 +81,7 @@
 //! power_normal_a = [0, 0, 1]       # power-face normal in the array frame
 //! ```
 
-use heliotrope_model::config::{parse_toml, read_vec3, ConfigError, Fields, Problems};
+use heliotrope_model::config::{parse_toml, read_vec3, show, ConfigError, Fields, Problems};
 use nalgebra::Vector3;
 use toml::Value;
 
@@ -110,6 +112,10 @@ pub struct NavConfig {
     pub mekf: MekfSettings,
     pub css_sigma_rad: f64,
     pub css_threshold: f64,
+    /// Brightest-cell reading below which the coarse Sun sensors give no Sun
+    /// direction [full scale]: in sunlight one of six face cells reads at
+    /// least cos 54.7 deg = 0.58, in eclipse they read noise (about 0.01).
+    pub css_min_peak: f64,
     pub fallback_after_s: f64,
     pub gps_timeout_s: f64,
     pub encoder_alpha: f64,
@@ -163,7 +169,7 @@ impl Default for FswConfig {
         FswConfig {
             cycle_hz: 10.0,
             initial_mode: InitialMode::Schedule,
-            nav: NavConfig { mekf: MekfSettings::default(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, fallback_after_s: 2.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1 },
+            nav: NavConfig { mekf: MekfSettings::default(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, css_min_peak: 0.3, fallback_after_s: 2.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1 },
             css_normals_b: Vec::new(),
             control: ControlConfig {
                 gains: Gains { natural_frequency_rad_s: 0.08 * std::f64::consts::TAU, damping: 0.9, integral_rad_s: 0.0 },
@@ -202,6 +208,8 @@ enum Check {
     Fraction,
     /// In [0, 1).
     BelowOne,
+    /// In [0, hi].
+    NonNegativeAtMost(f64),
     Any,
 }
 
@@ -216,11 +224,16 @@ fn num(t: &mut Fields<'_>, key: &str, default: f64, scale: f64, check: Check, er
         Check::NonNegative => (x < 0.0).then_some("must be >= 0"),
         Check::Fraction => (x <= 0.0 || x > 1.0).then_some("must be in (0, 1]"),
         Check::BelowOne => (!(0.0..1.0).contains(&x)).then_some("must be in [0, 1)"),
+        Check::NonNegativeAtMost(hi) if !(0.0..=hi).contains(&x) => {
+            errs.push(t.key_path(key), format!("must be in [0, {}], found {}", show(hi), show(x)));
+            return default;
+        }
+        Check::NonNegativeAtMost(_) => None,
         Check::Any => None,
     };
     match bad {
         Some(msg) => {
-            errs.push(t.key_path(key), format!("{msg}, found {x}"));
+            errs.push(t.key_path(key), format!("{msg}, found {}", show(x)));
             default
         }
         None => x * scale,
@@ -304,16 +317,23 @@ impl FswConfig {
                 init_att_sigma_rad: num(&mut n, "initial_attitude_sigma_deg", dm.init_att_sigma_rad, DEG, Check::Positive, errs),
                 init_bias_sigma_rad_s: num(&mut n, "initial_bias_sigma_deg_h", dm.init_bias_sigma_rad_s, DEG / 3600.0, Check::Positive, errs),
                 gate_chi2: num(&mut n, "gate_chi2", dm.gate_chi2, 1.0, Check::Positive, errs),
+                st_reset_after: heliotrope_model::config::count(&mut n, "star_tracker_reset_after", dm.st_reset_after.into(), 1, errs).min(u32::MAX.into()) as u32,
             };
             c.nav = NavConfig {
                 mekf: m,
                 css_sigma_rad: num(&mut n, "css_sigma_deg", dn.css_sigma_rad, DEG, Check::Positive, errs),
                 css_threshold: num(&mut n, "css_threshold", dn.css_threshold, 1.0, Check::NonNegative, errs),
+                css_min_peak: num(&mut n, "css_min_peak", dn.css_min_peak, 1.0, Check::Fraction, errs),
                 fallback_after_s: num(&mut n, "fallback_after_s", dn.fallback_after_s, 1.0, Check::NonNegative, errs),
                 gps_timeout_s: num(&mut n, "gps_timeout_s", dn.gps_timeout_s, 1.0, Check::NonNegative, errs),
                 encoder_alpha: num(&mut n, "encoder_alpha", dn.encoder_alpha, 1.0, Check::Fraction, errs),
                 encoder_beta: num(&mut n, "encoder_beta", dn.encoder_beta, 1.0, Check::NonNegative, errs),
             };
+            // The alpha-beta tracker is stable inside 0 < alpha, 0 <= beta < 4 - 2 alpha.
+            let (alpha, beta) = (c.nav.encoder_alpha, c.nav.encoder_beta);
+            if beta >= 4.0 - 2.0 * alpha {
+                errs.push(n.key_path("encoder_beta"), format!("the alpha-beta tracker is unstable unless encoder_beta < 4 - 2 encoder_alpha = {}, found {}", show(4.0 - 2.0 * alpha), show(beta)));
+            }
             if let Some(v) = n.raw("css_normals_b") {
                 let path = n.key_path("css_normals_b");
                 match v.as_array() {
@@ -379,7 +399,8 @@ impl FswConfig {
                 sun_aware_slew: flag(&mut g, "sun_aware_slew", dg.sun_aware_slew, errs),
                 degenerate_angle_rad: num(&mut g, "degenerate_angle_deg", dg.degenerate_angle_rad, DEG, Check::Positive, errs),
                 roll_rate_fraction: num(&mut g, "roll_rate_fraction", dg.roll_rate_fraction, 1.0, Check::Fraction, errs),
-                lookahead_s: num(&mut g, "lookahead_s", dg.lookahead_s, 1.0, Check::NonNegative, errs),
+                // The roll check predicts the orbit this far ahead every cycle.
+                lookahead_s: num(&mut g, "lookahead_s", dg.lookahead_s, 1.0, Check::NonNegativeAtMost(3600.0), errs),
                 settle_error_rad: num(&mut g, "settle_error_deg", dg.settle_error_rad, DEG, Check::Positive, errs),
                 settle_rate_rad_s: num(&mut g, "settle_rate_deg_s", dg.settle_rate_rad_s, DEG, Check::Positive, errs),
                 settle_hold_s: num(&mut g, "settle_hold_s", dg.settle_hold_s, 1.0, Check::NonNegative, errs),

@@ -176,6 +176,8 @@ pub struct Fsw {
     theta_ddot: Vec<f64>,
     out: FswOutput,
     last_t_ns: Option<i64>,
+    /// The first cycle's time: the star tracker is awaited from there.
+    start_ns: Option<i64>,
     last_st_ns: Option<i64>,
     field_cache: Option<(i64, Vector3<f64>)>,
     last_omega_dot_cmd: Vector3<f64>,
@@ -269,6 +271,7 @@ impl Fsw {
             alloc,
             cfg,
             last_t_ns: None,
+            start_ns: None,
             last_st_ns: None,
             field_cache: None,
             last_omega_dot_cmd: Vector3::zeros(),
@@ -332,6 +335,7 @@ impl Fsw {
     pub fn step(&mut self, t_ns: i64, m: &Measurements) -> &FswOutput {
         let dt = self.last_t_ns.map_or(0.0, |t0| (t_ns - t0) as f64 * 1e-9);
         self.last_t_ns = Some(t_ns);
+        let start_ns = *self.start_ns.get_or_insert(t_ns);
 
         // --- Orbit and joints.
         self.orbit.update(t_ns, m.gps.as_ref(), self.ephem.as_ref(), self.tle.as_deref());
@@ -367,19 +371,23 @@ impl Fsw {
             }
         }
         let sun_meas_b = m.fine_sun_b.map(|s| (s, self.mekf.settings.sun_sigma_rad)).or_else(|| {
-            if m.css_valid && !self.cfg.css_normals_b.is_empty() {
-                let peak = m.css_currents.iter().fold(0.0_f64, |a, b| a.max(*b));
+            let peak = m.css_currents.iter().fold(0.0_f64, |a, b| a.max(*b));
+            // Below `css_min_peak` the cells read their noise floor (eclipse):
+            // a solution from it would point anywhere.
+            if m.css_valid && !self.cfg.css_normals_b.is_empty() && peak >= self.cfg.nav.css_min_peak {
                 css_sun_vector_b(&self.cfg.css_normals_b, &m.css_currents, self.cfg.nav.css_threshold * peak).map(|s| (s, self.cfg.nav.css_sigma_rad))
             } else {
                 None
             }
         });
-        let st_stale = self.last_st_ns.is_none_or(|t| (t_ns - t) as f64 * 1e-9 > self.cfg.nav.fallback_after_s);
+        // The fallback waits `fallback_after_s` for the tracker from the start too.
+        let st_stale = (t_ns - self.last_st_ns.unwrap_or(start_ns)) as f64 * 1e-9 > self.cfg.nav.fallback_after_s;
         if st_stale {
             if !self.mekf.is_initialised() {
-                if let (Some((s, _)), Some(mag), Some(b_i)) = (sun_meas_b, m.magnetometer, field_eci) {
+                if let (Some((s, sun_sigma)), Some(mag), Some(b_i)) = (sun_meas_b, m.magnetometer, field_eci) {
                     if let Some(q) = triad(&s, &sun_eci, &mag.b_b_t, &b_i) {
-                        self.mekf.initialise(t_ns, &q);
+                        // As uncertain as its worse vector (not the star-tracker-class default).
+                        self.mekf.initialise_with_sigma(t_ns, &q, sun_sigma.max(self.mekf.settings.mag_sigma_rad));
                         nav_mode = NavMode::Fallback;
                     }
                 }

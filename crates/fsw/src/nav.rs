@@ -31,6 +31,11 @@ pub struct MekfSettings {
     pub init_bias_sigma_rad_s: f64,
     /// Reject a measurement whose squared Mahalanobis distance exceeds this.
     pub gate_chi2: f64,
+    /// After this many star-tracker attitudes gated out in a row, the filter
+    /// restarts from the tracker: a working filter rejects an isolated
+    /// outlier, a run of rejections means the estimate is wrong (a bad
+    /// initialisation), and without the restart the gate would keep it wrong.
+    pub st_reset_after: u32,
 }
 
 impl Default for MekfSettings {
@@ -46,6 +51,7 @@ impl Default for MekfSettings {
             init_att_sigma_rad: 2.0_f64.to_radians(),
             init_bias_sigma_rad_s: (20.0_f64 / 3600.0).to_radians(),
             gate_chi2: 50.0,
+            st_reset_after: 5,
         }
     }
 }
@@ -69,6 +75,10 @@ pub struct Mekf {
     /// Measurements accepted and rejected since start.
     pub accepted: u64,
     pub rejected: u64,
+    /// Star-tracker attitudes gated out since the last accepted one.
+    st_rejected_in_row: u32,
+    /// Restarts from the star tracker after a run of rejections.
+    pub st_resets: u64,
 }
 
 impl Mekf {
@@ -89,6 +99,8 @@ impl Mekf {
             hist_head: 0,
             accepted: 0,
             rejected: 0,
+            st_rejected_in_row: 0,
+            st_resets: 0,
         };
         m.reset_covariance();
         m
@@ -99,12 +111,20 @@ impl Mekf {
         self.p = Matrix6::from_diagonal(&Vector6::new(a, a, a, b, b, b));
     }
 
-    /// Starts the filter at `q_bi` (keeps the bias estimate, resets the attitude covariance).
+    /// Starts the filter at `q_bi` (keeps the bias estimate, resets the
+    /// attitude covariance to `init_att_sigma_rad`).
     pub fn initialise(&mut self, t_ns: i64, q_bi: &Vector4<f64>) {
+        self.initialise_with_sigma(t_ns, q_bi, self.settings.init_att_sigma_rad);
+    }
+
+    /// As [`Mekf::initialise`] from an attitude known to `sigma_rad` (1 sigma
+    /// per axis), or `init_att_sigma_rad` if that is larger.
+    pub fn initialise_with_sigma(&mut self, t_ns: i64, q_bi: &Vector4<f64>, sigma_rad: f64) {
         self.q_bi = q_bi / q_bi.norm();
         self.t_ns = t_ns;
         self.initialised = true;
-        let a = self.settings.init_att_sigma_rad.powi(2);
+        self.st_rejected_in_row = 0;
+        let a = sigma_rad.max(self.settings.init_att_sigma_rad).powi(2);
         let pb = self.p.fixed_view::<3, 3>(3, 3).into_owned();
         self.p = Matrix6::zeros();
         self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * a));
@@ -271,7 +291,20 @@ impl Mekf {
         let c_now_then = dcm_from_quat(&self.q_bi) * dcm_from_quat(&q_then).transpose();
         let y = c_now_then * y_then;
         let r = self.r_st_b;
-        self.update3(&y, &Matrix3::identity(), &r)
+        if self.update3(&y, &Matrix3::identity(), &r) {
+            self.st_rejected_in_row = 0;
+            return true;
+        }
+        self.st_rejected_in_row += 1;
+        if self.st_rejected_in_row >= self.settings.st_reset_after {
+            // The measurement is `t_ns - t_meas_ns` old (the latency): carry it
+            // to the filter time with the current rate estimate.
+            let q_now = quat::propagate(q_meas_bi, &self.omega_b, (self.t_ns - t_meas_ns).max(0) as f64 * 1e-9);
+            self.initialise(self.t_ns, &q_now);
+            self.st_resets += 1;
+            return true;
+        }
+        false
     }
 
     /// Unit-vector update: `meas_b` measured in B, `ref_i` the same direction

@@ -215,3 +215,36 @@ fn star_tracker_and_hw_gyro_two_hours() {
         assert!(c[i] >= 0.99, "{c:?}");
     }
 }
+
+/// A filter started 90 deg off (the ltan_h = 0 case: a TRIAD from eclipse
+/// noise) rejects every star-tracker attitude at the gate; after
+/// `st_reset_after` in a row it restarts from the tracker. A single outlier
+/// is rejected without a restart.
+#[test]
+fn a_run_of_gated_star_tracker_attitudes_restarts_the_filter() {
+    let settings = MekfSettings::default();
+    let q_true = Vector4::new(0.1, -0.2, 0.3, 0.9).normalize();
+    let wrong = quat::mul(&quat::from_rotation_vector(&Vector3::new(0.0, 0.0, 90f64.to_radians())), &q_true);
+    let mut f = Mekf::new(settings);
+    f.initialise(0, &wrong);
+    let err_deg = |f: &Mekf| quat::error_rotation_vector(&f.q_bi(), &q_true).norm().to_degrees();
+    for k in 1..settings.st_reset_after as i64 {
+        f.propagate_gyro(k * DT_NS, &Vector3::zeros());
+        assert!(!f.update_star_tracker(k * DT_NS, &q_true), "gated at {k}");
+        assert!(err_deg(&f) > 80.0);
+    }
+    let k = settings.st_reset_after as i64;
+    f.propagate_gyro(k * DT_NS, &Vector3::zeros());
+    assert!(f.update_star_tracker(k * DT_NS, &q_true));
+    assert_eq!(f.st_resets, 1);
+    assert!(err_deg(&f) < 1e-9, "{}", err_deg(&f));
+
+    // Converged: one 90 deg outlier is gated, the next good attitude accepted, no restart.
+    let outlier = quat::mul(&quat::from_rotation_vector(&Vector3::new(90f64.to_radians(), 0.0, 0.0)), &q_true);
+    f.propagate_gyro((k + 1) * DT_NS, &Vector3::zeros());
+    assert!(!f.update_star_tracker((k + 1) * DT_NS, &outlier));
+    f.propagate_gyro((k + 2) * DT_NS, &Vector3::zeros());
+    assert!(f.update_star_tracker((k + 2) * DT_NS, &q_true));
+    assert_eq!(f.st_resets, 1);
+    assert!(err_deg(&f) < 1e-6);
+}
