@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: demo test test-rust test-python bench develop clean
+.PHONY: demo test test-rust test-python bench fuzz develop clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -36,6 +36,15 @@ bench: develop
 	cargo bench --workspace --bench '*' -- --noplot 2>&1 | grep -v -E '^(Benchmarking|Found|  [0-9]+ \(|Gnuplot|\s*$$)' | grep -B1 'time:'
 	$(PY) -m heliotrope bench
 	rm -rf out/mc-bench && $(PY) -m heliotrope mc examples/scenarios/monte_carlo.toml --runs 200 --hours 1 --out out/mc-bench --no-report | grep -i throughput
+
+# Mutation fuzzing of the loaders and the mission run (tests/fuzzing.py): prints
+# the outcome counts by category; fails on any panic, crash, hang, traceback
+# or success with non-finite metrics. Not part of `make test` (a few hundred
+# mutants of it run there).
+FUZZ_MUTANTS ?= 5000
+FUZZ_SEED ?= 0
+fuzz: develop
+	$(PY) -m tests.fuzzing --mutants $(FUZZ_MUTANTS) --seed $(FUZZ_SEED)
 
 clean:
 	rm -rf $(VENV) target out

@@ -1,14 +1,18 @@
 """The main job: a mission run of a scenario, one case or the fixed-vs-articulating comparison.
 
 A scenario is a TOML file (see ``examples/scenarios/sample_mission.toml``, the
-embedded default) or the equivalent nested dict. Every problem in it is
-reported at once as :class:`heliotrope.ConfigError`.
+embedded default) or the equivalent nested dict. :func:`validate` reports
+every problem in it at once as :class:`heliotrope.ConfigError` (each with its
+path from the scenario root), before anything runs. A run whose state leaves
+its physical bounds stops with :class:`heliotrope.DivergenceError`, whose
+``result`` holds what was recorded up to there.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import numbers
 import pathlib
 import time
 import tomllib
@@ -18,7 +22,7 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from heliotrope._native import ConfigError
+from heliotrope._native import ConfigError, DivergenceError
 from heliotrope._native import mission as _mission
 
 CASES = ("fixed", "sun_track")
@@ -33,7 +37,9 @@ SUMMARY_KEYS = (
 
 @dataclass(frozen=True)
 class MissionResult:
-    """One case: the ``summary.json`` metrics, telemetry and the target schedule."""
+    """One case: the ``summary.json`` metrics (``None`` where undefined),
+    telemetry and the target schedule. ``divergence`` is the
+    :class:`heliotrope.DivergenceError` message of a run stopped as diverged."""
 
     case: str
     summary: dict
@@ -41,6 +47,12 @@ class MissionResult:
     targets: pd.DataFrame
     passes: pd.DataFrame
     interrupted: bool
+    divergence: str | None = None
+
+    @property
+    def status(self) -> str:
+        """``"ok"``, ``"interrupted"`` (Ctrl-C) or ``"diverged"``."""
+        return "diverged" if self.divergence else "interrupted" if self.interrupted else "ok"
 
 
 def default_scenario() -> dict:
@@ -55,13 +67,29 @@ def load_scenario(path: str | pathlib.Path | None = None) -> dict:
     else:
         p = pathlib.Path(path)
         try:
-            scenario = tomllib.loads(p.read_text())
+            scenario = tomllib.loads(p.read_bytes().decode("utf-8"))
         except OSError as e:
             raise _config_error(str(p), f"cannot read: {e.strerror or e}") from None
+        except UnicodeDecodeError as e:
+            raise _config_error(str(p), f"not a UTF-8 text file (byte 0x{e.object[e.start]:02x} at offset {e.start}): "
+                                        "a scenario is TOML text") from None
         except tomllib.TOMLDecodeError as e:
             raise _config_error(str(p), f"invalid TOML: {e}") from None
-    _mission.validate(scenario)
+        except RecursionError:
+            raise _config_error(str(p), "nested too deeply to read (a scenario needs a handful of levels)") from None
+    validate(scenario)
     return scenario
+
+
+def validate(scenario: dict) -> None:
+    """Checks ``scenario`` without running it: returns None, or raises
+    :class:`heliotrope.ConfigError` whose ``problems`` list every problem
+    once as ``(path, message)``, the path from the scenario root
+    (``spacecraft.body[2].name``, ``hw.encoder[0].joint``). Covers everything
+    a run would meet: values, cross-references, schedules against the
+    dynamics step, numerical stiffness, the orbit over the run and resource
+    limits (each limit is stated in its message)."""
+    _mission.validate(scenario)
 
 
 def _config_error(path: str, message: str) -> ConfigError:
@@ -75,22 +103,54 @@ def run(scenario: dict | None = None, *, hours: float | None = None, case: str |
     """Runs one case of ``scenario`` (default: the sample mission as configured).
 
     ``case`` overrides ``mission.arrays``; ``hours`` the duration; ``seed`` the
-    master seed. ``progress(fraction)`` is called about every simulated minute.
-    Ctrl-C stops the run cleanly: the result holds what was recorded and
-    ``interrupted`` is True.
+    master seed (a whole number in [0, 2**64)). ``progress(fraction)`` is
+    called about every simulated minute (and at least five times a second);
+    an exception it raises stops the run and propagates. Ctrl-C stops the run
+    cleanly: the result holds what was recorded and ``interrupted`` is True.
+    Bad input raises :class:`heliotrope.ConfigError` naming the field or the
+    argument; a diverged run raises :class:`heliotrope.DivergenceError` with
+    ``t_s``, ``state``, ``value``, ``cause`` and ``result`` (the
+    :class:`MissionResult` up to the divergence, ``status == "diverged"``).
     """
     scenario = default_scenario() if scenario is None else scenario
+    hours = _hours_arg(hours)
+    seed = _seed_arg(seed)
+    if case is not None and not isinstance(case, str):
+        raise _config_error("case", f"expected \"fixed\" or \"sun_track\", found {case!r}")
     t0 = time.perf_counter()
-    out = _mission.run_case(scenario, hours=hours, case=case, seed=seed, progress=progress)
-    wall = time.perf_counter() - t0
+    try:
+        out = _mission.run_case(scenario, hours=hours, case=case, seed=seed, progress=progress)
+    except DivergenceError as e:
+        e.result = _result(e.output, time.perf_counter() - t0, divergence=str(e))
+        raise
+    return _result(out, time.perf_counter() - t0)
+
+
+def _hours_arg(hours) -> float | None:
+    if hours is None:
+        return None
+    if isinstance(hours, bool) or not isinstance(hours, numbers.Real):
+        raise _config_error("hours", f"expected a number of hours, found {hours!r}")
+    return float(hours)
+
+
+def _seed_arg(seed) -> int | None:
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= int(seed) < 2**64:
+        raise _config_error("seed", f"must be a whole number in [0, 2**64), found {seed!r}")
+    return int(seed)
+
+
+def _result(out: dict, wall_s: float, divergence: str | None = None) -> MissionResult:
     summary = {k: _plain(v) for k, v in out["summary"].items()}
-    summary["wall_time_s"] = wall
+    summary["wall_time_s"] = wall_s
     telemetry = pd.DataFrame(out["telemetry"])
     for col in ("payload_op", "slewing", "est_3sigma_ok", "target_visible_est"):
         telemetry[col] = telemetry[col].astype(bool)
     telemetry["target_id"] = telemetry["target_id"].astype(int)
     return MissionResult(out["case"], summary, telemetry, pd.DataFrame(out["targets"]), pd.DataFrame(out["passes"]),
-                         bool(out["interrupted"]))
+                         bool(out["interrupted"]), divergence)
 
 
 def run_summary(scenario: dict, *, hours: float | None = None, seed: int | None = None) -> dict:
@@ -99,8 +159,9 @@ def run_summary(scenario: dict, *, hours: float | None = None, seed: int | None 
 
 
 def _plain(v: float) -> float | None:
+    """A metric as JSON can hold it: undefined (NaN) and overflowed values are None."""
     v = float(v)
-    return None if math.isnan(v) else v
+    return v if math.isfinite(v) else None
 
 
 def write_case(result: MissionResult, out_dir: pathlib.Path) -> None:
@@ -112,12 +173,32 @@ def write_case(result: MissionResult, out_dir: pathlib.Path) -> None:
 
 
 def write_summary(out_dir: pathlib.Path, results: dict[str, MissionResult], scenario: dict) -> pathlib.Path:
-    """``summary.json``: ``cases`` (metrics by case name) and ``scenario`` (the resolved scenario)."""
-    doc = {"cases": {name: r.summary | {"interrupted": r.interrupted} for name, r in results.items()},
-           "scenario": scenario}
+    """``summary.json``: ``cases`` (metrics by case name, with ``interrupted``,
+    ``status`` -- ``"ok"``, ``"interrupted"`` or ``"diverged"`` -- and for a
+    diverged case its ``divergence`` message) and ``scenario`` (the resolved
+    scenario). Strict JSON: undefined or non-finite numbers are ``null``."""
+    cases = {}
+    for name, r in results.items():
+        cases[name] = r.summary | {"interrupted": r.interrupted, "status": r.status}
+        if r.divergence:
+            cases[name]["divergence"] = r.divergence
+    doc = _finite({"cases": cases, "scenario": scenario})
     path = out_dir / "summary.json"
-    path.write_text(json.dumps(doc, indent=2, default=_json_default))
+    path.write_text(json.dumps(doc, indent=2, default=_json_default, allow_nan=False))
     return path
+
+
+def _finite(o):
+    """``o`` with every non-finite float replaced by None (JSON has no NaN or Infinity)."""
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    if isinstance(o, (float, np.floating)):
+        return float(o) if math.isfinite(o) else None
+    if isinstance(o, np.ndarray):
+        return _finite(o.tolist())
+    return o
 
 
 def _json_default(o):
@@ -129,4 +210,4 @@ def _json_default(o):
 
 
 __all__ = ["CASES", "MissionResult", "SUMMARY_KEYS", "default_scenario", "load_scenario", "run", "run_summary",
-           "write_case", "write_summary"]
+           "validate", "write_case", "write_summary"]

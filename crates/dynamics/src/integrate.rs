@@ -2,7 +2,7 @@
 //! fixed-step classical RK4 (quaternion renormalised after each step) and
 //! adaptive DOP853 (Hairer's 8(5,3) pair, from the `ode_solvers` crate).
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 
 use heliotrope_model::attitude::quat_rate;
 use nalgebra::Vector4;
@@ -38,7 +38,13 @@ pub enum IntegrationError {
     Setting(String),
     #[error("DOP853 failed: {0}")]
     Solver(String),
+    /// The caller's `keep_going` returned false (e.g. Ctrl-C).
+    #[error("stopped at t = {t_s} s")]
+    Stopped { t_s: f64 },
 }
+
+/// Steps between two calls of `keep_going` in [`propagate_until`].
+const CALL_EVERY_STEPS: u64 = 1000;
 
 /// Writes the state derivative of packed `y` into `dy`.
 pub(crate) fn derivative(mb: &mut Multibody, loads: &Loads, scratch: &mut (State, Accelerations), y: &[f64], dy: &mut [f64]) -> Result<(), DynamicsError> {
@@ -141,6 +147,9 @@ struct Ode<'a> {
     loads: &'a Loads,
     scratch: RefCell<(State, Accelerations)>,
     error: &'a RefCell<Option<DynamicsError>>,
+    keep_going: &'a mut (dyn FnMut(f64) -> bool + 'a),
+    steps: u64,
+    stopped_at: &'a Cell<Option<f64>>,
 }
 
 impl System<f64, DVector<f64>> for Ode<'_> {
@@ -152,14 +161,31 @@ impl System<f64, DVector<f64>> for Ode<'_> {
         }
     }
 
-    fn solout(&mut self, _t: f64, _y: &DVector<f64>, _dy: &DVector<f64>) -> bool {
-        self.error.borrow().is_some()
+    fn solout(&mut self, t: f64, _y: &DVector<f64>, _dy: &DVector<f64>) -> bool {
+        self.steps += 1;
+        if self.steps % CALL_EVERY_STEPS == 0 && !(self.keep_going)(t) {
+            self.stopped_at.set(Some(t));
+        }
+        self.error.borrow().is_some() || self.stopped_at.get().is_some()
     }
 }
 
 /// Integrates `state` for `duration_s` under constant `loads`. Returns the
 /// final state and, if asked, `samples` equally spaced `(t_s, state)` pairs.
 pub fn propagate(mb: &mut Multibody, state: &State, loads: &Loads, duration_s: f64, opts: PropagateOptions) -> Result<(State, Vec<(f64, State)>), IntegrationError> {
+    propagate_until(mb, state, loads, duration_s, opts, &mut |_| true)
+}
+
+/// Most samples [`propagate`] returns (each is a whole state).
+pub const MAX_SAMPLES: usize = 1_000_000;
+
+/// As [`propagate`], calling `keep_going(t_s)` every [`CALL_EVERY_STEPS`]
+/// steps; when it returns false the integration stops with
+/// [`IntegrationError::Stopped`].
+pub fn propagate_until(mb: &mut Multibody, state: &State, loads: &Loads, duration_s: f64, opts: PropagateOptions, keep_going: &mut dyn FnMut(f64) -> bool) -> Result<(State, Vec<(f64, State)>), IntegrationError> {
+    if opts.samples > MAX_SAMPLES {
+        return Err(IntegrationError::Setting(format!("samples must be at most {MAX_SAMPLES}, found {}", opts.samples)));
+    }
     if !(duration_s.is_finite() && duration_s >= 0.0) {
         return Err(IntegrationError::Setting(format!("duration_s must be finite and >= 0, found {duration_s}")));
     }
@@ -196,6 +222,9 @@ pub fn propagate(mb: &mut Multibody, state: &State, loads: &Loads, duration_s: f
                 if i == steps {
                     break;
                 }
+                if i % CALL_EVERY_STEPS == 0 && i > 0 && !keep_going(t) {
+                    return Err(IntegrationError::Stopped { t_s: t });
+                }
                 let h = (duration_s - t).min(dt_s);
                 rk.step(mb, loads, &mut y, h)?;
                 t = if i + 1 == steps { duration_s } else { t + h };
@@ -218,13 +247,17 @@ pub fn propagate(mb: &mut Multibody, state: &State, loads: &Loads, duration_s: f
                 let (t0, t1) = (w[0], w[1]);
                 if t1 > t0 {
                     let error = RefCell::new(None);
-                    let ode = Ode { scratch: RefCell::new(scratch_for(mb)), mb: RefCell::new(&mut *mb), loads, error: &error };
+                    let stopped_at = Cell::new(None);
+                    let ode = Ode { scratch: RefCell::new(scratch_for(mb)), mb: RefCell::new(&mut *mb), loads, error: &error, keep_going: &mut *keep_going, steps: 0, stopped_at: &stopped_at };
                     let mut solver = Dop853::from_param(ode, t0, t1, t1 - t0, DVector::from_column_slice(&y), rtol, atol, 0.9, 0.0, 0.333, 6.0, t1 - t0, 0.0, u32::MAX, 1000, OutputType::Sparse);
                     let res = solver.integrate();
                     let last = solver.results().get().1.last().map(|v| v.as_slice().to_vec());
                     drop(solver);
                     if let Some(e) = error.into_inner() {
                         return Err(e.into());
+                    }
+                    if let Some(t_s) = stopped_at.get() {
+                        return Err(IntegrationError::Stopped { t_s });
                     }
                     res.map_err(|e| IntegrationError::Solver(format!("{e:?}")))?;
                     y.copy_from_slice(&last.expect("the solver records the end point"));

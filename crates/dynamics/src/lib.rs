@@ -16,7 +16,7 @@ pub mod substep;
 mod forward;
 
 pub use forward::{Accelerations, DynamicsError, JointCoupling, JointWrench, Multibody};
-pub use integrate::{propagate, IntegrationError, Method, PropagateOptions};
+pub use integrate::{propagate, propagate_until, IntegrationError, Method, PropagateOptions};
 pub use loads::Loads;
 pub use momentum::{momentum, Momentum};
 pub use state::State;

@@ -32,8 +32,8 @@ impl EncoderSpec {
     pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
         let d = EncoderSpec::default();
         EncoderSpec {
-            joint: t.str("joint", errs).unwrap_or_default().to_string(),
-            rate_hz: spec::num(t, "rate_hz", d.rate_hz, Range::Positive, errs),
+            joint: t.name("joint", errs).unwrap_or_default().to_string(),
+            rate_hz: spec::rate_hz(t, d.rate_hz, errs),
             counts_per_rev: spec::count(t, "counts_per_rev", d.counts_per_rev, 1, errs),
             noise_counts: spec::num(t, "noise_counts", d.noise_counts, Range::NonNegative, errs),
             offset_rad: spec::num(t, "offset_rad", d.offset_rad, Range::Any, errs),

@@ -54,7 +54,7 @@ impl GpsSpec {
     pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
         let d = GpsSpec::default();
         GpsSpec {
-            rate_hz: spec::num(t, "rate_hz", d.rate_hz, Range::Positive, errs),
+            rate_hz: spec::rate_hz(t, d.rate_hz, errs),
             position_sigma_m: spec::num(t, "position_sigma_m", d.position_sigma_m, Range::NonNegative, errs),
             velocity_sigma_m_s: spec::num(t, "velocity_sigma_m_s", d.velocity_sigma_m_s, Range::NonNegative, errs),
             correlation_time_s: spec::num(t, "correlation_time_s", d.correlation_time_s, Range::NonNegative, errs),

@@ -103,7 +103,7 @@ impl GyroSpec {
     pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
         let d = GyroSpec::default();
         let s = GyroSpec {
-            rate_hz: spec::num(t, "rate_hz", d.rate_hz, Range::Positive, errs),
+            rate_hz: spec::rate_hz(t, d.rate_hz, errs),
             arw_deg_rt_h: spec::num(t, "arw_deg_rt_h", d.arw_deg_rt_h, Range::NonNegative, errs),
             bias_instability_deg_h: spec::num(t, "bias_instability_deg_h", d.bias_instability_deg_h, Range::NonNegative, errs),
             rrw_deg_h_rt_h: spec::num(t, "rrw_deg_h_rt_h", d.rrw_deg_h_rt_h, Range::NonNegative, errs),

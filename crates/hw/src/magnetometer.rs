@@ -58,7 +58,7 @@ impl MagnetometerSpec {
     pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
         let d = MagnetometerSpec::default();
         MagnetometerSpec {
-            rate_hz: spec::num(t, "rate_hz", d.rate_hz, Range::Positive, errs),
+            rate_hz: spec::rate_hz(t, d.rate_hz, errs),
             noise_nt: spec::num(t, "noise_nt", d.noise_nt, Range::NonNegative, errs),
             bias_nt: spec::axes(t, "bias_nt", d.bias_nt, Range::Any, errs),
             scale_factor_ppm: spec::axes(t, "scale_factor_ppm", d.scale_factor_ppm, Range::Within(-1e5, 1e5), errs),

@@ -2,7 +2,7 @@
 //! problem-collecting reader: every bad field is reported with its path, and
 //! absent optional fields take the documented default.
 
-use heliotrope_model::config::{as_f64, read_vec3, Fields, Problems};
+use heliotrope_model::config::{as_f64, read_vec3, show, Fields, Problems};
 use heliotrope_model::attitude::skew;
 use nalgebra::{Matrix3, Unit, Vector3};
 use toml::Value;
@@ -29,6 +29,15 @@ pub fn ns_to_s(t_ns: i64) -> f64 {
 pub use heliotrope_model::config::{count, num, Range};
 
 
+/// Fastest sample rate a component may have [Hz]: a period of at least
+/// 1 us keeps every period a positive whole number of nanoseconds.
+pub const MAX_RATE_HZ: f64 = 1e6;
+
+/// A component's `rate_hz` with a default, within (0, [`MAX_RATE_HZ`]].
+pub fn rate_hz(t: &mut Fields<'_>, default: f64, errs: &mut Problems) -> f64 {
+    num(t, "rate_hz", default, Range::PositiveAtMost(MAX_RATE_HZ), errs)
+}
+
 /// A boolean with a default.
 pub fn flag(t: &mut Fields<'_>, key: &str, default: bool, errs: &mut Problems) -> bool {
     t.opt_bool(key, errs).unwrap_or(default)
@@ -41,7 +50,7 @@ pub fn axes(t: &mut Fields<'_>, key: &str, default: Vector3<f64>, range: Range, 
     let out = match as_f64(v) {
         Some(x) if x.is_finite() => Some(Vector3::repeat(x)),
         Some(x) => {
-            errs.push(path.clone(), format!("must be finite, found {x}"));
+            errs.push(path.clone(), format!("must be finite, found {}", show(x)));
             None
         }
         None => match v {
@@ -69,14 +78,7 @@ pub fn vec3(t: &mut Fields<'_>, key: &str, default: Vector3<f64>, errs: &mut Pro
 
 /// An optional non-zero direction, normalised; `default` must be a unit vector.
 pub fn direction(t: &mut Fields<'_>, key: &str, default: Vector3<f64>, errs: &mut Problems) -> Unit<Vector3<f64>> {
-    match t.opt_vec3(key, errs) {
-        Some(v) if v.norm() > 1e-12 => Unit::new_normalize(v),
-        Some(_) => {
-            errs.push(t.key_path(key), "must be a non-zero vector");
-            Unit::new_normalize(default)
-        }
-        None => Unit::new_normalize(default),
-    }
+    t.opt_direction(key, errs).unwrap_or_else(|| Unit::new_normalize(default))
 }
 
 /// A small misalignment, given either as a rotation vector `[rx, ry, rz]`

@@ -75,7 +75,7 @@ impl StarTrackerSpec {
     pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
         let d = StarTrackerSpec::default();
         let s = StarTrackerSpec {
-            rate_hz: spec::num(t, "rate_hz", d.rate_hz, Range::Positive, errs),
+            rate_hz: spec::rate_hz(t, d.rate_hz, errs),
             cross_boresight_arcsec: spec::num(t, "cross_boresight_arcsec", d.cross_boresight_arcsec, Range::NonNegative, errs),
             about_boresight_arcsec: spec::num(t, "about_boresight_arcsec", d.about_boresight_arcsec, Range::NonNegative, errs),
             latency_s: spec::num(t, "latency_s", d.latency_s, Range::NonNegative, errs),

@@ -60,6 +60,9 @@ use heliotrope_model::Spacecraft;
 
 use crate::spec::{self, Range, DEG};
 
+/// Finest output microstep a drive may have [rad].
+pub const MIN_STEP_RAD: f64 = 1e-7;
+
 /// Operating mode of the drive.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DriveMode {
@@ -174,17 +177,20 @@ impl ArrayDriveSpec {
                 DriveModel::Compliant
             }
         };
-        ArrayDriveSpec {
-            joint: t.str("joint", errs).unwrap_or_default().to_string(),
+        let s = ArrayDriveSpec {
+            joint: t.name("joint", errs).unwrap_or_default().to_string(),
             motor_step_deg: spec::num(t, "motor_step_deg", d.motor_step_deg, Range::Within(1e-6, 90.0), errs),
-            gear_ratio: spec::num(t, "gear_ratio", d.gear_ratio, Range::Positive, errs),
+            gear_ratio: spec::num(t, "gear_ratio", d.gear_ratio, Range::Within(1e-3, 1e6), errs),
             microsteps: spec::count(t, "microsteps", d.microsteps, 1, errs),
             holding_torque_nm: spec::num(t, "holding_torque_nm", d.holding_torque_nm, Range::Positive, errs),
             detent_torque_nm: spec::num(t, "detent_torque_nm", d.detent_torque_nm, Range::NonNegative, errs),
             damping_nm_s_rad: spec::num(t, "damping_nm_s_rad", d.damping_nm_s_rad, Range::NonNegative, errs),
-            rotor_inertia_kg_m2: spec::num(t, "rotor_inertia_kg_m2", d.rotor_inertia_kg_m2, Range::NonNegative, errs),
-            max_rate_deg_s: spec::num(t, "max_rate_deg_s", d.max_rate_deg_s, Range::Positive, errs),
-            accel_deg_s2: spec::num(t, "accel_deg_s2", d.accel_deg_s2, Range::NonNegative, errs),
+            // Stepper rotors are 1e-7 to 1e-3 kg m^2.
+            rotor_inertia_kg_m2: spec::num(t, "rotor_inertia_kg_m2", d.rotor_inertia_kg_m2, Range::Within(0.0, 1.0), errs),
+            // Slower than 1e-3 deg/s no drive tracks the Sun (0.06 deg/s in orbit);
+            // the bounds keep every move's duration a representable number of nanoseconds.
+            max_rate_deg_s: spec::num(t, "max_rate_deg_s", d.max_rate_deg_s, Range::Within(1e-3, 1e4), errs),
+            accel_deg_s2: spec::num(t, "accel_deg_s2", d.accel_deg_s2, Range::Within(0.0, 1e6), errs),
             mode,
             gear_stiffness_nm_rad: spec::num(t, "gear_stiffness_nm_rad", d.gear_stiffness_nm_rad, Range::NonNegative, errs),
             backlash_deg: spec::num(t, "backlash_deg", d.backlash_deg, Range::Within(0.0, 10.0), errs),
@@ -194,7 +200,13 @@ impl ArrayDriveSpec {
             harness_stiffness_nm_rad: spec::num(t, "harness_stiffness_nm_rad", d.harness_stiffness_nm_rad, Range::NonNegative, errs),
             harness_rest_deg: spec::num(t, "harness_rest_deg", d.harness_rest_deg, Range::Any, errs),
             drive_model,
+        };
+        // The driver counts microsteps in an i64: a resolution below 1e-7 rad
+        // (0.02 arcsec) is beyond any drive and would overflow the count.
+        if s.step_rad() < MIN_STEP_RAD {
+            errs.push(t.key_path("microsteps"), format!("output microstep motor_step_deg / gear_ratio / microsteps = {:.3e} rad is below {MIN_STEP_RAD:e} rad", s.step_rad()));
         }
+        s
     }
 
     /// Output full-step angle [rad].

@@ -39,6 +39,9 @@ pub struct HwSpec {
     pub array_drives: Vec<(String, ArrayDriveSpec)>,
     /// The payload's true line of sight (`[hw.payload]`).
     pub payload: PayloadSpec,
+    /// The table path of every entry read (`hw.gyro`, `hw.encoder[1]`), with
+    /// its `[hw]` key, in reading order; see [`HwSpec::path_of`].
+    pub paths: Vec<(&'static str, String)>,
 }
 
 /// The tables under `key`: one table or an array of tables, with default names.
@@ -57,10 +60,12 @@ fn entries<'a>(t: &mut Fields<'a>, key: &str, errs: &mut Problems) -> Vec<(Strin
     }
 }
 
-fn read_all<'a, S>(t: &mut Fields<'a>, key: &str, errs: &mut Problems, read: impl Fn(&mut Fields<'a>, &mut Problems) -> S) -> Vec<(String, S)> {
+/// Reads every entry under `key`, recording its table path in `paths`.
+fn read_all<'a, S>(t: &mut Fields<'a>, key: &'static str, paths: &mut Vec<(&'static str, String)>, errs: &mut Problems, read: impl Fn(&mut Fields<'a>, &mut Problems) -> S) -> Vec<(String, S)> {
     entries(t, key, errs)
         .into_iter()
         .map(|(default_name, mut f)| {
+            paths.push((key, f.path().to_string()));
             let name = f.opt_str("name", errs).map(str::to_string).unwrap_or(default_name);
             let s = read(&mut f, errs);
             f.finish(errs);
@@ -72,18 +77,20 @@ fn read_all<'a, S>(t: &mut Fields<'a>, key: &str, errs: &mut Problems, read: imp
 impl HwSpec {
     /// Reads the contents of an `[hw]` table.
     pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
+        let mut p = Vec::new();
         let mut s = HwSpec {
-            gyros: read_all(t, "gyro", errs, GyroSpec::read),
-            star_trackers: read_all(t, "star_tracker", errs, StarTrackerSpec::read),
-            coarse_sun_sensors: read_all(t, "coarse_sun_sensors", errs, CoarseSunSpec::read),
-            fine_sun_sensors: read_all(t, "fine_sun_sensor", errs, FineSunSpec::read),
-            magnetometers: read_all(t, "magnetometer", errs, MagnetometerSpec::read),
-            gps: read_all(t, "gps", errs, GpsSpec::read),
-            encoders: read_all(t, "encoder", errs, EncoderSpec::read),
+            gyros: read_all(t, "gyro", &mut p, errs, GyroSpec::read),
+            star_trackers: read_all(t, "star_tracker", &mut p, errs, StarTrackerSpec::read),
+            coarse_sun_sensors: read_all(t, "coarse_sun_sensors", &mut p, errs, CoarseSunSpec::read),
+            fine_sun_sensors: read_all(t, "fine_sun_sensor", &mut p, errs, FineSunSpec::read),
+            magnetometers: read_all(t, "magnetometer", &mut p, errs, MagnetometerSpec::read),
+            gps: read_all(t, "gps", &mut p, errs, GpsSpec::read),
+            encoders: read_all(t, "encoder", &mut p, errs, EncoderSpec::read),
             reaction_wheels: Vec::new(),
             magnetorquers: None,
-            array_drives: read_all(t, "array_drive", errs, ArrayDriveSpec::read),
+            array_drives: read_all(t, "array_drive", &mut p, errs, ArrayDriveSpec::read),
             payload: PayloadSpec::default(),
+            paths: Vec::new(),
         };
         match t.raw("payload") {
             Some(Value::Table(_)) => {
@@ -95,21 +102,24 @@ impl HwSpec {
             None => {}
         }
         for (_, mut f) in entries(t, "reaction_wheel", errs) {
+            p.push(("reaction_wheel", f.path().to_string()));
             let w = WheelSpec::read(&mut f, errs);
             f.finish(errs);
             s.reaction_wheels.push(w);
         }
         if let Some(Value::Table(_)) = t.raw("magnetorquers") {
             let mut f = t.opt_table("magnetorquers", errs).expect("a table");
+            p.push(("magnetorquers", f.path().to_string()));
             s.magnetorquers = Some(MagnetorquerSpec::read(&mut f, errs));
             f.finish(errs);
         } else if t.raw("magnetorquers").is_some() {
             errs.push(t.key_path("magnetorquers"), "expected a table");
         }
+        s.paths = p;
         let mut seen: Vec<String> = Vec::new();
-        for name in s.stream_names() {
+        for (path, name) in s.stream_entries() {
             if seen.contains(&name) {
-                errs.push(t.key_path("name"), format!("duplicate component name '{name}' (names seed the random streams)"));
+                errs.push(format!("{path}.name"), format!("duplicate component name '{name}' (names seed the random streams)"));
             } else {
                 seen.push(name);
             }
@@ -117,17 +127,30 @@ impl HwSpec {
         s
     }
 
+    /// The table path of entry `index` under `[hw] key` as read (`hw.{key}[{index}]`
+    /// for a spec built in code).
+    pub fn path_of(&self, key: &str, index: usize) -> String {
+        self.paths.iter().filter(|(k, _)| *k == key).nth(index).map_or_else(|| format!("hw.{key}[{index}]"), |(_, p)| p.clone())
+    }
+
+    /// The components that own random streams: (table path, name).
+    fn stream_entries(&self) -> Vec<(String, String)> {
+        let named = |key: &str, names: Vec<&String>| names.into_iter().enumerate().map(|(i, n)| (self.path_of(key, i), n.clone())).collect::<Vec<_>>();
+        [
+            named("gyro", self.gyros.iter().map(|x| &x.0).collect()),
+            named("star_tracker", self.star_trackers.iter().map(|x| &x.0).collect()),
+            named("coarse_sun_sensors", self.coarse_sun_sensors.iter().map(|x| &x.0).collect()),
+            named("fine_sun_sensor", self.fine_sun_sensors.iter().map(|x| &x.0).collect()),
+            named("magnetometer", self.magnetometers.iter().map(|x| &x.0).collect()),
+            named("gps", self.gps.iter().map(|x| &x.0).collect()),
+            named("encoder", self.encoders.iter().map(|x| &x.0).collect()),
+        ]
+        .concat()
+    }
+
     /// Names of the components that own random streams.
     pub fn stream_names(&self) -> Vec<String> {
-        let mut v: Vec<String> = Vec::new();
-        v.extend(self.gyros.iter().map(|x| x.0.clone()));
-        v.extend(self.star_trackers.iter().map(|x| x.0.clone()));
-        v.extend(self.coarse_sun_sensors.iter().map(|x| x.0.clone()));
-        v.extend(self.fine_sun_sensors.iter().map(|x| x.0.clone()));
-        v.extend(self.magnetometers.iter().map(|x| x.0.clone()));
-        v.extend(self.gps.iter().map(|x| x.0.clone()));
-        v.extend(self.encoders.iter().map(|x| x.0.clone()));
-        v
+        self.stream_entries().into_iter().map(|(_, name)| name).collect()
     }
 
     /// Parses an `[hw]` table value.
@@ -152,20 +175,29 @@ impl HwSpec {
 
     /// Checks names against a spacecraft: wheel names, encoder and drive joints.
     pub fn check_against(&self, sc: &Spacecraft, errs: &mut Problems) {
+        let wheels = sc.wheels.iter().map(|w| format!("'{}'", w.name)).collect::<Vec<_>>().join(", ");
         for (i, w) in self.reaction_wheels.iter().enumerate() {
-            if !sc.wheels.iter().any(|x| x.name == w.name) {
-                errs.push(format!("hw.reaction_wheel[{i}].name"), format!("no wheel named '{}' in the spacecraft", w.name));
+            if !w.name.is_empty() && !sc.wheels.iter().any(|x| x.name == w.name) {
+                errs.push(format!("{}.name", self.path_of("reaction_wheel", i)), format!("no wheel named '{}' in the spacecraft (its wheels: {wheels})", w.name));
             }
         }
-        let joint_ok = |j: &str| sc.bodies.iter().skip(1).any(|b| b.name == j);
-        for (name, e) in &self.encoders {
+        let joint_ok = |j: &str| j.is_empty() || sc.bodies.iter().skip(1).any(|b| b.name == j);
+        let appendages = sc.bodies.iter().skip(1).map(|b| format!("'{}'", b.name)).collect::<Vec<_>>().join(", ");
+        for (i, (_, e)) in self.encoders.iter().enumerate() {
             if !joint_ok(&e.joint) {
-                errs.push(format!("hw.encoder({name}).joint"), format!("no appendage named '{}'", e.joint));
+                errs.push(format!("{}.joint", self.path_of("encoder", i)), format!("no appendage named '{}' (the spacecraft's: {appendages})", e.joint));
             }
         }
-        for (name, d) in &self.array_drives {
+        for (i, (_, d)) in self.array_drives.iter().enumerate() {
             if !joint_ok(&d.joint) {
-                errs.push(format!("hw.array_drive({name}).joint"), format!("no appendage named '{}'", d.joint));
+                errs.push(format!("{}.joint", self.path_of("array_drive", i)), format!("no appendage named '{}' (the spacecraft's: {appendages})", d.joint));
+            } else if let Some(k) = self.array_drives[..i].iter().position(|(_, x)| x.joint == d.joint) {
+                errs.push(format!("{}.joint", self.path_of("array_drive", i)), format!("'{}' is already driven by {}", d.joint, self.path_of("array_drive", k)));
+            }
+        }
+        for (i, w) in self.reaction_wheels.iter().enumerate() {
+            if let Some(k) = self.reaction_wheels[..i].iter().position(|x| x.name == w.name && !w.name.is_empty()) {
+                errs.push(format!("{}.name", self.path_of("reaction_wheel", i)), format!("wheel '{}' is already specified by {}", w.name, self.path_of("reaction_wheel", k)));
             }
         }
     }

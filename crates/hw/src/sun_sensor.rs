@@ -52,7 +52,7 @@ impl CoarseSunSpec {
             Some(v) => read_normals(v, &t.key_path("normals_b"), errs).unwrap_or(d.normals_b.clone()),
         };
         CoarseSunSpec {
-            rate_hz: spec::num(t, "rate_hz", d.rate_hz, Range::Positive, errs),
+            rate_hz: spec::rate_hz(t, d.rate_hz, errs),
             normals_b,
             fov_half_angle_deg: spec::num(t, "fov_half_angle_deg", d.fov_half_angle_deg, Range::Within(0.0, 90.0), errs),
             noise: spec::num(t, "noise", d.noise, Range::NonNegative, errs),
@@ -172,7 +172,7 @@ impl FineSunSpec {
     pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
         let d = FineSunSpec::default();
         let s = FineSunSpec {
-            rate_hz: spec::num(t, "rate_hz", d.rate_hz, Range::Positive, errs),
+            rate_hz: spec::rate_hz(t, d.rate_hz, errs),
             boresight_b: spec::direction(t, "boresight_b", d.boresight_b, errs).into_inner(),
             x_axis_b: t.opt_vec3("x_axis_b", errs),
             fov_half_angle_deg: spec::num(t, "fov_half_angle_deg", d.fov_half_angle_deg, Range::Within(0.0, 89.0), errs),

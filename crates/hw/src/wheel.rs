@@ -64,9 +64,10 @@ impl WheelSpec {
     pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
         let d = WheelSpec::default();
         WheelSpec {
-            name: t.str("name", errs).unwrap_or_default().to_string(),
+            name: t.name("name", errs).unwrap_or_default().to_string(),
             max_torque_nm: spec::num(t, "max_torque_nm", d.max_torque_nm, Range::Positive, errs),
-            max_speed_rpm: spec::num(t, "max_speed_rpm", d.max_speed_rpm, Range::Positive, errs),
+            // 1e6 rpm is ten times the fastest flywheels.
+            max_speed_rpm: spec::num(t, "max_speed_rpm", d.max_speed_rpm, Range::PositiveAtMost(1e6), errs),
             max_momentum_nms: t.opt_f64("max_momentum_nms", errs).filter(|h| {
                 let ok = *h > 0.0;
                 if !ok {

@@ -227,3 +227,20 @@ fn encoder_counts() {
         assert_eq!(m.angle_rad, m.counts as f64 * res);
     }
 }
+
+#[test]
+fn references_name_their_entry_and_empty_names_are_refused() {
+    let sc = Spacecraft::from_toml_str(REFERENCE).unwrap();
+    let err = HwSpec::from_toml_str("[[hw.encoder]]\njoint = \"\"\n[hw.reaction_wheel]\nname = \" \"").unwrap_err();
+    let paths: Vec<&str> = err.problems.iter().map(|p| p.path.as_str()).collect();
+    assert_eq!(paths, ["hw.encoder[0].joint", "hw.reaction_wheel.name"], "{err}");
+    let spec = HwSpec::from_toml_str("[[hw.encoder]]\njoint = \"array_py\"\n[[hw.encoder]]\njoint = \"boom\"\n[[hw.array_drive]]\njoint = \"array_py\"\n[[hw.array_drive]]\njoint = \"array_py\"").unwrap();
+    let mut errs = Problems::default();
+    spec.check_against(&sc, &mut errs);
+    let e = errs.into_result(|| ()).unwrap_err();
+    let got: Vec<(&str, &str)> = e.problems.iter().map(|p| (p.path.as_str(), p.message.as_str())).collect();
+    assert_eq!(got.len(), 2, "{e}");
+    assert_eq!(got[0].0, "hw.encoder[1].joint");
+    assert!(got[0].1.contains("no appendage named 'boom'") && got[0].1.contains("'array_py'"), "{}", got[0].1);
+    assert_eq!(got[1], ("hw.array_drive[1].joint", "'array_py' is already driven by hw.array_drive[0]"));
+}

@@ -7,7 +7,7 @@
 
 use std::fmt;
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Unit, Vector3};
 use toml::{Table, Value};
 
 /// One problem found in a configuration, with the path of the offending field.
@@ -57,6 +57,17 @@ impl Problems {
         self.0.is_empty()
     }
 
+    /// Number of problems recorded so far (compare before and after a read
+    /// to know whether that part was clean).
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// The problems recorded so far.
+    pub fn as_slice(&self) -> &[Problem] {
+        &self.0
+    }
+
     /// `Ok(value)` when nothing was recorded, else every problem.
     pub fn into_result<T>(self, value: impl FnOnce() -> T) -> Result<T, ConfigError> {
         if self.0.is_empty() {
@@ -72,6 +83,16 @@ pub fn parse_toml(text: &str) -> Result<Value, ConfigError> {
     text.parse::<Table>().map(Value::Table).map_err(|e| ConfigError {
         problems: vec![Problem { path: String::new(), message: format!("invalid TOML: {}", e.message()) }],
     })
+}
+
+/// A number as a message shows it: plain at moderate magnitudes, in
+/// exponent form beyond (so 1e300 is not printed as 301 digits).
+pub fn show(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e9).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
 }
 
 /// Joins a parent path and a key: `join("body[1]", "mass_kg") == "body[1].mass_kg"`.
@@ -180,7 +201,7 @@ impl<'a> Fields<'a> {
         if x.is_finite() {
             Some(x)
         } else {
-            errs.push(self.key_path(key), format!("must be finite, found {x}"));
+            errs.push(self.key_path(key), format!("must be finite, found {}", show(x)));
             None
         }
     }
@@ -188,6 +209,16 @@ impl<'a> Fields<'a> {
     /// A required string.
     pub fn str(&mut self, key: &str, errs: &mut Problems) -> Option<&'a str> {
         self.typed(key, true, errs, "a string", |v| v.as_str())
+    }
+
+    /// A required non-empty string naming something (a body, a wheel, a joint).
+    pub fn name(&mut self, key: &str, errs: &mut Problems) -> Option<&'a str> {
+        let s = self.str(key, errs)?;
+        if s.trim().is_empty() {
+            errs.push(self.key_path(key), "must not be empty");
+            return None;
+        }
+        Some(s)
     }
 
     /// An optional string.
@@ -237,6 +268,50 @@ impl<'a> Fields<'a> {
         read_vec3(v, &path, errs)
     }
 
+    /// A required direction, normalised on load (see [`unit_vector`]).
+    pub fn direction(&mut self, key: &str, errs: &mut Problems) -> Option<Unit<Vector3<f64>>> {
+        let v = self.vec3(key, errs)?;
+        self.unit(key, v, errs)
+    }
+
+    /// An optional direction, normalised on load (see [`unit_vector`]).
+    pub fn opt_direction(&mut self, key: &str, errs: &mut Problems) -> Option<Unit<Vector3<f64>>> {
+        let v = self.opt_vec3(key, errs)?;
+        self.unit(key, v, errs)
+    }
+
+    fn unit(&self, key: &str, v: Vector3<f64>, errs: &mut Problems) -> Option<Unit<Vector3<f64>>> {
+        let u = unit_vector(&v);
+        if u.is_none() {
+            errs.push(self.key_path(key), "must be a non-zero vector");
+        }
+        u
+    }
+
+    /// An optional list of finite numbers, of exactly `len` elements when
+    /// `len` is given; each bad element is named by its index.
+    pub fn opt_numbers(&mut self, key: &str, len: Option<usize>, errs: &mut Problems) -> Option<Vec<f64>> {
+        let v = self.raw(key)?;
+        let path = self.key_path(key);
+        let Some(items) = v.as_array() else {
+            errs.push(path, format!("expected a list of numbers, found {}", type_name(v)));
+            return None;
+        };
+        if let Some(n) = len.filter(|n| *n != items.len()) {
+            errs.push(path, format!("expected {n} numbers, found {}", items.len()));
+            return None;
+        }
+        let mut out = Vec::with_capacity(items.len());
+        for (i, item) in items.iter().enumerate() {
+            match as_f64(item) {
+                Some(x) if x.is_finite() => out.push(x),
+                Some(x) => errs.push(format!("{path}[{i}]"), format!("must be finite, found {}", show(x))),
+                None => errs.push(format!("{path}[{i}]"), format!("expected a number, found {}", type_name(item))),
+            }
+        }
+        (out.len() == items.len()).then_some(out)
+    }
+
     /// A required 3x3 matrix given as three rows of three numbers.
     pub fn mat3(&mut self, key: &str, errs: &mut Problems) -> Option<Matrix3<f64>> {
         let v = self.required(key, errs)?;
@@ -284,15 +359,18 @@ pub enum Range {
     Positive,
     /// Closed interval.
     Within(f64, f64),
+    /// In (0, hi].
+    PositiveAtMost(f64),
 }
 
 impl Range {
     pub fn check(self, x: f64) -> Option<String> {
         match self {
             Range::Any => None,
-            Range::NonNegative if x < 0.0 => Some(format!("must be >= 0, found {x}")),
-            Range::Positive if x <= 0.0 => Some(format!("must be > 0, found {x}")),
-            Range::Within(lo, hi) if !(lo..=hi).contains(&x) => Some(format!("must be within [{lo}, {hi}], found {x}")),
+            Range::NonNegative if x < 0.0 => Some(format!("must be >= 0, found {}", show(x))),
+            Range::Positive if x <= 0.0 => Some(format!("must be > 0, found {}", show(x))),
+            Range::Within(lo, hi) if !(lo..=hi).contains(&x) => Some(format!("must be within [{}, {}], found {}", show(lo), show(hi), show(x))),
+            Range::PositiveAtMost(hi) if !(x > 0.0 && x <= hi) => Some(format!("must be > 0 and at most {}, found {}", show(hi), show(x))),
             _ => None,
         }
     }
@@ -328,6 +406,14 @@ pub fn count(t: &mut Fields<'_>, key: &str, default: u64, min: u64, errs: &mut P
     }
 }
 
+/// The unit vector along `v`; `None` for a zero (or below 1e-12 in every
+/// component) vector. Scaled before normalising, so components as large as
+/// 1e308 give the right direction instead of an overflow.
+pub fn unit_vector(v: &Vector3<f64>) -> Option<Unit<Vector3<f64>>> {
+    let scale = v.amax();
+    (scale > 1e-12 && scale.is_finite()).then(|| Unit::new_normalize(v / scale))
+}
+
 /// Reads `[x, y, z]` of finite numbers at `path`.
 pub fn read_vec3(v: &Value, path: &str, errs: &mut Problems) -> Option<Vector3<f64>> {
     let items = match v.as_array() {
@@ -342,7 +428,7 @@ pub fn read_vec3(v: &Value, path: &str, errs: &mut Problems) -> Option<Vector3<f
         match as_f64(item) {
             Some(x) if x.is_finite() => out[i] = x,
             Some(x) => {
-                errs.push(format!("{path}[{i}]"), format!("must be finite, found {x}"));
+                errs.push(format!("{path}[{i}]"), format!("must be finite, found {}", show(x)));
                 return None;
             }
             None => {

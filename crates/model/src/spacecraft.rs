@@ -7,7 +7,7 @@
 use nalgebra::{Matrix3, SymmetricEigen, Unit, Vector3};
 use toml::Value;
 
-use crate::config::{parse_toml, ConfigError, Fields, Problems};
+use crate::config::{parse_toml, show, ConfigError, Fields, Problems};
 
 /// A revolute joint attaching a body to its parent.
 #[derive(Debug, Clone, PartialEq)]
@@ -141,6 +141,40 @@ impl Spacecraft {
     }
 }
 
+/// Bounds beyond any spacecraft (the International Space Station is 4.2e5 kg,
+/// 110 m across, inertia ~1e8 kg m^2): they keep every product of the
+/// dynamics finite.
+pub const MAX_MASS_KG: f64 = 1e6;
+pub const MAX_LENGTH_M: f64 = 1e3;
+pub const MAX_AREA_M2: f64 = 1e4;
+pub const MAX_INERTIA_KG_M2: f64 = 1e9;
+/// Largest rotor spin inertia (control-moment-gyro rotors are a few kg m^2).
+pub const MAX_SPIN_INERTIA_KG_M2: f64 = 1e3;
+
+/// A required positive quantity no larger than `max`.
+fn positive(t: &mut Fields<'_>, key: &str, max: f64, errs: &mut Problems) -> Option<f64> {
+    let x = t.f64(key, errs)?;
+    if x <= 0.0 {
+        errs.push(t.key_path(key), format!("must be positive, found {}", show(x)));
+        return None;
+    }
+    if x > max {
+        errs.push(t.key_path(key), format!("must be at most {max:e} (beyond any spacecraft), found {}", show(x)));
+        return None;
+    }
+    Some(x)
+}
+
+/// A required position whose components are within [`MAX_LENGTH_M`].
+fn position(t: &mut Fields<'_>, key: &str, errs: &mut Problems) -> Option<Vector3<f64>> {
+    let v = t.vec3(key, errs)?;
+    if v.amax() > MAX_LENGTH_M {
+        errs.push(t.key_path(key), format!("components must be within +-{MAX_LENGTH_M} m (beyond any spacecraft), found {:?}", v.as_slice()));
+        return None;
+    }
+    Some(v)
+}
+
 /// Relative tolerance on the symmetry and triangle-inequality checks: tensors
 /// typed with a few significant digits must still load.
 const INERTIA_RTOL: f64 = 1e-9;
@@ -153,20 +187,39 @@ struct RawJoint<'a> {
     joint: Option<Joint>,
 }
 
+/// Most bodies a spacecraft may have: the dense mass-matrix solve of every
+/// dynamics step grows as the cube of the degrees of freedom (64 bodies: a
+/// few milliseconds per step, a 24 h run at 10 Hz in hours).
+pub const MAX_BODIES: usize = 64;
+/// Most reaction wheels (same reason; real clusters have 3 to 6).
+pub const MAX_WHEELS: usize = 32;
+
 fn read_spacecraft(top: &mut Fields<'_>, errs: &mut Problems) -> Option<Spacecraft> {
+    let body_path = top.key_path("body");
+    let wheel_path = top.key_path("wheel");
+    let before = errs.len();
     let body_tables = top.tables("body", errs);
     if top.raw("body").is_none() {
-        errs.push("body", "missing field: at least one [[body]] (the bus) is required");
-    } else if body_tables.is_empty() && errs.is_empty() {
-        errs.push("body", "at least one [[body]] (the bus) is required");
+        errs.push(body_path.clone(), "missing field: at least one [[body]] (the bus) is required");
+    } else if body_tables.is_empty() && errs.len() == before {
+        errs.push(body_path.clone(), "at least one [[body]] (the bus) is required");
     }
-    let mut bodies: Vec<(Option<Body>, Option<RawJoint>)> = Vec::new();
+    let wheel_tables = top.tables("wheel", errs);
+    let too_many = |what: &str, path: &str, n: usize, max: usize, errs: &mut Problems| {
+        if n > max {
+            errs.push(path, format!("at most {max} {what} are supported (the dense dynamics solve grows as the cube of the degrees of freedom), found {n}"));
+        }
+        n > max
+    };
+    if too_many("bodies", &body_path, body_tables.len(), MAX_BODIES, errs) | too_many("wheels", &wheel_path, wheel_tables.len(), MAX_WHEELS, errs) {
+        return None;
+    }
+    let mut bodies: Vec<ReadBody> = Vec::new();
     for (i, mut t) in body_tables.into_iter().enumerate() {
         bodies.push(read_body(&mut t, i, errs));
         t.finish(errs);
     }
-    let wheels: Vec<Option<Wheel>> = top
-        .tables("wheel", errs)
+    let wheels: Vec<(Option<&str>, Option<Wheel>)> = wheel_tables
         .into_iter()
         .map(|mut t| {
             let w = read_wheel(&mut t, errs);
@@ -175,40 +228,45 @@ fn read_spacecraft(top: &mut Fields<'_>, errs: &mut Problems) -> Option<Spacecra
         })
         .collect();
 
-    check_unique_names(
-        bodies.iter().enumerate().filter_map(|(i, (b, _))| b.as_ref().map(|b| (format!("body[{i}].name"), b.name.as_str()))),
-        errs,
-    );
-    check_unique_names(
-        wheels.iter().enumerate().filter_map(|(i, w)| w.as_ref().map(|w| (format!("wheel[{i}].name"), w.name.as_str()))),
-        errs,
-    );
-    let names: Vec<Option<&str>> = bodies.iter().map(|(b, _)| b.as_ref().map(|b| b.name.as_str())).collect();
+    check_unique_names(bodies.iter().enumerate().filter_map(|(i, b)| b.name.map(|n| (format!("{body_path}[{i}].name"), n))), errs);
+    check_unique_names(wheels.iter().enumerate().filter_map(|(i, w)| w.0.map(|n| (format!("{wheel_path}[{i}].name"), n))), errs);
+    // A body whose name could not be read may be the parent a joint names:
+    // "unknown parent" would then follow from a problem already reported.
+    let all_named = bodies.iter().all(|b| b.name.is_some());
     let mut parents: Vec<Option<usize>> = vec![None; bodies.len()];
-    for (i, (_, raw)) in bodies.iter().enumerate() {
-        let Some(RawJoint { parent: Some(parent), parent_path, .. }) = raw else { continue };
-        match names.iter().position(|n| n == &Some(*parent)) {
+    for (i, b) in bodies.iter().enumerate() {
+        let Some(RawJoint { parent: Some(parent), parent_path, .. }) = &b.joint else { continue };
+        match bodies.iter().position(|x| x.name == Some(*parent)) {
             Some(p) if p == i => errs.push(parent_path.clone(), format!("body '{parent}' cannot be its own parent")),
             Some(p) => parents[i] = Some(p),
-            None => errs.push(parent_path.clone(), format!("unknown parent '{parent}'")),
+            None if all_named => errs.push(parent_path.clone(), format!("unknown parent '{parent}'")),
+            None => {}
         }
     }
     check_tree(&bodies, &parents, errs);
 
-    if !errs.is_empty() {
+    if errs.len() != before {
         return None;
     }
     let bodies = bodies
         .into_iter()
         .zip(parents)
-        .map(|((body, raw), parent)| {
-            let mut body = body.expect("no problems recorded");
-            body.joint = raw.map(|r| Joint { parent: parent.expect("parent resolved"), ..r.joint.expect("no problems recorded") });
+        .map(|(b, parent)| {
+            let mut body = b.body.expect("no problems recorded");
+            body.joint = b.joint.map(|r| Joint { parent: parent.expect("parent resolved"), ..r.joint.expect("no problems recorded") });
             body
         })
         .collect();
-    let wheels = wheels.into_iter().map(|w| w.expect("no problems recorded")).collect();
+    let wheels = wheels.into_iter().map(|w| w.1.expect("no problems recorded")).collect();
     Some(Spacecraft { bodies, wheels })
+}
+
+/// A body as read: its name on its own (so joints naming it resolve even
+/// when another of its fields is bad), the body when every field read, and its joint.
+struct ReadBody<'a> {
+    name: Option<&'a str>,
+    body: Option<Body>,
+    joint: Option<RawJoint<'a>>,
 }
 
 fn check_unique_names<'a>(names: impl Iterator<Item = (String, &'a str)>, errs: &mut Problems) {
@@ -223,11 +281,11 @@ fn check_unique_names<'a>(names: impl Iterator<Item = (String, &'a str)>, errs: 
 }
 
 /// Parents must form a tree rooted at the bus and be listed before their children.
-fn check_tree(bodies: &[(Option<Body>, Option<RawJoint>)], parents: &[Option<usize>], errs: &mut Problems) {
-    let name = |k: usize| bodies[k].0.as_ref().map_or("?", |b| b.name.as_str()).to_string();
+fn check_tree(bodies: &[ReadBody<'_>], parents: &[Option<usize>], errs: &mut Problems) {
+    let name = |k: usize| bodies[k].name.unwrap_or("?").to_string();
     for i in 1..bodies.len() {
         let Some(p) = parents[i] else { continue };
-        let Some(path) = bodies[i].1.as_ref().map(|r| r.parent_path.clone()) else { continue };
+        let Some(path) = bodies[i].joint.as_ref().map(|r| r.parent_path.clone()) else { continue };
         // Walk up the parent chain looking for a cycle through i.
         let mut chain = vec![i];
         let mut cur = p;
@@ -253,14 +311,9 @@ fn check_tree(bodies: &[(Option<Body>, Option<RawJoint>)], parents: &[Option<usi
     }
 }
 
-fn read_body<'a>(t: &mut Fields<'a>, index: usize, errs: &mut Problems) -> (Option<Body>, Option<RawJoint<'a>>) {
-    let name = t.str("name", errs);
-    let mass = t.f64("mass_kg", errs);
-    if let Some(m) = mass {
-        if m <= 0.0 {
-            errs.push(t.key_path("mass_kg"), format!("must be positive, found {m}"));
-        }
-    }
+fn read_body<'a>(t: &mut Fields<'a>, index: usize, errs: &mut Problems) -> ReadBody<'a> {
+    let name = t.name("name", errs);
+    let mass = positive(t, "mass_kg", MAX_MASS_KG, errs);
     let inertia = t.mat3("inertia_kg_m2", errs);
     if let Some(i) = inertia {
         check_inertia(&i, &t.key_path("inertia_kg_m2"), errs);
@@ -297,25 +350,20 @@ fn read_body<'a>(t: &mut Fields<'a>, index: usize, errs: &mut Problems) -> (Opti
         }
         _ => None,
     };
-    (body, joint)
+    ReadBody { name, body, joint }
 }
 
 fn read_plate(t: &mut Fields<'_>, errs: &mut Problems) -> Option<Plate> {
-    let area = t.f64("area_m2", errs);
-    if let Some(a) = area {
-        if a <= 0.0 {
-            errs.push(t.key_path("area_m2"), format!("must be positive, found {a}"));
-        }
-    }
-    let normal = t.vec3("normal", errs).and_then(|n| unit_axis(n, &t.key_path("normal"), errs));
-    let center = t.vec3("center_m", errs);
+    let area = positive(t, "area_m2", MAX_AREA_M2, errs);
+    let normal = t.direction("normal", errs);
+    let center = position(t, "center_m", errs);
     let mut fractions = [0.0; 3];
     let mut ok = true;
     for (i, key) in ["specular", "diffuse", "absorption"].into_iter().enumerate() {
         match t.f64(key, errs) {
             Some(x) if (0.0..=1.0).contains(&x) => fractions[i] = x,
             Some(x) => {
-                errs.push(t.key_path(key), format!("must be in [0, 1], found {x}"));
+                errs.push(t.key_path(key), format!("must be in [0, 1], found {}", show(x)));
                 ok = false;
             }
             None => ok = false,
@@ -341,12 +389,12 @@ fn read_joint<'a>(t: &mut Fields<'a>, errs: &mut Problems) -> RawJoint<'a> {
             errs.push(t.key_path("kind"), format!("unsupported joint kind '{kind}' (supported: \"revolute\")"));
         }
     }
-    let axis = t.vec3("axis", errs).and_then(|a| unit_axis(a, &t.key_path("axis"), errs));
-    let position_m = t.vec3("position_m", errs);
-    let child_com_m = t.vec3("child_com_m", errs);
+    let axis = t.direction("axis", errs);
+    let position_m = position(t, "position_m", errs);
+    let child_com_m = position(t, "child_com_m", errs);
     let mut nonneg = |key: &str, errs: &mut Problems| match t.opt_f64(key, errs) {
         Some(x) if !(x >= 0.0 && x.is_finite()) => {
-            errs.push(t.key_path(key), format!("must be finite and >= 0, found {x}"));
+            errs.push(t.key_path(key), format!("must be finite and >= 0, found {}", show(x)));
             None
         }
         x => Some(x.unwrap_or(0.0)),
@@ -355,7 +403,7 @@ fn read_joint<'a>(t: &mut Fields<'a>, errs: &mut Problems) -> RawJoint<'a> {
     let damping = nonneg("damping_nm_s_rad", errs);
     let rest = match t.opt_f64("rest_angle_deg", errs) {
         Some(x) if !x.is_finite() => {
-            errs.push(t.key_path("rest_angle_deg"), format!("must be finite, found {x}"));
+            errs.push(t.key_path("rest_angle_deg"), format!("must be finite, found {}", show(x)));
             None
         }
         x => Some(x.unwrap_or(0.0).to_radians()),
@@ -369,31 +417,24 @@ fn read_joint<'a>(t: &mut Fields<'a>, errs: &mut Problems) -> RawJoint<'a> {
     RawJoint { parent, parent_path, joint }
 }
 
-fn read_wheel(t: &mut Fields<'_>, errs: &mut Problems) -> Option<Wheel> {
-    let name = t.str("name", errs);
-    let axis = t.vec3("axis", errs).and_then(|a| unit_axis(a, &t.key_path("axis"), errs));
-    let j = t.f64("spin_inertia_kg_m2", errs);
-    if let Some(j) = j {
-        if j <= 0.0 {
-            errs.push(t.key_path("spin_inertia_kg_m2"), format!("must be positive, found {j}"));
-        }
-    }
-    Some(Wheel { name: name?.to_string(), axis_b: axis?, spin_inertia_kg_m2: j.filter(|j| *j > 0.0)? })
-}
-
-fn unit_axis(a: Vector3<f64>, path: &str, errs: &mut Problems) -> Option<Unit<Vector3<f64>>> {
-    let n = a.norm();
-    if n > 1e-12 {
-        Some(Unit::new_normalize(a))
-    } else {
-        errs.push(path, "must be a non-zero vector");
-        None
-    }
+fn read_wheel<'a>(t: &mut Fields<'a>, errs: &mut Problems) -> (Option<&'a str>, Option<Wheel>) {
+    let name = t.name("name", errs);
+    let axis = t.direction("axis", errs);
+    let j = positive(t, "spin_inertia_kg_m2", MAX_SPIN_INERTIA_KG_M2, errs);
+    let wheel = match (name, axis, j) {
+        (Some(name), Some(axis_b), Some(spin_inertia_kg_m2)) => Some(Wheel { name: name.to_string(), axis_b, spin_inertia_kg_m2 }),
+        _ => None,
+    };
+    (name, wheel)
 }
 
 /// Symmetric, positive definite, principal moments obeying the triangle inequality.
 fn check_inertia(m: &Matrix3<f64>, path: &str, errs: &mut Problems) {
     let scale = m.abs().max();
+    if scale > MAX_INERTIA_KG_M2 {
+        errs.push(path, format!("entries must be within +-{MAX_INERTIA_KG_M2:e} kg m^2 (beyond any spacecraft), found {scale:e}"));
+        return;
+    }
     let asym = (m - m.transpose()).abs().max();
     if asym > INERTIA_RTOL * scale.max(f64::MIN_POSITIVE) {
         errs.push(path, format!("not symmetric (largest |I - I^T| entry {asym:.3e})"));

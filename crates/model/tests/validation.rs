@@ -149,3 +149,29 @@ fn plates_are_read_and_validated() {
     assert_has(&format!("{BUS}{}", plate.replace("specular = 0.1", "specular = 1.5")), "body[0].plate[0].specular: must be in [0, 1]");
     assert_has(&format!("{BUS}{}", plate.replace("specular", "mirror")), "body[0].plate[0].mirror: unknown field");
 }
+
+#[test]
+fn sizes_beyond_any_spacecraft_are_refused_with_the_bound() {
+    assert_has(&BUS.replace("mass_kg = 60.0", "mass_kg = 1e300"), "body[0].mass_kg: must be at most 1e6");
+    assert_has(&BUS.replace("[[6.0, 0.1, -0.05]", "[[6.0e12, 0.1, -0.05]"), "body[0].inertia_kg_m2: entries must be within");
+    assert_has(&format!("{BUS}{}", array("a", "bus", "").replace("child_com_m = [0.0, 0.55, 0.0]", "child_com_m = [-1e308, 0.55, 0.0]")), "body[1].joint.child_com_m: components must be within +-1000 m");
+    let bodies: String = (0..100).map(|i| array(&format!("a{i}"), "bus", "")).collect();
+    assert_has(&format!("{BUS}{bodies}"), "body: at most 64 bodies are supported");
+}
+
+#[test]
+fn a_huge_direction_is_still_a_direction_and_names_must_not_be_empty() {
+    let plate = "[[body.plate]]\narea_m2 = 0.5\nnormal = [1e308, -1e308, 0.0]\ncenter_m = [0.0, 0.0, 0.0]\nspecular = 0.1\ndiffuse = 0.2\nabsorption = 0.7\n";
+    let sc = Spacecraft::from_toml_str(&format!("{BUS}{plate}")).unwrap();
+    let n = sc.bodies[0].plates[0].normal;
+    assert!((n.x - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-15 && (n.y + std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-15);
+    assert_has(&BUS.replace("name = \"bus\"", "name = \"  \""), "body[0].name: must not be empty");
+}
+
+#[test]
+fn an_unreadable_parent_name_gives_no_unknown_parent_follow_on() {
+    let doc = format!("{}{}", BUS.replace("mass_kg = 60.0", "mass_kg = \"x\""), array("a", "bus", ""));
+    assert_eq!(problems(&doc), vec!["body[0].mass_kg: expected a number, found a string".to_string()]);
+    let doc = format!("{}{}", BUS.replace("name = \"bus\"", "name = 5"), array("a", "bus", ""));
+    assert_eq!(problems(&doc), vec!["body[0].name: expected a string, found an integer".to_string()]);
+}

@@ -7,9 +7,22 @@ use toml::Value;
 
 use crate::errors::value_error;
 
-/// A Python config tree (dicts, lists, numbers, strings, numpy arrays) as a
-/// TOML value; unsupported types are reported with their path.
+/// Deepest nesting a configuration tree may have (a scenario needs about 6
+/// levels): deeper input, or a dict that contains itself, is reported
+/// instead of exhausting the stack.
+pub const MAX_DEPTH: usize = 64;
+
+/// A Python config tree (dicts, lists, numbers, strings, dates, numpy
+/// arrays) as a TOML value; unsupported types are reported with their path.
 pub fn to_toml(obj: &Bound<'_, PyAny>, path: &str, problems: &mut Vec<(String, String)>) -> Option<Value> {
+    to_toml_at(obj, path, 0, problems)
+}
+
+fn to_toml_at(obj: &Bound<'_, PyAny>, path: &str, depth: usize, problems: &mut Vec<(String, String)>) -> Option<Value> {
+    if depth > MAX_DEPTH {
+        problems.push((path.to_string(), format!("nested more than {MAX_DEPTH} levels deep (or a container that contains itself)")));
+        return None;
+    }
     if obj.is_instance_of::<PyBool>() {
         return obj.extract::<bool>().ok().map(Value::Boolean);
     }
@@ -36,7 +49,7 @@ pub fn to_toml(obj: &Bound<'_, PyAny>, path: &str, problems: &mut Vec<(String, S
                 continue;
             };
             let sub = if path.is_empty() { key.clone() } else { format!("{path}.{key}") };
-            if let Some(val) = to_toml(&v, &sub, problems) {
+            if let Some(val) = to_toml_at(&v, &sub, depth + 1, problems) {
                 t.insert(key, val);
             }
         }
@@ -46,20 +59,43 @@ pub fn to_toml(obj: &Bound<'_, PyAny>, path: &str, problems: &mut Vec<(String, S
         let mut out = Vec::new();
         for (i, item) in obj.try_iter().ok()?.enumerate() {
             let item = item.ok()?;
-            if let Some(v) = to_toml(&item, &format!("{path}[{i}]"), problems) {
+            if let Some(v) = to_toml_at(&item, &format!("{path}[{i}]"), depth + 1, problems) {
                 out.push(v);
             }
         }
         return Some(Value::Array(out));
     }
+    if let Some(d) = datetime(obj) {
+        return match d {
+            Ok(d) => Some(Value::Datetime(d)),
+            Err(msg) => {
+                problems.push((path.to_string(), msg));
+                None
+            }
+        };
+    }
     // numpy arrays and scalars: go through their Python equivalents.
     if obj.hasattr("tolist").unwrap_or(false) {
         if let Ok(plain) = obj.call_method0("tolist") {
-            return to_toml(&plain, path, problems);
+            if !plain.is(obj) {
+                return to_toml_at(&plain, path, depth + 1, problems);
+            }
         }
     }
     problems.push((path.to_string(), format!("unsupported type {}", type_name(obj))));
     None
+}
+
+/// A `datetime.date`, `datetime.datetime` or `datetime.time` (what `tomllib`
+/// gives for unquoted TOML dates) as a TOML date-time; `None` for other types.
+fn datetime(obj: &Bound<'_, PyAny>) -> Option<Result<toml::value::Datetime, String>> {
+    let module = obj.py().import("datetime").ok()?;
+    let is = |name: &str| module.getattr(name).ok().is_some_and(|cls| obj.is_instance(&cls).unwrap_or(false));
+    if !(is("date") || is("time")) {
+        return None;
+    }
+    let text: String = obj.call_method0("isoformat").and_then(|s| s.extract()).ok()?;
+    Some(text.parse().map_err(|e| format!("date-time {text:?} is not a TOML date-time ({e})")))
 }
 
 fn type_name(obj: &Bound<'_, PyAny>) -> String {

@@ -2,13 +2,13 @@
 //! joint wrenches, momentum and propagation. Results are dicts of numpy
 //! arrays; `heliotrope.dynamics` wraps them in small dataclasses.
 
-use heliotrope_dynamics::{momentum, propagate, Loads, Method, Multibody, PropagateOptions, State};
+use heliotrope_dynamics::{momentum, propagate_until, Loads, Method, Multibody, PropagateOptions, State};
 use numpy::{PyArray1, PyArray2, ToPyArray};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{floats, opt, quat, vec3};
-use crate::errors::{guard, value_error};
+use crate::errors::{guard, value_error, Interrupts};
 use crate::spacecraft::PySpacecraft;
 
 type Arg<'a, 'py> = Option<&'a Bound<'py, PyAny>>;
@@ -156,7 +156,10 @@ fn propagate_py<'py>(
         };
         let mut mb = Multibody::new((*sc.inner).clone());
         let opts = PropagateOptions { method, samples: samples.unwrap_or(0) };
-        let (fin, traj) = py.detach(|| propagate(&mut mb, &s0, &loads, duration_s, opts)).map_err(|e| value_error(e.to_string()))?;
+        // Ctrl-C stops the integration (KeyboardInterrupt).
+        let mut intr = Interrupts::default();
+        let result = py.detach(|| propagate_until(&mut mb, &s0, &loads, duration_s, opts, &mut |_| Python::attach(|py| intr.go_on(py))));
+        let (fin, traj) = intr.finish(result, |e| value_error(e.to_string()))?;
         let traj = if samples.is_some() {
             let d = PyDict::new(py);
             let t: Vec<f64> = traj.iter().map(|(t, _)| *t).collect();

@@ -19,7 +19,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyFloat, PyInt, PyString};
 
 use crate::convert::floats;
-use crate::errors::{guard, value_error};
+use crate::errors::{guard, value_error, Interrupts};
 
 /// An `EnvError` as a Python exception, with Rust field names replaced by the
 /// Python argument names in `renames` (`("alt_m", "alt_km")`).
@@ -439,11 +439,18 @@ impl PyTle {
     /// Sun and the conical model: a list of (kind, seconds after the epoch),
     /// kind one of penumbra_entry, umbra_entry, umbra_exit, penumbra_exit.
     #[pyo3(signature = (duration_s, step_s=5.0))]
-    fn eclipse_events(&self, duration_s: f64, step_s: f64) -> PyResult<Vec<(&'static str, f64)>> {
+    fn eclipse_events(&self, py: Python<'_>, duration_s: f64, step_s: f64) -> PyResult<Vec<(&'static str, f64)>> {
         guard(|| {
             let o = EarthOrientation::default();
-            let geom = |s: f64| Ok((self.inner.state_gcrf_m(s / 60.0, &o)?.0, sun::sun_position_gcrf_m(add_seconds(self.inner.epoch(), s))));
-            let ev = eclipse_events(geom, duration_s, step_s).map_err(|e| env_err(e, &[]))?;
+            let mut intr = Interrupts::default();
+            let geom = |s: f64| {
+                if !intr.go_on(py) {
+                    return Err(EnvError::input("eclipse_events", "interrupted"));
+                }
+                Ok((self.inner.state_gcrf_m(s / 60.0, &o)?.0, sun::sun_position_gcrf_m(add_seconds(self.inner.epoch(), s))))
+            };
+            let result = eclipse_events(geom, duration_s, step_s);
+            let ev = intr.finish(result, |e| env_err(e, &[]))?;
             Ok(ev
                 .iter()
                 .map(|e| {
@@ -462,14 +469,19 @@ impl PyTle {
     /// Passes above `mask_deg` over a geodetic target in `duration_s` from the
     /// epoch: a list of (rise, set) seconds after the TLE epoch.
     #[pyo3(signature = (lat_deg, lon_deg, alt_km, duration_s, mask_deg=0.0, step_s=30.0))]
-    fn visibility_windows(&self, lat_deg: f64, lon_deg: f64, alt_km: f64, duration_s: f64, mask_deg: f64, step_s: f64) -> PyResult<Vec<(f64, f64)>> {
+    fn visibility_windows(&self, py: Python<'_>, lat_deg: f64, lon_deg: f64, alt_km: f64, duration_s: f64, mask_deg: f64, step_s: f64) -> PyResult<Vec<(f64, f64)>> {
         guard(|| {
             let target = Target::new(site(lat_deg, lon_deg, alt_km)?).map_err(|e| env_err(e, &[("lat", "lat_deg"), ("lon", "lon_deg"), ("alt", "alt_km")]))?;
             let o = EarthOrientation::default();
             let t0 = self.inner.epoch();
-            let w = target
-                .visibility_windows(t0, duration_s, step_s, mask_deg.to_radians(), &o, |e| Ok(self.inner.state_gcrf_m((e - t0).to_seconds() / 60.0, &o)?.0))
-                .map_err(|e| env_err(e, &[("mask", "mask_deg")]))?;
+            let mut intr = Interrupts::default();
+            let result = target.visibility_windows(t0, duration_s, step_s, mask_deg.to_radians(), &o, |e| {
+                if !intr.go_on(py) {
+                    return Err(EnvError::input("visibility_windows", "interrupted"));
+                }
+                Ok(self.inner.state_gcrf_m((e - t0).to_seconds() / 60.0, &o)?.0)
+            });
+            let w = intr.finish(result, |e| env_err(e, &[("mask", "mask_deg")]))?;
             Ok(w.iter().map(|(a, b)| ((*a - t0).to_seconds(), (*b - t0).to_seconds())).collect())
         })
     }

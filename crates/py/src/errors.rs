@@ -51,3 +51,35 @@ pub fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
         }
     }
 }
+
+/// Ctrl-C for native loops: [`Interrupts::go_on`] polls Python's signal
+/// handlers every [`Interrupts::EVERY`] calls and keeps a raised
+/// `KeyboardInterrupt` for [`Interrupts::finish`], which returns it in
+/// place of the loop's own result.
+#[derive(Default)]
+pub struct Interrupts {
+    calls: u64,
+    raised: Option<PyErr>,
+}
+
+impl Interrupts {
+    /// Calls between two polls (a poll costs well under a microsecond).
+    pub const EVERY: u64 = 256;
+
+    /// False once Ctrl-C was pressed: the loop should stop.
+    pub fn go_on(&mut self, py: Python<'_>) -> bool {
+        self.calls += 1;
+        if self.raised.is_none() && self.calls % Self::EVERY == 0 {
+            self.raised = py.check_signals().err();
+        }
+        self.raised.is_none()
+    }
+
+    /// The loop's result, unless it was interrupted.
+    pub fn finish<T, E>(self, result: Result<T, E>, map: impl FnOnce(E) -> PyErr) -> PyResult<T> {
+        match self.raised {
+            Some(e) => Err(e),
+            None => result.map_err(map),
+        }
+    }
+}

@@ -1,13 +1,13 @@
 //! `heliotrope._native.mission`: one mission run of a scenario.
 
-use heliotrope_sim::mission::{run, MissionError};
+use heliotrope_sim::mission::{run, MissionError, MissionOutput};
 use heliotrope_sim::scenario::{ArraysCase, Scenario, SAMPLE_MISSION_TOML};
 use numpy::ToPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::to_toml;
-use crate::errors::{config_error, guard, value_error};
+use crate::errors::{config_error, guard, value_error, DivergenceError};
 use heliotrope_model::config::{ConfigError, Problem};
 
 /// The embedded sample-mission scenario, as TOML text.
@@ -39,8 +39,12 @@ fn validate(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<()> {
 
 /// Runs one case. `case` overrides `mission.arrays` ("fixed" | "sun_track"),
 /// `seed` overrides `mission.seed`, `hours` the duration. `progress(fraction)`
-/// is called about every simulated minute; Ctrl-C stops the run and returns
-/// what was recorded, with `interrupted = True`.
+/// is called about every simulated minute (and at least every 0.2 s of wall
+/// time); Ctrl-C stops the run and returns what was recorded, with
+/// `interrupted = True`; an exception raised by `progress` stops the run and
+/// propagates. A diverged run raises `DivergenceError` carrying `t_s`,
+/// `state`, `value`, `cause` and `output` (this function's dict of the run
+/// up to the divergence).
 #[pyfunction]
 #[pyo3(signature = (scenario, *, hours=None, case=None, seed=None, progress=None))]
 fn run_case<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, hours: Option<f64>, case: Option<&str>, seed: Option<u64>, progress: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyDict>> {
@@ -56,61 +60,79 @@ fn run_case<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, hours: Option<f6
                 });
                 s.arrays = ArraysCase::Fixed { angle_rad: angle };
             }
-            Some(other) => return Err(value_error(format!("case: expected \"fixed\" or \"sun_track\", found {other:?}"))),
+            Some(other) => return Err(problems_error(py, vec![("case".into(), format!("expected \"fixed\" or \"sun_track\", found {other:?}"))])),
         }
         if let Some(seed) = seed {
             s.seed = seed;
         }
-        let duration = match hours {
-            Some(h) if h > 0.0 && h.is_finite() => Some(h * 3600.0),
-            Some(h) => return Err(value_error(format!("hours: must be positive, found {h}"))),
-            None => None,
-        };
+        let duration = hours.map(|h| h * 3600.0);
         let progress = progress.map(Bound::unbind);
+        let mut callback_error: Option<PyErr> = None;
         let out = py.detach(|| {
             let mut cb = |f: f64| -> bool {
                 Python::attach(|py| {
                     if py.check_signals().is_err() {
                         return false;
                     }
-                    match &progress {
-                        Some(p) => p.call1(py, (f,)).is_ok(),
-                        None => true,
+                    match progress.as_ref().map(|p| p.call1(py, (f,))) {
+                        Some(Err(e)) => {
+                            callback_error = Some(e);
+                            false
+                        }
+                        _ => true,
                     }
                 })
             };
             run(&s, duration, &mut cb)
         });
-        let out = out.map_err(|e| match e {
-            MissionError::Config(c) => config_error(py, &c),
-            other => value_error(other.to_string()),
-        })?;
-        let d = PyDict::new(py);
-        d.set_item("case", out.case)?;
-        d.set_item("interrupted", out.interrupted)?;
-        let summary = PyDict::new(py);
-        for (k, v) in &out.summary {
-            summary.set_item(*k, *v)?;
+        if let Some(e) = callback_error {
+            return Err(e);
         }
-        d.set_item("summary", summary)?;
-        let telem = PyDict::new(py);
-        for (name, col) in out.telemetry.names.iter().zip(&out.telemetry.columns) {
-            telem.set_item(name, col.to_pyarray(py))?;
+        match out {
+            Ok(out) => output_dict(py, &out),
+            Err(MissionError::Config(c)) => Err(config_error(py, &c)),
+            Err(MissionError::Diverged(d)) => {
+                let err = DivergenceError::new_err(d.divergence.to_string());
+                let v = err.value(py);
+                v.setattr("t_s", d.divergence.t_s)?;
+                v.setattr("state", &d.divergence.state)?;
+                v.setattr("value", d.divergence.value)?;
+                v.setattr("cause", &d.divergence.cause)?;
+                v.setattr("output", output_dict(py, &d.output)?)?;
+                Err(err)
+            }
+            Err(other) => Err(value_error(format!("the run failed: {other}"))),
         }
-        d.set_item("telemetry", telem)?;
-        let targets = PyDict::new(py);
-        targets.set_item("target_id", (0..out.targets.len() as i64).collect::<Vec<_>>().to_pyarray(py))?;
-        targets.set_item("lat_deg", out.targets.iter().map(|g| g.lat_rad.to_degrees()).collect::<Vec<_>>().to_pyarray(py))?;
-        targets.set_item("lon_deg", out.targets.iter().map(|g| g.lon_rad.to_degrees()).collect::<Vec<_>>().to_pyarray(py))?;
-        targets.set_item("alt_km", out.targets.iter().map(|g| g.alt_m / 1e3).collect::<Vec<_>>().to_pyarray(py))?;
-        d.set_item("targets", targets)?;
-        let passes = PyDict::new(py);
-        passes.set_item("target_id", out.passes.iter().map(|p| p.target as i64).collect::<Vec<_>>().to_pyarray(py))?;
-        passes.set_item("start_s", out.passes.iter().map(|p| p.start_s).collect::<Vec<_>>().to_pyarray(py))?;
-        passes.set_item("end_s", out.passes.iter().map(|p| p.end_s).collect::<Vec<_>>().to_pyarray(py))?;
-        d.set_item("passes", passes)?;
-        Ok(d)
     })
+}
+
+/// A run's output as the dict `run_case` returns.
+fn output_dict<'py>(py: Python<'py>, out: &MissionOutput) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("case", out.case)?;
+    d.set_item("interrupted", out.interrupted)?;
+    let summary = PyDict::new(py);
+    for (k, v) in &out.summary {
+        summary.set_item(*k, *v)?;
+    }
+    d.set_item("summary", summary)?;
+    let telem = PyDict::new(py);
+    for (name, col) in out.telemetry.names.iter().zip(&out.telemetry.columns) {
+        telem.set_item(name, col.to_pyarray(py))?;
+    }
+    d.set_item("telemetry", telem)?;
+    let targets = PyDict::new(py);
+    targets.set_item("target_id", (0..out.targets.len() as i64).collect::<Vec<_>>().to_pyarray(py))?;
+    targets.set_item("lat_deg", out.targets.iter().map(|g| g.lat_rad.to_degrees()).collect::<Vec<_>>().to_pyarray(py))?;
+    targets.set_item("lon_deg", out.targets.iter().map(|g| g.lon_rad.to_degrees()).collect::<Vec<_>>().to_pyarray(py))?;
+    targets.set_item("alt_km", out.targets.iter().map(|g| g.alt_m / 1e3).collect::<Vec<_>>().to_pyarray(py))?;
+    d.set_item("targets", targets)?;
+    let passes = PyDict::new(py);
+    passes.set_item("target_id", out.passes.iter().map(|p| p.target as i64).collect::<Vec<_>>().to_pyarray(py))?;
+    passes.set_item("start_s", out.passes.iter().map(|p| p.start_s).collect::<Vec<_>>().to_pyarray(py))?;
+    passes.set_item("end_s", out.passes.iter().map(|p| p.end_s).collect::<Vec<_>>().to_pyarray(py))?;
+    d.set_item("passes", passes)?;
+    Ok(d)
 }
 
 /// The fixed case's joint angle when the scenario flies Sun tracking: its

@@ -26,9 +26,15 @@ impl PySpacecraft {
     fn from_toml(py: Python<'_>, path: std::path::PathBuf) -> PyResult<Self> {
         guard(|| {
             let text = std::fs::read_to_string(&path).map_err(|e| {
-                config_error(py, &config::ConfigError { problems: vec![config::Problem { path: String::new(), message: format!("cannot read {}: {e}", path.display()) }] })
+                config_error(py, &config::ConfigError { problems: vec![config::Problem { path: path.display().to_string(), message: format!("cannot read: {e}") }] })
             })?;
-            let sc = Spacecraft::from_toml_str(&text).map_err(|e| config_error(py, &e))?;
+            // Problems of the document as a whole (invalid TOML) are named by the file.
+            let sc = Spacecraft::from_toml_str(&text).map_err(|mut e| {
+                for p in e.problems.iter_mut().filter(|p| p.path.is_empty()) {
+                    p.path = path.display().to_string();
+                }
+                config_error(py, &e)
+            })?;
             Ok(PySpacecraft { inner: Arc::new(sc) })
         })
     }

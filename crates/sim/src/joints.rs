@@ -37,9 +37,10 @@ pub const HOLD_TORQUE_FRACTION: f64 = 0.5;
 /// A drive is held only once its joint rate is below this [rad/s] (0.06 deg/s).
 pub const HOLD_RATE_RAD_S: f64 = 1e-3;
 /// Largest `omega h` per sub-step.
-const OMEGA_H_MAX: f64 = 0.5;
-/// Sub-steps per base step at most.
-const MAX_SUBSTEPS: usize = 2000;
+pub const OMEGA_H_MAX: f64 = 0.5;
+/// Sub-steps per base step at most (validation refuses a joint mode that
+/// would need more: [`crate::stiffness`]).
+pub const MAX_SUBSTEPS: usize = 2000;
 
 /// How a joint moves through the coming step.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -23,6 +23,9 @@ pub fn kelly_cosine(beta_rad: f64) -> f64 {
     0.0
 }
 
+/// Most strings per array, and cells per string.
+pub const MAX_CELLS: u32 = 10_000;
+
 /// One solar array: strings of identical cells on its +Z power face.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArraySpec {
@@ -48,17 +51,26 @@ impl Default for ArraySpec {
 impl ArraySpec {
     /// Power at normal incidence, full Sun [W].
     pub fn p_max_w(&self) -> f64 {
-        f64::from(self.strings * self.cells_per_string) * self.cell_area_m2 * self.cell_efficiency * self.solar_flux_w_m2
+        f64::from(self.strings) * f64::from(self.cells_per_string) * self.cell_area_m2 * self.cell_efficiency * self.solar_flux_w_m2
     }
 
     /// Reads `[power.array]`-style keys over the defaults.
     pub fn read(t: &mut Fields<'_>, errs: &mut Problems) -> Self {
         let d = ArraySpec::default();
-        let strings = count(t, "strings", d.strings.into(), 1, errs).min(u32::MAX.into()) as u32;
-        let cells = count(t, "cells_per_string", d.cells_per_string.into(), 1, errs).min(u32::MAX.into()) as u32;
-        let area = num(t, "cell_area_m2", d.cell_area_m2, Range::Positive, errs);
+        let mut whole = |key: &str, default: u32, errs: &mut Problems| {
+            let n = count(t, key, default.into(), 1, errs);
+            if n > MAX_CELLS.into() {
+                errs.push(t.key_path(key), format!("at most {MAX_CELLS}, found {n}"));
+                return default;
+            }
+            n as u32
+        };
+        let strings = whole("strings", d.strings, errs);
+        let cells = whole("cells_per_string", d.cells_per_string, errs);
+        // A cell is at most 1 m^2; the flux at most 2e4 W/m^2 (Mercury at perihelion is 1.45e4).
+        let area = num(t, "cell_area_m2", d.cell_area_m2, Range::PositiveAtMost(1.0), errs);
         let eff = num(t, "cell_efficiency", d.cell_efficiency, Range::Within(0.0, 1.0), errs);
-        let flux = num(t, "solar_flux_w_m2", d.solar_flux_w_m2, Range::Positive, errs);
+        let flux = num(t, "solar_flux_w_m2", d.solar_flux_w_m2, Range::PositiveAtMost(2e4), errs);
         ArraySpec { strings, cells_per_string: cells, cell_area_m2: area, cell_efficiency: eff, solar_flux_w_m2: flux }
     }
 }
@@ -96,7 +108,8 @@ impl BatterySpec {
             initial_dod: num(t, "initial_dod", d.initial_dod, Range::Within(0.0, 1.0), errs),
             dod_limit: num(t, "dod_limit", d.dod_limit, Range::Within(0.0, 1.0), errs),
             charge_efficiency: num(t, "charge_efficiency", d.charge_efficiency, Range::Within(0.0, 1.0), errs),
-            discharge_efficiency: num(t, "discharge_efficiency", d.discharge_efficiency, Range::Within(0.0, 1.0), errs),
+            // Energy drawn is divided by it: zero is no battery at all.
+            discharge_efficiency: num(t, "discharge_efficiency", d.discharge_efficiency, Range::PositiveAtMost(1.0), errs),
         }
     }
 }

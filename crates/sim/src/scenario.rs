@@ -2,15 +2,18 @@
 //! hardware and flight-software sections, read once with every problem
 //! collected and named by its path.
 
+use heliotrope_env::orbit::tle::Tle;
 use heliotrope_env::time::parse_epoch;
 use heliotrope_env::Epoch;
+use heliotrope_fsw::config::FswConfig;
 use heliotrope_hw::HwSpec;
-use heliotrope_model::config::{parse_toml, ConfigError, Fields, Problems};
+use heliotrope_model::config::{parse_toml, show, ConfigError, Fields, Problems};
 use heliotrope_model::Spacecraft;
 use nalgebra::{Vector3, Vector4};
 use toml::Value;
 
 use crate::power::{ArraySpec, BatterySpec};
+use crate::preflight;
 use crate::schedule::period_ns;
 
 /// The sample mission of the paper, embedded (also `examples/scenarios/sample_mission.toml`).
@@ -105,14 +108,16 @@ impl Scenario {
         Self::from_value(parse_toml(text)?)
     }
 
-    /// Validates a parsed document.
+    /// Validates a parsed document: reads every section, then runs the
+    /// preflight checks (see [`crate::preflight`]) on what read cleanly, so
+    /// every problem is reported once, with its path, before any run starts.
     pub fn from_value(doc: Value) -> Result<Self, ConfigError> {
         let mut errs = Problems::default();
         let Some(mut top) = Fields::new(&doc, "", &mut errs) else { return Err(errs.into_result(|| ()).unwrap_err()) };
         let mission = section(&mut top, "mission", &mut errs, read_mission);
-        let orbit = section(&mut top, "orbit", &mut errs, read_orbit);
-        let rates = section(&mut top, "rates", &mut errs, read_rates);
-        let targets = section(&mut top, "targets", &mut errs, read_targets);
+        let orbit = section(&mut top, "orbit", &mut errs, read_orbit).flatten();
+        let rates = section(&mut top, "rates", &mut errs, read_rates).flatten();
+        let targets = section(&mut top, "targets", &mut errs, read_targets).flatten();
         let (array_power, battery) = section(&mut top, "power", &mut errs, |t, e| {
             let a = sub(t, "array", e, ArraySpec::read);
             let b = sub(t, "battery", e, BatterySpec::read);
@@ -126,7 +131,9 @@ impl Scenario {
                 sc
             }
             None => {
-                errs.push("spacecraft", "missing field: the [spacecraft] section is required");
+                if top.raw("spacecraft").is_none() {
+                    errs.push("spacecraft", "missing field: the [spacecraft] section is required");
+                }
                 None
             }
         };
@@ -139,15 +146,33 @@ impl Scenario {
             hw.check_against(sc, &mut errs);
         }
         let fsw = top.raw("fsw").cloned().unwrap_or(Value::Table(Default::default()));
-        let initial = section(&mut top, "initial", &mut errs, |t, e| read_initial(t, spacecraft.as_ref(), e));
+        let fsw_config = section(&mut top, "fsw", &mut errs, FswConfig::read);
+        let initial = section(&mut top, "initial", &mut errs, |t, e| read_initial(t, spacecraft.as_ref(), e)).flatten();
         top.finish(&mut errs);
-        let (epoch, duration_s, seed, arrays) = mission.flatten().unwrap_or((Epoch::from_gregorian_utc_at_midnight(2000, 1, 1), 0.0, 0, ArraysCase::SunTrack));
-        match (orbit.flatten(), rates.flatten(), targets, spacecraft, fsw_spacecraft, initial) {
-            (Some(orbit), Some(rates), Some(targets), Some(spacecraft), Some(fsw_spacecraft), Some(initial)) if errs.is_empty() => Ok(Scenario {
-                epoch,
-                duration_s,
-                seed,
-                arrays,
+        let mission = mission.flatten();
+        preflight::check(
+            &Draft {
+                mission: mission.as_ref(),
+                orbit: orbit.as_ref(),
+                rates: rates.as_ref(),
+                targets: targets.as_ref(),
+                spacecraft: spacecraft.as_ref(),
+                fsw_spacecraft: fsw_spacecraft.as_ref(),
+                fsw_spacecraft_given: matches!(doc.get("fsw_spacecraft"), Some(Value::Table(_))),
+                hw: &hw,
+                fsw: &fsw,
+                fsw_config: fsw_config.as_ref(),
+                initial: initial.as_ref(),
+                array_power: &array_power,
+            },
+            &mut errs,
+        );
+        match (mission, orbit, rates, targets, spacecraft, fsw_spacecraft, initial) {
+            (Some(mission), Some(orbit), Some(rates), Some(targets), Some(spacecraft), Some(fsw_spacecraft), Some(initial)) if errs.is_empty() => Ok(Scenario {
+                epoch: mission.epoch,
+                duration_s: mission.duration_s,
+                seed: mission.seed,
+                arrays: mission.arrays,
                 orbit,
                 rates,
                 targets,
@@ -208,6 +233,54 @@ fn read_fsw_spacecraft(top: &mut Fields<'_>, truth: Option<&Spacecraft>, errs: &
     Some(model)
 }
 
+/// The `[mission]` section as read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MissionSpec {
+    pub epoch: Epoch,
+    pub duration_s: f64,
+    pub seed: u64,
+    pub arrays: ArraysCase,
+}
+
+/// The sections of a scenario that read cleanly (`None`: reported already),
+/// for the preflight checks.
+pub struct Draft<'a> {
+    pub mission: Option<&'a MissionSpec>,
+    pub orbit: Option<&'a OrbitSpec>,
+    pub rates: Option<&'a Rates>,
+    pub targets: Option<&'a TargetsSpec>,
+    pub spacecraft: Option<&'a Spacecraft>,
+    pub fsw_spacecraft: Option<&'a Spacecraft>,
+    /// `[fsw_spacecraft]` is a table of its own (else the FSW model is `[spacecraft]`).
+    pub fsw_spacecraft_given: bool,
+    pub hw: &'a HwSpec,
+    /// The `[fsw]` table as written (which keys the user set).
+    pub fsw: &'a Value,
+    pub fsw_config: Option<&'a FswConfig>,
+    pub initial: Option<&'a Initial>,
+    pub array_power: &'a ArraySpec,
+}
+
+impl<'a> Draft<'a> {
+    /// A validated scenario's parts (for checks that depend on a run's duration).
+    pub fn of(s: &'a Scenario, mission: &'a MissionSpec) -> Self {
+        Draft {
+            mission: Some(mission),
+            orbit: Some(&s.orbit),
+            rates: Some(&s.rates),
+            targets: Some(&s.targets),
+            spacecraft: Some(&s.spacecraft),
+            fsw_spacecraft: Some(&s.fsw_spacecraft),
+            fsw_spacecraft_given: matches!(s.document.get("fsw_spacecraft"), Some(Value::Table(_))),
+            hw: &s.hw,
+            fsw: &s.fsw,
+            fsw_config: None,
+            initial: Some(&s.initial),
+            array_power: &s.array_power,
+        }
+    }
+}
+
 /// Reads an optional top-level table with `read` (absent: an empty table, so defaults apply).
 fn section<'a, T>(top: &mut Fields<'a>, key: &str, errs: &mut Problems, read: impl FnOnce(&mut Fields<'a>, &mut Problems) -> T) -> Option<T> {
     static EMPTY: std::sync::OnceLock<Value> = std::sync::OnceLock::new();
@@ -222,46 +295,87 @@ fn section<'a, T>(top: &mut Fields<'a>, key: &str, errs: &mut Problems, read: im
     Some(out)
 }
 
-fn sub<'a, T>(t: &mut Fields<'a>, key: &str, errs: &mut Problems, read: impl FnOnce(&mut Fields<'a>, &mut Problems) -> T) -> T {
-    section(t, key, errs, read).expect("sub-tables of a table are tables or reported")
+/// A sub-table read with `read`; its defaults when it is not a table (reported).
+fn sub<'a, T: Default>(t: &mut Fields<'a>, key: &str, errs: &mut Problems, read: impl FnOnce(&mut Fields<'a>, &mut Problems) -> T) -> T {
+    section(t, key, errs, read).unwrap_or_default()
 }
 
-fn read_mission(t: &mut Fields<'_>, errs: &mut Problems) -> Option<(Epoch, f64, u64, ArraysCase)> {
-    let epoch = match t.str("epoch", errs) {
-        Some(s) => match parse_epoch(s) {
-            Ok(e) => Some(e),
-            Err(e) => {
-                errs.push(t.key_path("epoch"), e.to_string());
-                None
-            }
-        },
-        None => None,
-    };
+/// Largest seed accepted: seeds are read as TOML numbers, exact as whole numbers up to 2^53.
+pub const MAX_SEED: f64 = 9_007_199_254_740_992.0;
+
+/// A whole number in `[lo, hi]` (TOML integers, or floats without a fraction).
+fn whole(t: &mut Fields<'_>, key: &str, default: f64, lo: f64, hi: f64, what: &str, errs: &mut Problems) -> Option<u64> {
+    let x = t.opt_f64(key, errs).unwrap_or(default);
+    if x.fract() != 0.0 || !(lo..=hi).contains(&x) {
+        errs.push(t.key_path(key), format!("must be a whole number of {what} in [{lo}, {}], found {}", show(hi), show(x)));
+        return None;
+    }
+    Some(x as u64)
+}
+
+fn read_mission(t: &mut Fields<'_>, errs: &mut Problems) -> Option<MissionSpec> {
+    let epoch = read_epoch(t, errs);
     let duration_h = t.opt_f64("duration_h", errs).unwrap_or(24.0);
     if duration_h <= 0.0 {
-        errs.push(t.key_path("duration_h"), format!("must be positive, found {duration_h}"));
+        errs.push(t.key_path("duration_h"), format!("must be positive, found {}", show(duration_h)));
     }
-    let seed = t.opt_f64("seed", errs).unwrap_or(1.0);
-    if seed < 0.0 || seed.fract() != 0.0 || seed > 2f64.powi(53) {
-        errs.push(t.key_path("seed"), format!("must be a non-negative whole number, found {seed}"));
+    let seed = whole(t, "seed", 1.0, 0.0, MAX_SEED, "seed values", errs);
+    let fixed_angle = t.opt_f64("fixed_angle_deg", errs).unwrap_or(0.0);
+    if fixed_angle.abs() > 360.0 {
+        errs.push(t.key_path("fixed_angle_deg"), format!("must be within [-360, 360], found {}", show(fixed_angle)));
     }
-    let fixed_angle = t.opt_f64("fixed_angle_deg", errs).unwrap_or(0.0).to_radians();
     let arrays = match t.opt_str("arrays", errs).unwrap_or("sun_track") {
         "sun_track" => Some(ArraysCase::SunTrack),
-        "fixed" => Some(ArraysCase::Fixed { angle_rad: fixed_angle }),
+        "fixed" => Some(ArraysCase::Fixed { angle_rad: fixed_angle.to_radians() }),
         other => {
             errs.push(t.key_path("arrays"), format!("expected \"fixed\" or \"sun_track\", found {other:?}"));
             None
         }
     };
-    Some((epoch?, duration_h * 3600.0, seed as u64, arrays?))
+    (duration_h > 0.0).then_some(())?;
+    Some(MissionSpec { epoch: epoch?, duration_s: duration_h * 3600.0, seed: seed?, arrays: arrays? })
+}
+
+/// `mission.epoch`: an ISO-8601 string (UTC unless it names a scale) or a
+/// TOML date-time (UTC unless it carries an offset).
+fn read_epoch(t: &mut Fields<'_>, errs: &mut Problems) -> Option<Epoch> {
+    let path = t.key_path("epoch");
+    let parsed = match t.required("epoch", errs)? {
+        Value::String(s) => parse_epoch(s).map_err(|e| e.to_string()),
+        Value::Datetime(d) => epoch_of_datetime(d),
+        other => Err(format!("expected an ISO-8601 date string, found {}", other.type_str())),
+    };
+    parsed.map_err(|m| errs.push(path, m)).ok()
+}
+
+/// A TOML date-time as a UTC epoch: offset applied, a local time read as UTC.
+fn epoch_of_datetime(d: &toml::value::Datetime) -> Result<Epoch, String> {
+    let Some(date) = d.date else { return Err(format!("a time of day without a date ({d})")) };
+    let (h, m, sec, ns) = d.time.map_or((0, 0, 0, 0), |t| (t.hour, t.minute, t.second.unwrap_or(0), t.nanosecond.unwrap_or(0)));
+    let utc = Epoch::maybe_from_gregorian_utc(i32::from(date.year), date.month, date.day, h, m, sec, ns).map_err(|e| format!("{d}: {e}"))?;
+    let offset_min = match d.offset {
+        Some(toml::value::Offset::Custom { minutes }) => f64::from(minutes),
+        _ => 0.0,
+    };
+    Ok(heliotrope_env::time::add_seconds(utc, -60.0 * offset_min))
 }
 
 fn read_orbit(t: &mut Fields<'_>, errs: &mut Problems) -> Option<OrbitSpec> {
     if let Some(v) = t.raw("tle") {
+        for key in ["alt_km", "ltan_h"] {
+            if t.raw(key).is_some() {
+                errs.push(t.key_path(key), "not used with orbit.tle: give either the TLE or the Sun-synchronous design (alt_km, ltan_h)");
+            }
+        }
         let lines: Option<Vec<&str>> = v.as_array().and_then(|a| a.iter().map(Value::as_str).collect());
         return match lines.as_deref() {
-            Some([l1, l2]) => Some(OrbitSpec::Tle { line1: l1.to_string(), line2: l2.to_string() }),
+            Some([l1, l2]) => match Tle::from_lines(l1, l2) {
+                Ok(_) => Some(OrbitSpec::Tle { line1: l1.to_string(), line2: l2.to_string() }),
+                Err(e) => {
+                    errs.push(t.key_path("tle"), e.to_string());
+                    None
+                }
+            },
             _ => {
                 errs.push(t.key_path("tle"), "expected two strings (the TLE lines)");
                 None
@@ -271,74 +385,101 @@ fn read_orbit(t: &mut Fields<'_>, errs: &mut Problems) -> Option<OrbitSpec> {
     let alt_km = t.opt_f64("alt_km", errs).unwrap_or(525.0);
     let ltan_h = t.opt_f64("ltan_h", errs).unwrap_or(15.0);
     let mut ok = true;
-    if !(150.0..=6000.0).contains(&alt_km) {
-        errs.push(t.key_path("alt_km"), format!("a Sun-synchronous circular orbit needs 150 km to 6000 km, found {alt_km}"));
+    if !(150.0..=5000.0).contains(&alt_km) {
+        errs.push(t.key_path("alt_km"), format!("a Sun-synchronous circular orbit needs 150 km to 5000 km, found {}", show(alt_km)));
         ok = false;
     }
     if !(0.0..24.0).contains(&ltan_h) {
-        errs.push(t.key_path("ltan_h"), format!("must be in [0, 24) h, found {ltan_h}"));
+        errs.push(t.key_path("ltan_h"), format!("must be in [0, 24) h, found {}", show(ltan_h)));
         ok = false;
     }
     ok.then_some(OrbitSpec::Sso { alt_m: alt_km * 1e3, ltan_h })
 }
 
+/// Fastest dynamics rate [Hz]: a 100 us step resolves every mode the truth
+/// models have (the stiffness checks name any that would need more);
+/// beyond it a run only burns time (24 h would be 8.6e8 steps).
+pub const MAX_DYNAMICS_HZ: f64 = 10_000.0;
+
 fn read_rates(t: &mut Fields<'_>, errs: &mut Problems) -> Option<Rates> {
-    let dyn_hz = t.opt_f64("dynamics_hz", errs).unwrap_or(10.0);
+    let mut hz = |key: &'static str, default: f64| (key, t.opt_f64(key, errs).unwrap_or(default));
+    let all = [hz("dynamics_hz", 10.0), hz("fsw_hz", 10.0), hz("telemetry_hz", 1.0), hz("environment_hz", 1.0)];
+    let dyn_hz = all[0].1;
+    if dyn_hz > MAX_DYNAMICS_HZ {
+        errs.push(t.key_path("dynamics_hz"), format!("at most {MAX_DYNAMICS_HZ} Hz (a 100 us step resolves every modelled mode), found {}", show(dyn_hz)));
+        return None;
+    }
     let base = period_ns(dyn_hz, 1, &t.key_path("dynamics_hz"), errs)?;
-    let mut rate = |key: &str, default: f64| {
-        let hz = t.opt_f64(key, errs).unwrap_or(default);
-        period_ns(hz, base, &t.key_path(key), errs)
-    };
-    let fsw = rate("fsw_hz", 10.0);
-    let telemetry = rate("telemetry_hz", 1.0);
-    let environment = rate("environment_hz", 1.0);
+    let [fsw, telemetry, environment] = [1, 2, 3].map(|i| period_ns(all[i].1, base, &t.key_path(all[i].0), errs));
     Some(Rates { dynamics_ns: base, fsw_ns: fsw?, telemetry_ns: telemetry?, environment_ns: environment? })
 }
 
-fn read_targets(t: &mut Fields<'_>, errs: &mut Problems) -> TargetsSpec {
-    let count = t.opt_f64("count", errs).unwrap_or(120.0);
-    if count < 1.0 || count.fract() != 0.0 {
-        errs.push(t.key_path("count"), format!("must be a whole number of targets >= 1, found {count}"));
-    }
-    let seed = t.opt_f64("seed", errs).unwrap_or(7.0);
+/// Most targets a scenario may scatter: pass planning evaluates each every
+/// 30 s of the run (see also [`crate::preflight`] for the total).
+pub const MAX_TARGETS: f64 = 10_000.0;
+
+fn read_targets(t: &mut Fields<'_>, errs: &mut Problems) -> Option<TargetsSpec> {
+    let count = whole(t, "count", 120.0, 1.0, MAX_TARGETS, "targets", errs);
+    let seed = whole(t, "seed", 7.0, 0.0, MAX_SEED, "seed values", errs);
     let max_lat = t.opt_f64("max_lat_deg", errs).unwrap_or(70.0);
+    let mut ok = true;
     if !(0.0..=90.0).contains(&max_lat) {
-        errs.push(t.key_path("max_lat_deg"), format!("must be in [0, 90], found {max_lat}"));
+        errs.push(t.key_path("max_lat_deg"), format!("must be in [0, 90], found {}", show(max_lat)));
+        ok = false;
     }
     let mask = t.opt_f64("mask_deg", errs).unwrap_or(10.0);
     if !(0.0..90.0).contains(&mask) {
-        errs.push(t.key_path("mask_deg"), format!("must be in [0, 90), found {mask}"));
+        errs.push(t.key_path("mask_deg"), format!("must be in [0, 90), found {}", show(mask)));
+        ok = false;
     }
-    let gap_s = t.opt_f64("gap_s", errs).unwrap_or(180.0).max(0.0);
-    let min_pass_s = t.opt_f64("min_pass_s", errs).unwrap_or(120.0).max(0.0);
-    TargetsSpec { count: count.max(1.0) as usize, seed: seed.abs() as u64, max_lat_rad: max_lat.to_radians(), mask_rad: mask.to_radians(), gap_s, min_pass_s }
+    let mut non_negative = |key: &str, default: f64| {
+        let x = t.opt_f64(key, errs).unwrap_or(default);
+        if x < 0.0 {
+            errs.push(t.key_path(key), format!("must be >= 0 s, found {}", show(x)));
+            ok = false;
+        }
+        x
+    };
+    let gap_s = non_negative("gap_s", 180.0);
+    let min_pass_s = non_negative("min_pass_s", 120.0);
+    ok.then_some(())?;
+    Some(TargetsSpec { count: count? as usize, seed: seed?, max_lat_rad: max_lat.to_radians(), mask_rad: mask.to_radians(), gap_s, min_pass_s })
 }
 
-fn read_initial(t: &mut Fields<'_>, sc: Option<&Spacecraft>, errs: &mut Problems) -> Initial {
-    let q_bi = t.raw("q_bi").and_then(|v| {
-        let q: Option<Vec<f64>> = v.as_array().and_then(|a| a.iter().map(heliotrope_model::config::as_f64).collect());
-        match q.as_deref() {
-            Some([a, b, c, d]) if (a * a + b * b + c * c + d * d) > 1e-12 => Some(Vector4::new(*a, *b, *c, *d).normalize()),
-            _ => {
-                errs.push(t.key_path("q_bi"), "expected 4 numbers, not all zero (scalar last)");
-                None
-            }
+/// Largest initial joint angle magnitude [deg]: one turn either way.
+const MAX_INITIAL_THETA_DEG: f64 = 360.0;
+
+fn read_initial(t: &mut Fields<'_>, sc: Option<&Spacecraft>, errs: &mut Problems) -> Option<Initial> {
+    let before = errs.len();
+    let q_bi = t.opt_numbers("q_bi", Some(4), errs).and_then(|q| {
+        let q = Vector4::new(q[0], q[1], q[2], q[3]);
+        let scale = q.amax();
+        if scale > 1e-12 {
+            Some((q / scale).normalize())
+        } else {
+            errs.push(t.key_path("q_bi"), "expected 4 numbers, not all zero (scalar last)");
+            None
         }
     });
-    let omega = t.opt_vec3("omega_b_deg_s", errs).unwrap_or_default() * 1f64.to_radians();
-    let list = |t: &mut Fields<'_>, key: &str, n: Option<usize>, scale: f64, errs: &mut Problems| -> Option<Vec<f64>> {
-        let v = t.raw(key)?;
-        let xs: Option<Vec<f64>> = v.as_array().and_then(|a| a.iter().map(heliotrope_model::config::as_f64).collect());
-        match (xs, n) {
-            (Some(xs), Some(n)) if xs.len() == n => Some(xs.into_iter().map(|x| x * scale).collect()),
-            (Some(xs), None) => Some(xs),
-            _ => {
-                errs.push(t.key_path(key), format!("expected {} numbers", n.map_or("a list of".into(), |n| n.to_string())));
-                None
-            }
+    let omega = t.opt_vec3("omega_b_deg_s", errs).unwrap_or_default();
+    let max_rate = crate::watch::MAX_BODY_RATE_DEG_S;
+    if omega.norm() >= max_rate {
+        errs.push(t.key_path("omega_b_deg_s"), format!("|omega| = {:.4} deg/s is at or above {max_rate} deg/s, beyond any small spacecraft (the run stops there as diverged)", omega.norm()));
+    }
+    // Without a spacecraft (reported already) the lengths cannot be checked;
+    // the entries still are.
+    let theta = t.opt_numbers("theta_deg", sc.map(Spacecraft::n_joints), errs);
+    for (i, x) in theta.iter().flatten().enumerate() {
+        if x.abs() > MAX_INITIAL_THETA_DEG {
+            errs.push(format!("{}[{i}]", t.key_path("theta_deg")), format!("must be within [-{MAX_INITIAL_THETA_DEG}, {MAX_INITIAL_THETA_DEG}] deg, found {}", show(*x)));
         }
-    };
-    let theta = list(t, "theta_deg", sc.map(Spacecraft::n_joints), 1f64.to_radians(), errs);
-    let wheels = list(t, "wheel_speed_rpm", sc.map(Spacecraft::n_wheels), std::f64::consts::TAU / 60.0, errs);
-    Initial { q_bi, omega_b_rad_s: omega, theta_rad: theta, wheel_speed_rad_s: wheels }
+    }
+    let wheels = t.opt_numbers("wheel_speed_rpm", sc.map(Spacecraft::n_wheels), errs);
+    (errs.len() == before).then_some(())?;
+    Some(Initial {
+        q_bi,
+        omega_b_rad_s: omega * 1f64.to_radians(),
+        theta_rad: theta.map(|v| v.into_iter().map(f64::to_radians).collect()),
+        wheel_speed_rad_s: wheels.map(|v| v.into_iter().map(|x| x * std::f64::consts::TAU / 60.0).collect()),
+    })
 }

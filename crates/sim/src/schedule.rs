@@ -1,7 +1,7 @@
 //! The multi-rate clock: every component runs at its own period, an integer
 //! multiple of the base (dynamics) step, on an integer-nanosecond time line.
 
-use heliotrope_model::config::Problems;
+use heliotrope_model::config::{show, Problems};
 
 /// Nanoseconds per second.
 pub const NS_PER_S: i64 = 1_000_000_000;
@@ -11,13 +11,13 @@ pub const NS_PER_S: i64 = 1_000_000_000;
 /// of `base_ns`.
 pub fn period_ns(rate_hz: f64, base_ns: i64, path: &str, errs: &mut Problems) -> Option<i64> {
     if !(rate_hz.is_finite() && rate_hz > 0.0) {
-        errs.push(path, format!("must be a positive rate in Hz, found {rate_hz}"));
+        errs.push(path, format!("must be a positive rate in Hz, found {}", show(rate_hz)));
         return None;
     }
     let period = NS_PER_S as f64 / rate_hz;
     let ns = period.round() as i64;
     if (period - ns as f64).abs() > 1e-6 || ns <= 0 {
-        errs.push(path, format!("{rate_hz} Hz is not a whole number of nanoseconds per sample"));
+        errs.push(path, format!("{} Hz is not a whole number of nanoseconds per sample", show(rate_hz)));
         return None;
     }
     if ns % base_ns != 0 {
@@ -31,6 +31,33 @@ pub fn period_ns(rate_hz: f64, base_ns: i64, path: &str, errs: &mut Problems) ->
 #[inline]
 pub fn due(t_ns: i64, period_ns: i64) -> bool {
     t_ns % period_ns == 0
+}
+
+/// When a long loop reports progress (and so gives Ctrl-C a chance): every
+/// `every_steps` steps, and at least every [`Pacer::WALL_S`] of wall time
+/// however slow each step is.
+#[derive(Debug)]
+pub struct Pacer {
+    every_steps: i64,
+    last: std::time::Instant,
+}
+
+impl Pacer {
+    /// Longest wall time between two reports [s].
+    pub const WALL_S: f64 = 0.2;
+
+    pub fn new(every_steps: i64) -> Self {
+        Pacer { every_steps: every_steps.max(1), last: std::time::Instant::now() }
+    }
+
+    /// True when step `step` should report.
+    pub fn due(&mut self, step: i64) -> bool {
+        let due = step % self.every_steps == 0 || self.last.elapsed().as_secs_f64() >= Self::WALL_S;
+        if due {
+            self.last = std::time::Instant::now();
+        }
+        due
+    }
 }
 
 #[cfg(test)]

@@ -20,11 +20,15 @@ use heliotrope_fsw::flight::Measurements;
 use heliotrope_model::config::{ConfigError, Problem};
 
 use crate::power::Battery;
+use crate::preflight::check_run_duration;
 use crate::scenario::Scenario;
+use crate::schedule::Pacer;
 use crate::targets::Pass;
 use crate::telemetry::Telemetry;
+use crate::watch::{self, Divergence, Watch};
 use actuate::{actuate, Commands};
 use record::Recorder;
+pub(crate) use record::channel_count;
 use sense::{Geometry, Sensing};
 
 /// Failures of a run that a valid scenario can still meet.
@@ -38,6 +42,16 @@ pub enum MissionError {
     Dynamics(#[from] heliotrope_dynamics::DynamicsError),
     #[error("flight software: {0}")]
     Fsw(String),
+    /// The state left its physical bounds ([`crate::watch`]); the output holds the run up to there.
+    #[error("{}", .0.divergence)]
+    Diverged(Box<DivergedRun>),
+}
+
+/// A run stopped by the state watch: why, and what was recorded before.
+#[derive(Debug, Clone)]
+pub struct DivergedRun {
+    pub divergence: Divergence,
+    pub output: MissionOutput,
 }
 
 /// Everything a run produces.
@@ -57,30 +71,34 @@ fn config_error(path: &str, message: impl Into<String>) -> MissionError {
     MissionError::Config(ConfigError { problems: vec![Problem { path: path.into(), message: message.into() }] })
 }
 
-/// Runs `scenario` for `duration_s` (its own duration if `None`).
-/// `progress(fraction)` is called about every simulated minute; returning
-/// false stops the run cleanly.
+/// Runs `scenario` for `duration_s` (its own duration if `None`; an
+/// override is checked as `hours`). `progress(fraction)` is called about
+/// every simulated minute, and at least every 0.2 s of wall time; returning
+/// false stops the run cleanly. A state leaving its physical bounds stops
+/// the run with [`MissionError::Diverged`].
 pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMut(f64) -> bool) -> Result<MissionOutput, MissionError> {
     let s = scenario;
-    let duration_s = duration_s.unwrap_or(s.duration_s);
-    if !(duration_s > 0.0 && duration_s.is_finite()) {
-        return Err(config_error("hours", format!("must be positive, found {} h", duration_s / 3600.0)));
+    if let Some(d) = duration_s {
+        check_run_duration(s, d, "hours")?;
     }
+    let duration_s = duration_s.unwrap_or(s.duration_s);
     let dt_ns = s.rates.dynamics_ns;
     let dt_s = dt_ns as f64 * 1e-9;
     let (plan, mut fsw, mut truth) = build::build(s, duration_s)?;
+    let watch = Watch::new(&truth);
+    let mut diverged: Option<Divergence> = None;
     let mut meas = Measurements::new(&fsw);
     let mut sensing = Sensing::default();
     let mut cmd = Commands::new(s.spacecraft.n_wheels());
     let mut battery = Battery::new(s.battery.clone());
     let mut rec = Recorder::new(&s.spacecraft, &plan.arrays, duration_s, s.rates.telemetry_ns, s.array_power.p_max_w(), s.targets.mask_rad, s.hw.payload.axis_b(), battery.dod);
     let n_steps = (duration_s / dt_s).round() as i64;
-    let progress_every = (60.0 / dt_s).max(1.0) as i64;
+    let mut pacer = Pacer::new((60.0 / dt_s).max(1.0) as i64);
     let mut interrupted = false;
 
     for step in 0..=n_steps {
         let t_ns = step * dt_ns;
-        if step % progress_every == 0 && !progress(step as f64 / n_steps as f64) {
+        if pacer.due(step) && !progress(step as f64 / n_steps.max(1) as f64) {
             interrupted = true;
             break;
         }
@@ -97,6 +115,10 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
             cmd.latch(t_ns, fsw.output(), &plan.arrays.fsw_joint_of, &mut truth);
         }
         actuate(t_ns, &cmd, &geo.b_b_t, &mut truth);
+        if let Err(d) = watch.check(t_ns, &truth, &fsw.output().telemetry) {
+            diverged = Some(d);
+            break;
+        }
         let gen_w = rec.observe(t_ns, &truth, &geo, &fsw, &plan, battery.dod);
         if step == n_steps {
             break;
@@ -107,5 +129,10 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
     }
 
     let summary = rec.summary(&fsw, &truth, cmd.array_steps, sensing.st_samples, sensing.st_valid);
-    Ok(MissionOutput { case: s.arrays.name(), telemetry: rec.telemetry, summary, targets: plan.targets, passes: plan.passes, interrupted })
+    let t_end_s = summary.iter().find(|(k, _)| *k == "sim_duration_s").map_or(0.0, |(_, t)| *t);
+    let output = MissionOutput { case: s.arrays.name(), telemetry: rec.telemetry, summary, targets: plan.targets, passes: plan.passes, interrupted };
+    match diverged.map_or_else(|| watch::check_summary(t_end_s, &output.summary), Err) {
+        Ok(()) => Ok(output),
+        Err(divergence) => Err(MissionError::Diverged(Box::new(DivergedRun { divergence, output }))),
+    }
 }

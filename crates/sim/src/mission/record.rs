@@ -37,6 +37,11 @@ const HEAD: [&str; 33] = [
 /// (NaN in eclipse), and the deflection of its flexible hinges.
 const PER_JOINT: [&str; 5] = ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg", "flex_deflection_deg"];
 
+/// Number of telemetry channels with `n_arrays` arrays.
+pub(crate) fn channel_count(n_arrays: usize) -> usize {
+    HEAD.len() + PER_JOINT.len() * n_arrays
+}
+
 fn channel_names(n_arrays: usize) -> Vec<String> {
     let mut v: Vec<String> = HEAD.map(String::from).to_vec();
     for j in 0..n_arrays {
