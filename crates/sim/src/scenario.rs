@@ -163,7 +163,6 @@ impl Scenario {
                 fsw: &fsw,
                 fsw_config: fsw_config.as_ref(),
                 initial: initial.as_ref(),
-                array_power: &array_power,
             },
             &mut errs,
         );
@@ -258,7 +257,6 @@ pub struct Draft<'a> {
     pub fsw: &'a Value,
     pub fsw_config: Option<&'a FswConfig>,
     pub initial: Option<&'a Initial>,
-    pub array_power: &'a ArraySpec,
 }
 
 impl<'a> Draft<'a> {
@@ -276,7 +274,6 @@ impl<'a> Draft<'a> {
             fsw: &s.fsw,
             fsw_config: None,
             initial: Some(&s.initial),
-            array_power: &s.array_power,
         }
     }
 }
