@@ -225,6 +225,12 @@ def test_6_dynamics_rate_and_counts_are_bounded():
     assert time.perf_counter() - t0 < 10.0
 
 
+def test_6_settings_that_would_make_one_cycle_endless_are_refused():
+    """A vanishing slew margin made every slew last forever: the planner predicted the orbit over it each cycle (found by the fuzzer)."""
+    assert_names(problems(scenario(**{"fsw.guidance.slew_margin": 5e-324})), "fsw.guidance", "180 deg slew", "longer than 7200 s")
+    assert_names(problems(scenario(**{"fsw.guidance.lookahead_s": 3e11})), "fsw.guidance.lookahead_s", "[0, 3600]")
+
+
 def test_6_progress_and_ctrl_c_are_serviced_however_slow_the_steps():
     """At 10 kHz a simulated minute is 600,000 steps: the progress callback (and so Ctrl-C) still comes every 0.2 s."""
     s = scenario(**{"rates.dynamics_hz": 10_000.0})

@@ -86,10 +86,12 @@ use nalgebra::Vector3;
 use toml::Value;
 
 use crate::control::{ControlFlags, Gains};
-use crate::guidance::{GuidanceSettings, Target};
+use crate::guidance::{GuidanceSettings, SlewProfile, Target};
 use crate::nav::MekfSettings;
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
+/// Longest 180 deg slew the guidance settings may give [s] (two hours, more than an orbit).
+const MAX_HALF_TURN_SLEW_S: f64 = 7200.0;
 const ARCSEC: f64 = DEG / 3600.0;
 
 /// Joint rates used by the coupling feedforward.
@@ -412,6 +414,13 @@ impl FswConfig {
                 target_wait_max_s: num(&mut g, "target_wait_max_s", dg.target_wait_max_s, 1.0, Check::NonNegative, errs),
                 ..dg
             };
+            // The planner predicts the orbit over each slew it designs, every
+            // cycle: a half-turn taking hours would cost hours of prediction.
+            let gs = &c.guidance;
+            let half_turn = SlewProfile::design(std::f64::consts::PI, gs.slew_rate_max_rad_s * gs.slew_margin, gs.slew_accel_max_rad_s2 * gs.slew_margin).duration_s;
+            if !(half_turn <= MAX_HALF_TURN_SLEW_S) {
+                errs.push(g.path().to_string(), format!("a 180 deg slew at slew_rate_max_deg_s, slew_accel_max_deg_s2 and slew_margin takes {} s, longer than {MAX_HALF_TURN_SLEW_S} s", show(half_turn)));
+            }
             for (path, a, b) in [("payload_axis_b", c.guidance.payload_axis_b, c.guidance.sun_axis_b), ("safe_sun_axis_b", c.guidance.safe_sun_axis_b, c.guidance.safe_secondary_b)] {
                 if a.cross(&b).norm() < 1e-6 {
                     errs.push(g.key_path(path), "is parallel to its secondary axis: the roll would be undefined");
