@@ -213,7 +213,7 @@ def test_5_huge_plate_normal_is_a_direction(normal):
 
 # 6. Hangs: rates, counts, and Ctrl-C in the native loops.
 def test_6_dynamics_rate_and_counts_are_bounded():
-    assert_names(problems(scenario(**{"rates.dynamics_hz": 1e7})), "rates.dynamics_hz", "at most 10000 Hz")
+    assert_names(problems(scenario(**{"rates.dynamics_hz": 1e7})), "rates.dynamics_hz", "at most 1000 Hz")
     wheel = {"name": "w", "axis": [1.0, 0.0, 0.0], "spin_inertia_kg_m2": 1e-4}
     t0 = time.perf_counter()
     many = scenario(**{"spacecraft.wheel": [dict(wheel, name=f"w{i}") for i in range(10_000)]})
@@ -232,8 +232,8 @@ def test_6_settings_that_would_make_one_cycle_endless_are_refused():
 
 
 def test_6_progress_and_ctrl_c_are_serviced_however_slow_the_steps():
-    """At 10 kHz a simulated minute is 600,000 steps: the progress callback (and so Ctrl-C) still comes every 0.2 s."""
-    s = scenario(**{"rates.dynamics_hz": 10_000.0})
+    """At 1 kHz a simulated minute is 60,000 steps (seconds of wall time): the progress callback (and so Ctrl-C) still comes every 0.2 s."""
+    s = scenario(**{"rates.dynamics_hz": 1000.0})
     calls = []
 
     def progress(f):

@@ -32,7 +32,7 @@ use crate::scenario::{ArraysCase, Draft, MissionSpec, OrbitSpec, Rates, Scenario
 use crate::schedule::{period_ns, NS_PER_S};
 use crate::{mission, stiffness};
 
-/// Most dynamics steps one run may take (24 h at 10 kHz is 8.6e8).
+/// Most dynamics steps one run may take (24 h at the 1 kHz limit is 8.6e7).
 pub const MAX_STEPS: f64 = 1e9;
 /// Most telemetry one run may hold in memory [bytes] (24 h at 1 Hz is 28 MB).
 pub const MAX_TELEMETRY_BYTES: f64 = 1024.0 * 1024.0 * 1024.0;

@@ -393,17 +393,18 @@ fn read_orbit(t: &mut Fields<'_>, errs: &mut Problems) -> Option<OrbitSpec> {
     ok.then_some(OrbitSpec::Sso { alt_m: alt_km * 1e3, ltan_h })
 }
 
-/// Fastest dynamics rate [Hz]: a 100 us step resolves every mode the truth
-/// models have (the stiffness checks name any that would need more);
-/// beyond it a run only burns time (24 h would be 8.6e8 steps).
-pub const MAX_DYNAMICS_HZ: f64 = 10_000.0;
+/// Fastest dynamics rate [Hz]: a 1 ms step resolves every mode the truth
+/// models have (the joints are sub-stepped within it, and the stiffness
+/// checks name any mode that would need a shorter step); beyond it a run
+/// only burns time (24 h at 1 kHz is already 8.6e7 steps, about an hour).
+pub const MAX_DYNAMICS_HZ: f64 = 1_000.0;
 
 fn read_rates(t: &mut Fields<'_>, errs: &mut Problems) -> Option<Rates> {
     let mut hz = |key: &'static str, default: f64| (key, t.opt_f64(key, errs).unwrap_or(default));
     let all = [hz("dynamics_hz", 10.0), hz("fsw_hz", 10.0), hz("telemetry_hz", 1.0), hz("environment_hz", 1.0)];
     let dyn_hz = all[0].1;
     if dyn_hz > MAX_DYNAMICS_HZ {
-        errs.push(t.key_path("dynamics_hz"), format!("at most {MAX_DYNAMICS_HZ} Hz (a 100 us step resolves every modelled mode), found {}", show(dyn_hz)));
+        errs.push(t.key_path("dynamics_hz"), format!("at most {MAX_DYNAMICS_HZ} Hz (a 1 ms step resolves every modelled mode), found {}", show(dyn_hz)));
         return None;
     }
     let base = period_ns(dyn_hz, 1, &t.key_path("dynamics_hz"), errs)?;

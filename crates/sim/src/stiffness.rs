@@ -271,7 +271,7 @@ mod tests {
         assert_eq!(p[0].path, "hw.x");
         assert!(p[0].message.contains("at least 50 Hz") && p[0].message.contains("it is 0.1 s"), "{}", p[0].message);
         assert_eq!(p[1].path, "hw.z");
-        assert!(p[1].message.contains("limit of 10000 Hz: change this parameter"), "{}", p[1].message);
+        assert!(p[1].message.contains("limit of 1000 Hz: change this parameter"), "{}", p[1].message);
         // The loop is followed at 10 Hz but not at 0.5 Hz.
         let mut errs = Problems::default();
         check(&modes[1..2], &rates(100_000_000, 2_000_000_000), &mut errs);

@@ -87,11 +87,23 @@ impl Watch {
         if !(r > EARTH_RADIUS_M) {
             return stop("orbit radius [m]".into(), r, "non-finite or below the Earth's surface: the orbit decayed".into());
         }
-        let estimate = fsw.q_bi_est.iter().chain(fsw.attitude_3sigma_b_rad.iter()).chain(fsw.wheel_momentum_b_nms.iter()).chain(fsw.torque_cmd_b_nm.iter());
+        let estimate = fsw.q_bi_est.iter().chain(fsw.attitude_3sigma_b_rad.iter()).chain(fsw.wheel_momentum_b_nms.iter()).chain(fsw.torque_cmd_b_nm.iter()).chain(fsw.mtq_torque_b_nm.iter());
         if let Some(x) = estimate.copied().find(|x| !x.is_finite()) {
             return stop("flight-software estimate or command".into(), x, "non-finite: the attitude filter or the control law diverged (check [fsw.nav] noise settings against the sensors)".into());
         }
         Ok(())
+    }
+}
+
+/// A dynamics step that failed from a state that passed [`Watch::check`]:
+/// the mass matrix was positive definite at the start (preflight), so its
+/// failure within the step means the state left the finite range there.
+pub fn integration_failed(t_ns: i64, truth: &Truth, e: &heliotrope_dynamics::DynamicsError) -> Divergence {
+    Divergence {
+        t_s: t_ns as f64 * 1e-9,
+        state: "body rate at the step's start [deg/s]".into(),
+        value: truth.state.omega_b.norm().to_degrees(),
+        cause: format!("the dynamics step failed ({e}); {DYNAMICS_CAUSE}"),
     }
 }
 

@@ -51,7 +51,7 @@ fn resources_are_bounded_with_the_limit_stated() {
     let p = problems(&with("count = 120", "count = 120000000"));
     assert_eq!(p[0].0, "targets.count");
     let p = problems(&with("dynamics_hz = 10.0", "dynamics_hz = 1e7"));
-    assert!(p.iter().any(|(k, m)| k == "rates.dynamics_hz" && m.contains("at most 10000 Hz")), "{p:?}");
+    assert!(p.iter().any(|(k, m)| k == "rates.dynamics_hz" && m.contains("at most 1000 Hz")), "{p:?}");
 }
 
 #[test]

@@ -123,7 +123,10 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
         if step == n_steps {
             break;
         }
-        truth.step_dynamics(t_ns, dt_ns)?;
+        if let Err(e) = truth.step_dynamics(t_ns, dt_ns) {
+            diverged = Some(watch::integration_failed(t_ns, &truth, &e));
+            break;
+        }
         let dod = battery.step(gen_w, dt_s);
         rec.power_step(gen_w, dt_s, dod);
     }
