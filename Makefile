@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: demo test test-rust test-python test-wheel wheel docs bench bench-long bench-baseline bench-peers develop clean
+.PHONY: demo test test-rust test-python test-wheel wheel docs bench bench-long bench-baseline bench-peers fuzz develop clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -86,6 +86,15 @@ $(DOCS_STAMP): $(STAMP) requirements/docs.txt
 
 docs: develop $(DOCS_STAMP)
 	$(VENV)/bin/mkdocs build --strict --site-dir site
+
+# Mutation fuzzing of the loaders and the mission run (tests/fuzzing.py): prints
+# the outcome counts by category; fails on any panic, crash, hang, traceback
+# or success with non-finite metrics. Not part of `make test` (a few hundred
+# mutants of it run there).
+FUZZ_MUTANTS ?= 5000
+FUZZ_SEED ?= 0
+fuzz: develop
+	$(PY) -m tests.fuzzing --mutants $(FUZZ_MUTANTS) --seed $(FUZZ_SEED)
 
 clean:
 	rm -rf $(VENV) $(PEERS_VENV) target out dist site

@@ -289,12 +289,13 @@ def test_an_epoch_dispersion_beyond_the_calendar_is_a_config_error():
 
 def test_each_dispersed_scenario_is_validated_and_an_absurd_one_recorded_as_failed():
     s = mission.default_scenario()
-    s["dispersion"] = [{"path": "spacecraft.body[0].mass_kg", "kind": "scale_normal", "sigma": 1e6}]
+    s["dispersion"] = [{"path": "spacecraft.body[0].mass_kg", "kind": "scale_normal", "sigma": 1e3}]
     disp = mc.parse_dispersions(s)
     masses = lambda seed: [mc.sample_run(disp, mc.run_seed(seed, i))["spacecraft.body[0].mass_kg"] for i in range(6)]
-    seed = next(k for k in range(100) if masses(k)[0] > 0 and min(masses(k)) < 0)   # run 0 valid, another not
+    valid = lambda m: 0 < m <= 1e6                                       # the bus mass's bounds
+    seed = next(k for k in range(100) if valid(masses(k)[0]) and min(masses(k)) < 0)   # run 0 valid, another not
     df = mc.run_campaign(s, 6, seed=seed, hours=0.05, executor=mc.InlineExecutor())
-    bad = df[[m < 0 for m in masses(seed)]]
+    bad = df[[not valid(m) for m in masses(seed)]]
     assert len(bad) and (bad["status"] == "failed").all() and (bad["attempts"] == 1).all()   # not retried
     assert bad["error"].str.contains("invalid dispersed scenario: spacecraft.body\\[0\\].mass_kg").all()
     assert (df.loc[~df.index.isin(bad.index), "status"] == "ok").all()

@@ -28,9 +28,10 @@ use heliotrope_hw::{ArrayDrive, DriveModel};
 use heliotrope_model::Spacecraft;
 
 /// Largest `omega h` per sub-step for the resolved modes.
-const OMEGA_H_MAX: f64 = 0.3;
-/// Sub-steps per base step at most.
-const MAX_SUBSTEPS: usize = 2000;
+pub const OMEGA_H_MAX: f64 = 0.3;
+/// Sub-steps per base step at most (validation refuses a joint mode that
+/// would need more: [`crate::stiffness`]).
+pub const MAX_SUBSTEPS: usize = 2000;
 /// A drive's chain mode is resolved while its lead passes this fraction of its pull-out distance.
 const NONLINEAR_LEAD: f64 = 0.5;
 

@@ -46,6 +46,11 @@ const PER_WHEEL: [&str; 2] = ["wheel_speed_rpm", "wheel_torque_nm"];
 /// Per star-tracker head (named as in `[hw.star_tracker]`): whether its latest output was valid (0/1).
 const PER_HEAD: &str = "star_tracker_valid";
 
+/// Number of telemetry channels with `n_arrays` arrays, `n_wheels` wheels and `n_heads` star-tracker heads.
+pub(crate) fn channel_count(n_arrays: usize, n_wheels: usize, n_heads: usize) -> usize {
+    HEAD.len() + PER_JOINT.len() * n_arrays + PER_WHEEL.len() * n_wheels + n_heads
+}
+
 fn channel_names(n_arrays: usize, wheels: &[String], heads: &[String]) -> Vec<String> {
     let mut v: Vec<String> = HEAD.map(String::from).to_vec();
     for j in 0..n_arrays {
