@@ -311,8 +311,7 @@ def test_run_mc_run_refuses_a_non_campaign_an_unknown_run_and_a_second_scenario(
 
 
 def test_a_run_that_saw_no_target_says_so_in_its_report(tmp_path):
-    # The engine refuses a run with no visible pass today (exit 2, 'no target is visible'); a run
-    # that flies without one (the engine change the issue asks for) must be reported as such.
+    # A run that flies without a pass (one too short to see one) must be reported as such.
     import dataclasses
 
     from heliotrope import run_outputs
@@ -322,3 +321,16 @@ def test_a_run_that_saw_no_target_says_so_in_its_report(tmp_path):
     path = run_outputs.write(tmp_path, {"fixed": blind}, mission.default_scenario(), figures=False)
     text = path.read_text()
     assert "No target was visible during the run" in text and "--no-figures" in text
+
+
+def test_a_run_too_short_for_a_pass_flies_towards_the_first_one(tmp_path):
+    """--hours 0.01 and shorter: no pass falls in the run, so the flight software gets the first one
+    after it to slew towards (the craft starts on it), and the run succeeds."""
+    s = mission.default_scenario()
+    s["mission"]["epoch"] = "2025-06-21T01:00:00Z"          # no pass within the first minute
+    r = mission.run(s, hours=0.01, case="sun_track")
+    assert r.summary["sim_duration_s"] == pytest.approx(36.0)
+    assert len(r.passes) == 0 and r.summary["payload_duty_cycle"] == 0.0
+    assert 0.0 <= r.summary["max_body_rate_deg_s"] < 1.6
+    res = cli("run", str(SAMPLE), "--hours", "0.01", "--no-figures", "--out", tmp_path / "o")
+    assert res.returncode == 0, res.stderr

@@ -107,11 +107,16 @@ def test_missing_file_is_a_clear_error(tmp_path):
 
 
 def test_ctrl_c_stops_cleanly_and_keeps_what_was_recorded(tmp_path):
+    # Interrupt once the loop runs: after the start-up (imports, pass planning, build), timed on a
+    # run of a few seconds' duration on this machine now (it is shared: a fixed delay is not enough).
+    t0 = time.perf_counter()
+    assert cli("run", str(SAMPLE), "--hours", "0.001", "--no-figures", "--out", str(tmp_path / "short")).returncode == 0
+    startup_s = time.perf_counter() - t0
     out = tmp_path / "o"
     proc = subprocess.Popen([sys.executable, "-m", "heliotrope", "compare", "--out", str(out)], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # as in a terminal
-    time.sleep(3.0)
+    time.sleep(1.5 * startup_s + 2.0)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stdout + stderr
@@ -154,3 +159,27 @@ def test_filter_initialises_when_the_star_tracker_starts_blinded():
     assert r.telemetry["nav_mode"].iloc[10] != 0          # initialised within seconds
     assert r.summary["energy_generated_wh"] > 30.0
     assert r.summary["power_coefficient_mean_sunlit"] > 0.9
+
+
+def test_a_blind_star_tracker_head_costs_nothing_beside_a_working_one():
+    """Redundancy: the two heads with the first blinded throughout (a Sun keep-out of 180 deg) know the
+    attitude as well as the second head alone (within 10 %). Each head's noise stream is seeded by its
+    name, so the second head's samples are the same in both runs; what differs is only that the filter
+    carries a head that never delivers."""
+    hours = 1.5
+    blind = mission.default_scenario()
+    blind["hw"]["star_tracker"][0]["sun_keepout_deg"] = 180.0
+    blind["hw"]["star_tracker"][0]["earth_limb_keepout_deg"] = 180.0      # in eclipse too
+    alone = mission.default_scenario()
+    del alone["hw"]["star_tracker"][0]
+    del alone["fsw"]["nav"]["star_tracker"][0]
+    a = mission.run(blind, hours=hours, case="sun_track")
+    b = mission.run(alone, hours=hours, case="sun_track")
+    assert a.telemetry["star_tracker_valid_st_a"].max() == 0                # blind from start to end
+    assert a.telemetry["star_tracker_valid_st_b"].mean() > 0.5
+    ka, kb = a.summary["attitude_knowledge_error_2sigma_deg"], b.summary["attitude_knowledge_error_2sigma_deg"]
+    assert abs(ka / kb - 1.0) <= 0.10, (ka, kb)
+    assert a.summary["estimator_3sigma_containment"] >= 0.97
+    # and both heads working know it better than the second alone
+    both = mission.run(mission.default_scenario(), hours=hours, case="sun_track")
+    assert both.summary["attitude_knowledge_error_2sigma_deg"] < kb

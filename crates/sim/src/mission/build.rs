@@ -45,20 +45,31 @@ fn orbit_tle(s: &Scenario) -> Result<Tle, EnvError> {
     }
 }
 
-/// The orbit, the plan, the flight software and the truth of a run of `duration_s`.
+/// How far past a run's end the first pass is searched when none falls within it [s].
+const PASS_SEARCH_S: f64 = 86_400.0;
+
+/// The orbit, the plan, the flight software and the truth of a run of `duration_s`
+/// (a run that sees no pass gets the first one after it, to slew towards).
 pub fn build(s: &Scenario, duration_s: f64) -> Result<(Plan, Fsw, Truth), MissionError> {
     let eop = EarthOrientation::default();
     let tle = orbit_tle(s)?;
     let targets = scatter(s.targets.count, s.targets.max_lat_rad, s.targets.seed);
     let env_targets: Vec<EnvTarget> = targets.iter().map(|g| EnvTarget::new(*g)).collect::<Result<_, _>>()?;
-    let earth = EarthRotationTable::new(s.epoch, duration_s, 600.0, &eop);
+    // A run too short to see a pass flies towards the first pass after it.
+    let horizon_s = duration_s.max(PASS_SEARCH_S);
+    let earth = EarthRotationTable::new(s.epoch, horizon_s, 600.0, &eop);
     let r_itrf_of = |e: heliotrope_env::Epoch| {
         let t_s = (e - s.epoch).to_seconds();
         tle.state_teme_m((e - tle.epoch()).to_seconds() / 60.0).map(|(r, _)| earth.at(t_s) * (earth.gcrf_teme(t_s) * r))
     };
-    let passes = plan_passes(&env_targets, s.epoch, duration_s, s.targets.mask_rad, s.targets.gap_s, s.targets.min_pass_s, r_itrf_of)?;
+    let plan = |t_s: f64| plan_passes(&env_targets, s.epoch, t_s, s.targets.mask_rad, s.targets.gap_s, s.targets.min_pass_s, r_itrf_of);
+    let mut passes = plan(duration_s)?;
     if passes.is_empty() {
-        return Err(config_error("targets", "no target is visible during the run: nothing to schedule"));
+        passes = plan(horizon_s)?;
+        passes.truncate(1);
+    }
+    if passes.is_empty() {
+        return Err(config_error("targets", format!("no target is visible within {} h of the epoch: nothing to schedule", horizon_s / 3600.0)));
     }
     let pass_sites_itrf_m = passes.iter().map(|p| env_targets[p.target].site.to_itrf_m()).collect();
     let fsw = flight_software(s, &passes, &targets, &tle)?;

@@ -142,7 +142,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
 
     let summary = rec.summary(&fsw, &truth, cmd.array_steps, sensing.st_samples, sensing.st_valid);
     let t_end_s = summary.iter().find(|(k, _)| *k == "sim_duration_s").map_or(0.0, |(_, t)| *t);
-    let output = MissionOutput { case: s.arrays.name(), telemetry: rec.telemetry, summary, targets: plan.targets, passes: plan.passes, interrupted };
+    let output = MissionOutput { case: s.arrays.name(), telemetry: rec.telemetry, summary, targets: plan.targets, passes: plan.passes.into_iter().filter(|p| p.start_s < duration_s).collect(), interrupted };
     match diverged.map_or_else(|| watch::check_summary(t_end_s, &output.summary), Err) {
         Ok(()) => Ok(output),
         Err(divergence) => Err(MissionError::Diverged(Box::new(DivergedRun { divergence, output }))),
