@@ -228,10 +228,9 @@ impl ArrayChannel {
 
     fn issue(&mut self, t_s: f64, target: f64) {
         match self.active {
-            Some(m) if t_s < m.end_s() => {
-                self.pending = Some(target);
-                self.drive.abandon();
-            }
+            // The active move goes on unchanged (the driver queues the
+            // target): it stays a clean move for the identification.
+            Some(m) if t_s < m.end_s() => self.pending = Some(target),
             _ => {
                 self.active = Some(self.profile(t_s, self.target_rad, target));
                 self.pending = None;
@@ -252,7 +251,12 @@ impl ArrayChannel {
                 return m.at(t_s);
             }
             match self.pending.take() {
-                Some(next) => self.active = Some(self.profile(m.end_s(), m.to_rad, next)),
+                Some(next) => {
+                    self.active = Some(self.profile(m.end_s(), m.to_rad, next));
+                    if self.identify {
+                        self.drive.queued();
+                    }
+                }
                 None => {
                     self.active = None;
                     return (m.to_rad, 0.0, 0.0);

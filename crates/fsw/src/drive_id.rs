@@ -22,6 +22,12 @@ use crate::articulation::MoveProfile;
 const WINDOW: usize = 1024;
 /// Information kept from earlier moves per new move.
 const FORGET: f64 = 0.98;
+/// A sample this far past the move's target belongs to the next move [rad] (0.02 deg: a few encoder counts).
+const PAST_TARGET_RAD: f64 = 3.5e-4;
+/// Gauss-Newton iterations per fit at most.
+const MAX_ITERATIONS: usize = 20;
+/// Baseline of the encoder's rate estimate [s].
+const RATE_BASELINE_S: f64 = 2.0;
 /// Prior information, in moves' worth of a typical fit (relative 1 sigma of the nominal values).
 const PRIOR_REL_SIGMA: f64 = 0.3;
 
@@ -34,6 +40,17 @@ struct Window {
     n: usize,
     t: [f64; WINDOW],
     theta: [f64; WINDOW],
+}
+
+impl Window {
+    /// The leading samples that belong to the watched move: up to the first
+    /// one past its target by more than `PAST_TARGET_RAD` (the true drive,
+    /// faster than the model, already on the next move).
+    fn samples_of_its_move(&self) -> usize {
+        let dir = (self.to_rad - self.from_rad).signum();
+        let n = self.n.min(WINDOW);
+        (0..n).find(|&k| dir * (self.theta[k] - self.to_rad) > PAST_TARGET_RAD).unwrap_or(n)
+    }
 }
 
 /// The drive's identified profile parameters.
@@ -65,13 +82,25 @@ impl DriveIdentifier {
 
     /// A move from rest commanded at `t0_s` from `from_rad` to `to_rad`.
     pub fn start(&mut self, t0_s: f64, from_rad: f64, to_rad: f64) {
+        self.close();
         let w = &mut self.window;
         (w.t0_s, w.from_rad, w.to_rad, w.n) = (t0_s, from_rad, to_rad, 0);
     }
 
-    /// The move being watched was disturbed (a further command): it is not fitted.
-    pub fn abandon(&mut self) {
-        self.window.n = usize::MAX;
+    /// A queued move begins where the model ends the one before (the driver
+    /// starts it at the true end): the watched move is fitted on its samples
+    /// before the next move shows; the queued one, whose true start time is
+    /// unknown, is not watched.
+    pub fn queued(&mut self) {
+        self.close();
+    }
+
+    fn close(&mut self) {
+        if self.window.n != usize::MAX {
+            self.window.n = self.window.samples_of_its_move();
+            self.fit();
+            self.window.n = usize::MAX;
+        }
     }
 
     /// An encoder angle at `t_s`. A watched move whose predicted end (with
@@ -88,8 +117,7 @@ impl DriveIdentifier {
         }
         let end = w.t0_s + MoveProfile::new(0.0, w.from_rad, w.to_rad, self.rate_rad_s, self.accel_rad_s2).duration_s;
         if t_s > end + 1.0 {
-            self.fit();
-            self.window.n = usize::MAX;
+            self.close();
         }
     }
 
@@ -99,12 +127,19 @@ impl DriveIdentifier {
         w.theta[k] - (m.at(w.t[k]).0 - w.from_rad + b)
     }
 
-    /// Gauss-Newton over `(a, v, b)` (`v` held when `with_rate` is false):
-    /// the fitted values, the residual sum of squares and `J^T J`.
+    /// Residual sum of squares of the watched move's first `n` samples.
+    fn rss(w: &Window, n: usize, a: f64, v: f64, b: f64) -> f64 {
+        (0..n).map(|k| Self::residual(w, a, v, b, k).powi(2)).sum()
+    }
+
+    /// Damped Gauss-Newton over `(a, v, b)` (`v` held when `with_rate` is
+    /// false; a step that raises the residual is halved): the fitted values,
+    /// the residual sum of squares and `J^T J`.
     fn gauss_newton(w: &Window, n: usize, mut a: f64, mut v: f64, with_rate: bool) -> (f64, f64, f64, f64, Matrix3<f64>) {
         let mut b = w.from_rad;
+        let mut rss = Self::rss(w, n, a, v, b);
         let mut jtj = Matrix3::zeros();
-        for _ in 0..8 {
+        for _ in 0..MAX_ITERATIONS {
             let (ha, hv) = (1e-4 * a, 1e-4 * v);
             jtj = Matrix3::zeros();
             let mut jtr = Vector3::zeros();
@@ -120,34 +155,65 @@ impl DriveIdentifier {
                 m[(1, 1)] = 1.0;
             }
             let Some(dx) = m.lu().solve(&jtr) else { break };
-            a = (a + dx[0]).max(1e-6);
-            if with_rate {
-                v = (v + dx[1]).max(1e-6);
-            }
-            b += dx[2];
-            if dx[0].abs() < 1e-9 * a && dx[1].abs() < 1e-9 * v {
+            let mut step = 1.0;
+            let accepted = loop {
+                let (a1, v1, b1) = ((a + step * dx[0]).max(1e-6), if with_rate { (v + step * dx[1]).max(1e-6) } else { v }, b + step * dx[2]);
+                let r1 = Self::rss(w, n, a1, v1, b1);
+                if r1 <= rss {
+                    (a, v, b, rss) = (a1, v1, b1, r1);
+                    break true;
+                }
+                step *= 0.5;
+                if step < 1e-3 {
+                    break false;
+                }
+            };
+            if !accepted || (step * dx[0]).abs() < 1e-9 * a && (step * dx[1]).abs() < 1e-9 * v {
                 break;
             }
         }
-        let rss = (0..n).map(|k| Self::residual(w, a, v, b, k).powi(2)).sum();
         (a, v, b, rss, jtj)
+    }
+
+    /// The move's fastest rate seen by the encoder [rad/s]: the largest
+    /// slope over `RATE_BASELINE_S` (long enough to average the encoder's
+    /// quantisation and the panel's ringing).
+    fn peak_rate(w: &Window, n: usize) -> f64 {
+        let mut best = 0.0_f64;
+        let mut j = 0;
+        for k in 0..n {
+            while j < n && w.t[j] - w.t[k] < RATE_BASELINE_S {
+                j += 1;
+            }
+            if j == n {
+                break;
+            }
+            best = best.max((w.theta[j] - w.theta[k]).abs() / (w.t[j] - w.t[k]));
+        }
+        best
     }
 
     /// Fits the watched move: as a triangle (the rate limit not reached:
     /// only `a` is seen) unless a trapezoid with a rate limit below the
     /// triangle's peak explains the samples clearly better (by 25 sigma^2).
+    /// The trapezoid starts from the fastest rate the encoder saw, so a
+    /// drive faster than its nominal is found as well as a slower one. A
+    /// move that outlasted the window is not fitted.
     fn fit(&mut self) {
         let w = &*self.window;
-        let n = w.n.min(WINDOW);
-        if n < 8 {
+        let n = w.n;
+        if !(8..WINDOW).contains(&n) {
             return;
         }
         let d = (w.to_rad - w.from_rad).abs();
         let tri = Self::gauss_newton(w, n, self.accel_rad_s2, f64::INFINITY, false);
         let peak = (tri.0 * d).sqrt();
-        let trap = Self::gauss_newton(w, n, self.accel_rad_s2, self.rate_rad_s.min(0.999 * peak), true);
-        let use_trap = trap.1 < peak && tri.3 - trap.3 > 25.0 * self.sigma2;
-        let (a, v, _, _, jtj) = if use_trap { trap } else { tri };
+        let v0 = Self::peak_rate(w, n);
+        let trap = if v0 > 0.0 && v0 < 0.999 * peak { Some(Self::gauss_newton(w, n, self.accel_rad_s2, v0, true)) } else { None };
+        let (a, v, _, _, jtj, use_trap) = match trap {
+            Some(t) if t.1 < peak && tri.3 - t.3 > 25.0 * self.sigma2 => (t.0, t.1, t.2, t.3, t.4, true),
+            _ => (tri.0, tri.1, tri.2, tri.3, tri.4, false),
+        };
         // Information on (a, v) with the offset marginalised out.
         let i_av = Matrix2::new(jtj[(0, 0)], jtj[(0, 1)], jtj[(1, 0)], jtj[(1, 1)]);
         let c = Vector2::new(jtj[(0, 2)], jtj[(1, 2)]);
@@ -194,5 +260,87 @@ mod tests {
         assert!(id.moves_fitted >= 38, "{}", id.moves_fitted);
         assert!((id.accel_rad_s2 / a_true - 1.0).abs() < 0.01, "accel {}", id.accel_rad_s2 / deg);
         assert!((id.rate_rad_s / v_true - 1.0).abs() < 0.01, "rate {}", id.rate_rad_s / deg);
+    }
+
+    /// A drive 25 % faster or slower than nominal whose rate the short
+    /// steps never reach: after many steps (the acceleration learnt), one
+    /// long move reveals the rate, and that move does not corrupt the
+    /// acceleration (it used to be fitted as a slow triangle).
+    #[test]
+    fn one_long_move_reveals_a_faster_or_slower_rate() {
+        let deg = std::f64::consts::PI / 180.0;
+        let q = std::f64::consts::TAU / 16384.0;
+        for v_factor in [1.25, 0.75] {
+            let (a_true, v_true) = (1.1 * deg, v_factor * 2.0 * deg);
+            let mut id = DriveIdentifier::new(2.0 * deg, 1.0 * deg, q / 12f64.sqrt());
+            let (mut theta, mut t0) = (0.0, 0.0);
+            for k in 0..60 {
+                let d = if k == 50 { 42.7 * deg } else { 4.0 * deg };
+                let m = MoveProfile::new(t0, theta, theta + d, v_true, a_true);
+                id.start(t0, theta, theta + d);
+                let mut t = t0;
+                while t < t0 + m.duration_s + 10.0 {
+                    id.sample(t, (m.at(t).0 / q).round() * q);
+                    t += 0.1;
+                }
+                theta += d;
+                t0 = t + 5.0;
+            }
+            assert!((id.accel_rad_s2 / a_true - 1.0).abs() < 0.01, "x{v_factor}: accel {}", id.accel_rad_s2 / deg);
+            assert!((id.rate_rad_s / v_true - 1.0).abs() < 0.01, "x{v_factor}: rate {}", id.rate_rad_s / deg);
+        }
+    }
+
+    /// Queued moves back to back (each commanded while the one before runs,
+    /// as when the arrays catch up after a slew), the true drive 25 %
+    /// faster or slower than the model: the driver starts each at the true
+    /// end of the one before, the flight software at its model's end. The
+    /// first of each burst (from rest) is fitted on its own samples, and the
+    /// estimates converge.
+    #[test]
+    fn queued_moves_back_to_back_converge() {
+        let deg = std::f64::consts::PI / 180.0;
+        let q = std::f64::consts::TAU / 16384.0;
+        for v_factor in [1.25, 0.75] {
+            let (a_true, v_true) = (1.1 * deg, v_factor * 2.0 * deg);
+            let mut id = DriveIdentifier::new(2.0 * deg, 1.0 * deg, q / 12f64.sqrt());
+            let (mut theta, mut t_true, mut t_fsw) = (0.0, 0.0, 0.0);
+            for _ in 0..10 {
+                let sizes = [12.0 * deg, 6.0 * deg, 9.0 * deg, 15.0 * deg];
+                let mut t = t_true;
+                for (k, d) in sizes.iter().enumerate() {
+                    let m = MoveProfile::new(t_true, theta, theta + d, v_true, a_true);
+                    if k == 0 {
+                        t_fsw = t_true;
+                        id.start(t_fsw, theta, theta + d);
+                    } else {
+                        id.queued();
+                    }
+                    let model_end = t_fsw + MoveProfile::new(0.0, theta, theta + d, id.rate_rad_s, id.accel_rad_s2).duration_s;
+                    // Samples until both the truth and the model have ended this move.
+                    while t < m.end_s().max(model_end) {
+                        let angle = if t < m.end_s() { m.at(t).0 } else {
+                            // the true drive already on the next move
+                            let next = MoveProfile::new(m.end_s(), theta + d, theta + d + sizes[(k + 1) % 4], v_true, a_true);
+                            if k + 1 < sizes.len() { next.at(t).0 } else { theta + d }
+                        };
+                        id.sample(t, (angle / q).round() * q);
+                        t += 0.1;
+                    }
+                    theta += d;
+                    t_true = m.end_s();
+                    t_fsw = model_end;
+                }
+                // at rest a while after each burst
+                let end = t + 20.0;
+                while t < end {
+                    id.sample(t, (theta / q).round() * q);
+                    t += 0.1;
+                }
+                t_true = t;
+            }
+            assert!((id.accel_rad_s2 / a_true - 1.0).abs() < 0.03, "x{v_factor}: accel {}", id.accel_rad_s2 / deg);
+            assert!((id.rate_rad_s / v_true - 1.0).abs() < 0.03, "x{v_factor}: rate {}", id.rate_rad_s / deg);
+        }
     }
 }
