@@ -254,7 +254,7 @@ impl ArrayChannel {
                 Some(next) => {
                     self.active = Some(self.profile(m.end_s(), m.to_rad, next));
                     if self.identify {
-                        self.drive.queued();
+                        self.drive.start(m.end_s(), m.to_rad, next);
                     }
                 }
                 None => {

@@ -39,6 +39,10 @@ const PRIOR_DIFFERENCE_SIGMA: f64 = 0.05;
 /// inertia's own error `dI omega` would enter the balance; while tracking a
 /// target the reference changes by thousandths of a degree per second).
 const RATE_CHANGE_MAX_RAD_S: f64 = 8.7e-4;
+/// A drive model this far from its encoder spoils the window [rad] (0.1 deg:
+/// a 5 % rate error shows within a few seconds of a move, while the
+/// encoder's quantisation and the tracker's lag stay below 0.03 deg).
+pub const MODEL_TRACKING_RAD: f64 = 1.75e-3;
 /// A window closes this long after the last move ends [s] (and at most this long in all).
 const TAIL_S: f64 = 2.0;
 const WINDOW_MAX_S: f64 = 60.0;
@@ -110,13 +114,16 @@ impl CouplingEstimator {
     }
 
     /// One cycle at `t_ns`: `moving` whether any array moves (per the drive
-    /// model), `h_nom` the momentum the nominal model gives for the measured
+    /// model), `model_tracks` whether every drive model's angle is within
+    /// [`MODEL_TRACKING_RAD`] of its encoder (a window where one is not
+    /// would read the drive model's error as a coupling error: it is
+    /// dropped), `h_nom` the momentum the nominal model gives for the measured
     /// rates, `omega_b` the bus rate, `tau_known_b` the external torque the
     /// flight software knows (its magnetorquers'), `omega_ref_b` the reference
     /// rate guidance asks for, `inertia_scale_kg_m2` the nominal `I_sys`'s
     /// scale (for the noise weight), `phi[j] = c_j theta_dot_j`.
     #[allow(clippy::too_many_arguments)]
-    pub fn update(&mut self, t_ns: i64, moving: bool, h_nom: &Vector3<f64>, omega_b: &Vector3<f64>, omega_ref_b: &Vector3<f64>, tau_known_b: &Vector3<f64>, inertia_scale_kg_m2: f64, phi: &[Vector3<f64>]) {
+    pub fn update(&mut self, t_ns: i64, moving: bool, model_tracks: bool, h_nom: &Vector3<f64>, omega_b: &Vector3<f64>, omega_ref_b: &Vector3<f64>, tau_known_b: &Vector3<f64>, inertia_scale_kg_m2: f64, phi: &[Vector3<f64>]) {
         let rate = omega_b.cross(h_nom) - tau_known_b;
         match self.window.as_mut() {
             None => {
@@ -137,6 +144,7 @@ impl CouplingEstimator {
                     w.last_moving_ns = t_ns;
                 }
                 w.spoilt |= (omega_ref_b - w.omega_ref0).norm() > RATE_CHANGE_MAX_RAD_S;
+                w.spoilt |= !model_tracks;
                 let y = h_nom - w.h0 + w.integral;
                 let n = self.eps.len();
                 for a in 0..n {
@@ -222,7 +230,7 @@ mod tests {
                 let omega_meas = omega + Vector3::new(noise(), noise(), noise()) * 1.4e-4;
                 let phi = [c[0] * theta_dot[0], c[1] * theta_dot[1]];
                 let h_nom = omega_meas * i_bus + phi[0] + phi[1];
-                est.update(t_ns, rate > 0.0, &h_nom, &omega_meas, &Vector3::zeros(), &Vector3::zeros(), i_bus, &phi);
+                est.update(t_ns, rate > 0.0, true, &h_nom, &omega_meas, &Vector3::zeros(), &Vector3::zeros(), i_bus, &phi);
                 t_ns += 100_000_000;
             }
         }

@@ -3,18 +3,20 @@
 //! The coupling feedforward cancels the torque the moving array puts on the
 //! bus, so it needs the drive's motion: the flight software knows what it
 //! commanded, not how fast the drive really ramps and slews (firmware ramp
-//! tables, clocks, load). Each clean move (commanded from rest, not
-//! interrupted by a further command) is fitted, from the encoder samples
-//! taken during it, by the trapezoidal profile
-//! `theta(t) = b + dir P(t - t0; D, a, v)` with unknown acceleration `a`,
-//! rate limit `v` and offset `b` (Gauss-Newton, a few iterations), and the
-//! fitted `(a, v)` with their information `J^T J / sigma^2` (the offset
-//! marginalised out) is added to a running information estimate that starts
-//! from the nominal values and forgets old moves slowly. A move too short to
-//! reach the rate limit tells nothing about `v`: its information on `v` is
-//! zero, and `v` keeps its earlier estimate.
+//! tables, clocks, load). Each move (from rest to rest: the driver queues a
+//! target commanded during a move behind it) is fitted, from the encoder
+//! samples between its start and target angles, by the trapezoidal profile
+//! `theta(t) = b + dir P(t - t0 - tau; D, a, v)` with unknown acceleration
+//! `a`, rate limit `v`, offset `b` and start delay `tau` (a queued move
+//! starts at the true end of the one before, which the model only
+//! predicts) by damped Gauss-Newton, and the fitted `(a, v)` with their
+//! information `J^T J / sigma^2` (`b` and `tau` marginalised out) is added
+//! to a running information estimate that starts from the nominal values
+//! and forgets old moves slowly. A move too short to reach the rate limit
+//! tells nothing about `v`: its information on `v` is zero, and `v` keeps
+//! its earlier estimate.
 
-use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
 use crate::articulation::MoveProfile;
 
@@ -37,19 +39,33 @@ struct Window {
     t0_s: f64,
     from_rad: f64,
     to_rad: f64,
+    /// Samples `first..n` are the move's.
+    first: usize,
     n: usize,
     t: [f64; WINDOW],
     theta: [f64; WINDOW],
 }
 
 impl Window {
-    /// The leading samples that belong to the watched move: up to the first
-    /// one past its target by more than `PAST_TARGET_RAD` (the true drive,
-    /// faster than the model, already on the next move).
-    fn samples_of_its_move(&self) -> usize {
+    /// Keeps the samples that belong to the watched move: from the first
+    /// one no longer short of its start angle (the true drive, slower than
+    /// the model, still on the move before) up to the first one past its
+    /// target (the true drive, faster, already on the next move), each by
+    /// more than `PAST_TARGET_RAD`.
+    fn keep_samples_of_its_move(&mut self) {
         let dir = (self.to_rad - self.from_rad).signum();
         let n = self.n.min(WINDOW);
-        (0..n).find(|&k| dir * (self.theta[k] - self.to_rad) > PAST_TARGET_RAD).unwrap_or(n)
+        self.first = (0..n).find(|&k| dir * (self.theta[k] - self.from_rad) >= -PAST_TARGET_RAD).unwrap_or(n);
+        self.n = (self.first..n).find(|&k| dir * (self.theta[k] - self.to_rad) > PAST_TARGET_RAD).unwrap_or(n);
+    }
+
+    /// First guess of the move's start after `t0_s` [s]: back from the
+    /// first sample that left the start angle at acceleration `accel`.
+    fn start_delay_s(&self, accel: f64) -> f64 {
+        let dir = (self.to_rad - self.from_rad).signum();
+        (self.first..self.n)
+            .find(|&k| dir * (self.theta[k] - self.from_rad) > PAST_TARGET_RAD)
+            .map_or(0.0, |k| (self.t[k] - (2.0 * dir * (self.theta[k] - self.from_rad) / accel.max(1e-9)).sqrt() - self.t0_s).max(0.0))
     }
 }
 
@@ -76,28 +92,24 @@ impl DriveIdentifier {
         let p = Vector2::new(accel_rad_s2, rate_rad_s);
         let info = Matrix2::from_diagonal(&Vector2::new(1.0 / (PRIOR_REL_SIGMA * accel_rad_s2.max(1e-9)).powi(2), 1.0 / (PRIOR_REL_SIGMA * rate_rad_s).powi(2)));
         // The window is allocated here, once: the cycle allocates nothing.
-        let window = Box::new(Window { t0_s: 0.0, from_rad: 0.0, to_rad: 0.0, n: usize::MAX, t: [0.0; WINDOW], theta: [0.0; WINDOW] });
+        let window = Box::new(Window { t0_s: 0.0, from_rad: 0.0, to_rad: 0.0, first: 0, n: usize::MAX, t: [0.0; WINDOW], theta: [0.0; WINDOW] });
         DriveIdentifier { rate_rad_s, accel_rad_s2, moves_fitted: 0, sigma2: encoder_sigma_rad.powi(2).max(1e-16), info, info_x: info * p, window }
     }
 
-    /// A move from rest commanded at `t0_s` from `from_rad` to `to_rad`.
+    /// A move from rest from `from_rad` to `to_rad`, starting at `t0_s` as
+    /// the flight software's model has it: at its command, or for a move
+    /// queued behind another at the model's end of that one (the driver
+    /// starts it at the true end). The watched move before is fitted first,
+    /// on its own samples; each fit estimates the true start too.
     pub fn start(&mut self, t0_s: f64, from_rad: f64, to_rad: f64) {
         self.close();
         let w = &mut self.window;
-        (w.t0_s, w.from_rad, w.to_rad, w.n) = (t0_s, from_rad, to_rad, 0);
-    }
-
-    /// A queued move begins where the model ends the one before (the driver
-    /// starts it at the true end): the watched move is fitted on its samples
-    /// before the next move shows; the queued one, whose true start time is
-    /// unknown, is not watched.
-    pub fn queued(&mut self) {
-        self.close();
+        (w.t0_s, w.from_rad, w.to_rad, w.first, w.n) = (t0_s, from_rad, to_rad, 0, 0);
     }
 
     fn close(&mut self) {
         if self.window.n != usize::MAX {
-            self.window.n = self.window.samples_of_its_move();
+            self.window.keep_samples_of_its_move();
             self.fit();
             self.window.n = usize::MAX;
         }
@@ -121,32 +133,39 @@ impl DriveIdentifier {
         }
     }
 
-    /// Residual of sample `k` of the watched move for acceleration `a`, rate limit `v`, offset `b`.
-    fn residual(w: &Window, a: f64, v: f64, b: f64, k: usize) -> f64 {
-        let m = MoveProfile::new(w.t0_s, w.from_rad, w.to_rad, v, a);
-        w.theta[k] - (m.at(w.t[k]).0 - w.from_rad + b)
+    /// Residual of sample `k` of the watched move for acceleration `a`, rate
+    /// limit `v`, offset `b` and start delay `tau` [s].
+    fn residual(w: &Window, p: &Vector4<f64>, k: usize) -> f64 {
+        let m = MoveProfile::new(w.t0_s + p[3], w.from_rad, w.to_rad, p[1], p[0]);
+        w.theta[k] - (m.at(w.t[k]).0 - w.from_rad + p[2])
     }
 
-    /// Residual sum of squares of the watched move's first `n` samples.
-    fn rss(w: &Window, n: usize, a: f64, v: f64, b: f64) -> f64 {
-        (0..n).map(|k| Self::residual(w, a, v, b, k).powi(2)).sum()
+    /// Residual sum of squares of the watched move's samples.
+    fn rss(w: &Window, p: &Vector4<f64>) -> f64 {
+        (w.first..w.n).map(|k| Self::residual(w, p, k).powi(2)).sum()
     }
 
-    /// Damped Gauss-Newton over `(a, v, b)` (`v` held when `with_rate` is
-    /// false; a step that raises the residual is halved): the fitted values,
-    /// the residual sum of squares and `J^T J`.
-    fn gauss_newton(w: &Window, n: usize, mut a: f64, mut v: f64, with_rate: bool) -> (f64, f64, f64, f64, Matrix3<f64>) {
-        let mut b = w.from_rad;
-        let mut rss = Self::rss(w, n, a, v, b);
-        let mut jtj = Matrix3::zeros();
+    /// Damped Gauss-Newton over `p = (a, v, b, tau)` (`v` held when
+    /// `with_rate` is false; a step that raises the residual is halved):
+    /// the fitted values, the residual sum of squares and `J^T J`.
+    fn gauss_newton(w: &Window, mut p: Vector4<f64>, with_rate: bool) -> (Vector4<f64>, f64, Matrix4<f64>) {
+        let mut rss = Self::rss(w, &p);
+        let mut jtj = Matrix4::zeros();
+        let h = Vector4::new(1e-4 * p[0], 1e-4 * p[1], 1e-6, 1e-3);
         for _ in 0..MAX_ITERATIONS {
-            let (ha, hv) = (1e-4 * a, 1e-4 * v);
-            jtj = Matrix3::zeros();
-            let mut jtr = Vector3::zeros();
-            for k in 0..n {
-                let r = Self::residual(w, a, v, b, k);
-                let dv = if with_rate { -(Self::residual(w, a, v + hv, b, k) - r) / hv } else { 0.0 };
-                let j = Vector3::new(-(Self::residual(w, a + ha, v, b, k) - r) / ha, dv, 1.0);
+            jtj = Matrix4::zeros();
+            let mut jtr = Vector4::zeros();
+            for k in w.first..w.n {
+                let r = Self::residual(w, &p, k);
+                let mut j = Vector4::zeros();
+                for i in 0..4 {
+                    if i == 1 && !with_rate {
+                        continue;
+                    }
+                    let mut q = p;
+                    q[i] += h[i];
+                    j[i] = -(Self::residual(w, &q, k) - r) / h[i];
+                }
                 jtj += j * j.transpose();
                 jtr += j * r;
             }
@@ -157,10 +176,11 @@ impl DriveIdentifier {
             let Some(dx) = m.lu().solve(&jtr) else { break };
             let mut step = 1.0;
             let accepted = loop {
-                let (a1, v1, b1) = ((a + step * dx[0]).max(1e-6), if with_rate { (v + step * dx[1]).max(1e-6) } else { v }, b + step * dx[2]);
-                let r1 = Self::rss(w, n, a1, v1, b1);
+                let mut q = p + dx * step;
+                (q[0], q[1]) = (q[0].max(1e-6), if with_rate { q[1].max(1e-6) } else { p[1] });
+                let r1 = Self::rss(w, &q);
                 if r1 <= rss {
-                    (a, v, b, rss) = (a1, v1, b1, r1);
+                    (p, rss) = (q, r1);
                     break true;
                 }
                 step *= 0.5;
@@ -168,20 +188,20 @@ impl DriveIdentifier {
                     break false;
                 }
             };
-            if !accepted || (step * dx[0]).abs() < 1e-9 * a && (step * dx[1]).abs() < 1e-9 * v {
+            if !accepted || (step * dx[0]).abs() < 1e-9 * p[0] && (step * dx[1]).abs() < 1e-9 * p[1] {
                 break;
             }
         }
-        (a, v, b, rss, jtj)
+        (p, rss, jtj)
     }
 
     /// The move's fastest rate seen by the encoder [rad/s]: the largest
     /// slope over `RATE_BASELINE_S` (long enough to average the encoder's
     /// quantisation and the panel's ringing).
-    fn peak_rate(w: &Window, n: usize) -> f64 {
-        let mut best = 0.0_f64;
-        let mut j = 0;
-        for k in 0..n {
+    fn peak_rate(w: &Window) -> f64 {
+        let (mut best, n) = (0.0_f64, w.n);
+        let mut j = w.first;
+        for k in w.first..n {
             while j < n && w.t[j] - w.t[k] < RATE_BASELINE_S {
                 j += 1;
             }
@@ -201,23 +221,26 @@ impl DriveIdentifier {
     /// move that outlasted the window is not fitted.
     fn fit(&mut self) {
         let w = &*self.window;
-        let n = w.n;
-        if !(8..WINDOW).contains(&n) {
+        if !(8..WINDOW).contains(&(w.n - w.first)) || w.n >= WINDOW {
             return;
         }
         let d = (w.to_rad - w.from_rad).abs();
-        let tri = Self::gauss_newton(w, n, self.accel_rad_s2, f64::INFINITY, false);
-        let peak = (tri.0 * d).sqrt();
-        let v0 = Self::peak_rate(w, n);
-        let trap = if v0 > 0.0 && v0 < 0.999 * peak { Some(Self::gauss_newton(w, n, self.accel_rad_s2, v0, true)) } else { None };
-        let (a, v, _, _, jtj, use_trap) = match trap {
-            Some(t) if t.1 < peak && tri.3 - t.3 > 25.0 * self.sigma2 => (t.0, t.1, t.2, t.3, t.4, true),
-            _ => (tri.0, tri.1, tri.2, tri.3, tri.4, false),
+        let tau0 = w.start_delay_s(self.accel_rad_s2);
+        let tri = Self::gauss_newton(w, Vector4::new(self.accel_rad_s2, f64::INFINITY, w.from_rad, tau0), false);
+        let peak = (tri.0[0] * d).sqrt();
+        let v0 = Self::peak_rate(w);
+        let trap = if v0 > 0.0 && v0 < 0.999 * peak { Some(Self::gauss_newton(w, Vector4::new(self.accel_rad_s2, v0, w.from_rad, tau0), true)) } else { None };
+        let ((p, _, jtj), use_trap) = match trap {
+            Some(t) if t.0[1] < peak && tri.1 - t.1 > 25.0 * self.sigma2 => (t, true),
+            _ => (tri, false),
         };
-        // Information on (a, v) with the offset marginalised out.
-        let i_av = Matrix2::new(jtj[(0, 0)], jtj[(0, 1)], jtj[(1, 0)], jtj[(1, 1)]);
-        let c = Vector2::new(jtj[(0, 2)], jtj[(1, 2)]);
-        let i_m = (i_av - c * c.transpose() / jtj[(2, 2)]) / self.sigma2;
+        let (a, v) = (p[0], p[1]);
+        // Information on (a, v) with the offset and the start delay marginalised out.
+        let i_av = jtj.fixed_view::<2, 2>(0, 0).into_owned();
+        let c = jtj.fixed_view::<2, 2>(0, 2).into_owned();
+        let dd = jtj.fixed_view::<2, 2>(2, 2).into_owned();
+        let Some(dd_inv) = dd.try_inverse() else { return };
+        let i_m = (i_av - c * dd_inv * c.transpose()) / self.sigma2;
         let i_m = (i_m + i_m.transpose()) * 0.5;
         self.info = self.info * FORGET + i_m;
         self.info_x = self.info_x * FORGET + i_m * Vector2::new(a, if use_trap { v } else { 0.0 });
@@ -294,8 +317,8 @@ mod tests {
     /// Queued moves back to back (each commanded while the one before runs,
     /// as when the arrays catch up after a slew), the true drive 25 %
     /// faster or slower than the model: the driver starts each at the true
-    /// end of the one before, the flight software at its model's end. The
-    /// first of each burst (from rest) is fitted on its own samples, and the
+    /// end of the one before, the flight software at its model's end. Each
+    /// is fitted on its own samples with its start estimated, and the
     /// estimates converge.
     #[test]
     fn queued_moves_back_to_back_converge() {
@@ -312,10 +335,8 @@ mod tests {
                     let m = MoveProfile::new(t_true, theta, theta + d, v_true, a_true);
                     if k == 0 {
                         t_fsw = t_true;
-                        id.start(t_fsw, theta, theta + d);
-                    } else {
-                        id.queued();
                     }
+                    id.start(t_fsw, theta, theta + d);
                     let model_end = t_fsw + MoveProfile::new(0.0, theta, theta + d, id.rate_rad_s, id.accel_rad_s2).duration_s;
                     // Samples until both the truth and the model have ended this move.
                     while t < m.end_s().max(model_end) {

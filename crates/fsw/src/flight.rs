@@ -10,7 +10,7 @@ use crate::align::AttitudeReference;
 use crate::articulation::{ArrayChannel, ArrayCommand, ArrayMode};
 use crate::config::{CouplingRates, FswConfig, InitialMode};
 use crate::control::{AttitudeController, Bdot, MomentumManager, WheelAllocator};
-use crate::coupling_id::CouplingEstimator;
+use crate::coupling_id::{CouplingEstimator, MODEL_TRACKING_RAD};
 use crate::earth;
 use crate::guidance::{Guidance, GuidanceInput, Mode, References, Rva, Sky};
 use crate::models::{OnboardEphemeris, OnboardOrbitModel};
@@ -394,17 +394,18 @@ impl Fsw {
     /// gives for the estimated bus rate, the drive models' rates now and the
     /// wheels, against the magnetorquer torque of the cycle that just ended.
     fn learn_coupling(&mut self, t_ns: i64, omega_b: &Vector3<f64>, omega_ref_b: &Vector3<f64>, h_wheels_b: &Vector3<f64>) {
-        let mut moving = false;
+        let (mut moving, mut model_tracks) = (false, true);
         let mut h = self.nominal.i_sys_b_kg_m2() * omega_b + h_wheels_b;
         for j in 0..self.coupling_phi.len() {
             let rate = self.out.array[j].theta_dot_now_rad_s;
             moving |= rate != 0.0 || self.out.array[j].theta_dot_pred_rad_s != 0.0;
+            model_tracks &= (self.out.array[j].theta_pred_rad - self.theta[j]).abs() <= MODEL_TRACKING_RAD;
             self.coupling_phi[j] = self.nominal.joint_momentum_b(j) * rate;
             h += self.coupling_phi[j];
         }
         let i_scale = self.nominal.i_sys_b_kg_m2().trace() / 3.0;
         let tau_known = self.out.telemetry.mtq_torque_b_nm;
-        self.coupling_id.update(t_ns, moving, &h, omega_b, omega_ref_b, &tau_known, i_scale, &self.coupling_phi);
+        self.coupling_id.update(t_ns, moving, model_tracks, &h, omega_b, omega_ref_b, &tau_known, i_scale, &self.coupling_phi);
     }
 
     /// How far the flight software believes each array's coupling is from the nominal (`eps_j`).
