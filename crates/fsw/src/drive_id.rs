@@ -230,17 +230,23 @@ impl DriveIdentifier {
         let peak = (tri.0[0] * d).sqrt();
         let v0 = Self::peak_rate(w);
         let trap = if v0 > 0.0 && v0 < 0.999 * peak { Some(Self::gauss_newton(w, Vector4::new(self.accel_rad_s2, v0, w.from_rad, tau0), true)) } else { None };
-        let ((p, _, jtj), use_trap) = match trap {
+        let ((p, rss, jtj), use_trap) = match trap {
             Some(t) if t.0[1] < peak && tri.1 - t.1 > 25.0 * self.sigma2 => (t, true),
             _ => (tri, false),
         };
         let (a, v) = (p[0], p[1]);
+        // The encoder's noise alone would leave a residual of sigma^2 per
+        // sample; what the ideal profile does not explain (gear compliance,
+        // the panels' ringing, the microsteps) widens the fit's uncertainty
+        // by the reduced chi-square, so a poorly explained move weighs less.
+        let dof = (w.n - w.first).saturating_sub(if use_trap { 4 } else { 3 }).max(1) as f64;
+        let widen = (rss / (dof * self.sigma2)).max(1.0);
         // Information on (a, v) with the offset and the start delay marginalised out.
         let i_av = jtj.fixed_view::<2, 2>(0, 0).into_owned();
         let c = jtj.fixed_view::<2, 2>(0, 2).into_owned();
         let dd = jtj.fixed_view::<2, 2>(2, 2).into_owned();
         let Some(dd_inv) = dd.try_inverse() else { return };
-        let i_m = (i_av - c * dd_inv * c.transpose()) / self.sigma2;
+        let i_m = (i_av - c * dd_inv * c.transpose()) / (self.sigma2 * widen);
         let i_m = (i_m + i_m.transpose()) * 0.5;
         self.info = self.info * FORGET + i_m;
         self.info_x = self.info_x * FORGET + i_m * Vector2::new(a, if use_trap { v } else { 0.0 });
