@@ -53,6 +53,7 @@ MJCF_DIR = HERE / "mjcf"
 CRAFTS = {
     "reference": "examples/spacecraft/reference.toml",
     "deep_tree": "examples/spacecraft/deep_tree.toml",
+    "flexible": "examples/spacecraft/flexible.toml",
 }
 SEED = 20240602
 N_CASES = 25  # orbital-speed cases per craft; issue 2 asks for >= 20
@@ -83,6 +84,11 @@ class Appendage:
     axis: np.ndarray  # unit, same components in parent and child frames
     position: np.ndarray  # joint point in the parent frame from the parent origin
     com: np.ndarray  # child CoM from the joint point, child frame
+    # torsional spring-damper across the joint (a flexible hinge); zero for a free joint:
+    # torque on the child about +axis = -stiffness (theta - rest) - damping theta_dot
+    stiffness: float = 0.0  # N m/rad
+    damping: float = 0.0  # N m s/rad
+    rest: float = 0.0  # rad
 
 
 @dataclasses.dataclass
@@ -155,6 +161,9 @@ def load_craft(name: str, toml_rel: str) -> Craft:
                 axis=_unit(j["axis"]),
                 position=np.array(j["position_m"], dtype=float),
                 com=np.array(j["child_com_m"], dtype=float),
+                stiffness=float(j.get("stiffness_nm_rad", 0.0)),
+                damping=float(j.get("damping_nm_s_rad", 0.0)),
+                rest=float(np.deg2rad(j.get("rest_angle_deg", 0.0))),
             )
         )
         index[b["name"]] = k
@@ -256,13 +265,24 @@ def nu_of(case) -> np.ndarray:
     )
 
 
-def gen_force(case) -> np.ndarray:
+def spring_torque(craft: Craft, case) -> np.ndarray:
+    """The joints' own spring-damper torques, -k (theta - rest) - c theta_dot
+    on each child about +axis (reaction on the parent), appendage order."""
+    return np.array(
+        [-a.stiffness * (th - a.rest) - a.damping * thd
+         for a, th, thd in zip(craft.appendages, case["theta"], case["theta_dot"])]
+    )
+
+
+def gen_force(craft: Craft, case) -> np.ndarray:
     """T in heliotrope's nu: power T . nu of the applied loads gives
-    [torque_b, C_IB force_b, joint_torque, wheel_torque].  Not fed to the
-    engines (they get the loads as external wrench / joint torques); checked
-    against H nudot + C nu of both."""
+    [torque_b, C_IB force_b, joint_torque + spring-damper, wheel_torque].
+    Not fed to the engines (they get the loads as external wrench / joint
+    torques, MuJoCo the spring-dampers as joint attributes); checked against
+    H nudot + C nu of both."""
     c = c_bi_from_q(case["q_bi"])
-    return np.concatenate([case["torque_b"], c.T @ case["force_b"], case["joint_torque"], case["wheel_torque"]])
+    u = case["joint_torque"] + spring_torque(craft, case)
+    return np.concatenate([case["torque_b"], c.T @ case["force_b"], u, case["wheel_torque"]])
 
 
 def solve_longdouble(A, b) -> np.ndarray:
@@ -396,7 +416,9 @@ class PinocchioOracle:
         for _ in range(self.model.njoints):
             fext.append(pin.Force.Zero())
         if loads:
-            u = np.concatenate([case["joint_torque"], case["wheel_torque"]])
+            # Pinocchio has no joint springs: the spring-dampers are added
+            # generalized forces on the hinges, like the motor torques.
+            u = np.concatenate([case["joint_torque"] + spring_torque(self.craft, case), case["wheel_torque"]])
             for k, iv in enumerate(self.v_index):
                 tau[iv] = u[k]
             # bus force and torque about the bus CoM (= free-flyer origin), B frame
@@ -498,7 +520,14 @@ def mjcf(craft: Craft) -> str:
     def emit_app(k: int, indent: str):
         a = craft.appendages[k - 1]
         lines.append(f'{indent}<body name="{a.name}" pos="{_vec(a.position)}">')
-        lines.append(f'{indent}  <joint name="{a.name}" type="hinge" pos="0 0 0" axis="{_vec(a.axis)}"/>')
+        # MuJoCo's own joint spring-damper: qfrc_spring = -stiffness (qpos - springref),
+        # qfrc_damper = -damping qvel (radians: compiler angle="radian")
+        spring = (
+            f' stiffness="{_f(a.stiffness)}" damping="{_f(a.damping)}" springref="{_f(a.rest)}"'
+            if a.stiffness or a.damping
+            else ""
+        )
+        lines.append(f'{indent}  <joint name="{a.name}" type="hinge" pos="0 0 0" axis="{_vec(a.axis)}"{spring}/>')
         lines.append(
             f'{indent}  <inertial pos="{_vec(a.com)}" mass="{_f(a.mass)}" fullinertia="{_fullinertia(a.inertia)}"/>'
         )
@@ -596,7 +625,8 @@ class MujocoOracle:
         self._set(case, loads=True)
         mj.mj_forward(m, d)
         qacc = d.qacc.copy()
-        return {"nudot": Q.T @ qacc, "H": Q.T @ M @ Q, "cnu": Q.T @ bias}
+        passive = Q.T @ (d.qfrc_spring + d.qfrc_damper)
+        return {"nudot": Q.T @ qacc, "H": Q.T @ M @ Q, "cnu": Q.T @ bias, "_passive": passive}
 
     def frame_checks(self, case) -> dict:
         mj = self.mj
@@ -722,6 +752,7 @@ class Oracles:
             "pinocchio": {q: rp[q] for q in QUANTITIES},
             "mujoco": {q: rm[q] for q in QUANTITIES},
             "_pin_internal": rp["_internal"],
+            "_mujoco_passive": rm["_passive"],
         }
 
 
@@ -796,6 +827,7 @@ def generate(
             "T_residual_mujoco": 0.0,
             "nudot_vs_longdouble_pin": 0.0,
             "nudot_vs_longdouble_mujoco": 0.0,
+            "mujoco_spring_damper_vs_formula": 0.0,
         }
         kinds = [("orbital", 7500.0, "comoving")] * n_cases + [("slow", 1.0, "direct")] * n_slow
         for k, (kind, speed, frame) in enumerate(kinds):
@@ -809,7 +841,14 @@ def generate(
                 diag["pin_cnu_rnea_vs_nle"],
                 max_block_error(blocks, res["_pin_internal"]["cnu_rnea"], res["pinocchio"]["cnu"]),
             )
-            T = gen_force(case)
+            T = gen_force(craft, case)
+            # MuJoCo's own joint spring-damper forces (qfrc_spring + qfrc_damper) against
+            # -k (theta - rest) - c theta_dot on the hinges and 0 elsewhere [N m]
+            formula = np.zeros(craft.ndof)
+            formula[blocks["joints"]] = spring_torque(craft, case)
+            diag["mujoco_spring_damper_vs_formula"] = max(
+                diag["mujoco_spring_damper_vs_formula"], float(np.max(np.abs(res["_mujoco_passive"] - formula)))
+            )
             # long-double solve of H nudot = T - C nu with Pinocchio's H, C nu
             nd_ld = solve_longdouble(res["pinocchio"]["H"], T - res["pinocchio"]["cnu"])
             for e, tag in (("pinocchio", "pin"), ("mujoco", "mujoco")):
@@ -856,6 +895,7 @@ def generate(
                 f"  pin nonLinearEffects vs rnea(a=0): {diag['pin_nle_vs_rnea']:.1e};  "
                 f"C nu via rnea(a=Pdot nu) vs M Pdot nu + nle: {diag['pin_cnu_rnea_vs_nle']:.1e}"
             )
+            print(f"  MuJoCo joint spring-damper forces vs -k (theta - rest) - c theta_dot: {diag['mujoco_spring_damper_vs_formula']:.1e} N m")
             print(
                 "  H nudot + C nu vs T(loads): pin {:.1e}  mujoco {:.1e};  nudot vs long-double solve: pin {:.1e}  mujoco {:.1e}".format(
                     diag["T_residual_pin"],
