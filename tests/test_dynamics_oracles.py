@@ -2,7 +2,10 @@
 
 Issue 2, "Must show" 1: on >= 20 random states of the reference craft and of
 the deep tree, nudot, H and C nu agree with Pinocchio and with MuJoCo to 1e-10
-relative to the largest entry of each block (bus, joints, wheels).
+relative to the largest entry of each block (bus, joints, wheels). Issue 10
+adds the flexible craft (the sample mission's truth craft, panels on
+spring-damper hinges) with the same cases and tolerances, and a free-decay
+trajectory of it against MuJoCo (validation/dynamics/free_decay.py).
 
 The engine outputs are stored, already converted to heliotrope's
 nu = [omega_b, v_i (inertial), theta_dot, wheel_speed], in
@@ -123,7 +126,7 @@ def _case_id(c: dict) -> str:
 def test_reference_data_is_current():
     """The TOML files are the ones the data were generated from, and there are
     at least 20 orbital-speed cases per craft."""
-    assert set(CRAFT_NAMES) == {"reference", "deep_tree"}
+    assert set(CRAFT_NAMES) == {"reference", "deep_tree", "flexible"}
     for name, c in DATA["crafts"].items():
         digest = hashlib.sha256((ROOT / c["toml"]).read_bytes()).hexdigest()
         assert digest == c["sha256"], (
@@ -147,6 +150,71 @@ def test_deep_tree_shape():
     assert any(a["joint"]["parent"] != bus for a in apps)
     assert any(np.linalg.norm(np.cross(a["joint"]["axis"], [1.0, 0.0, 0.0])) > 0.1 for a in apps)
     assert len(doc["wheel"]) == 4
+
+
+def _mass_properties(body: dict) -> dict:
+    """A body's dynamics fields (no plates), with the hinge's rest angle left out."""
+    out = {k: body[k] for k in ("name", "mass_kg", "inertia_kg_m2")}
+    if "joint" in body:
+        out["joint"] = {k: v for k, v in body["joint"].items() if k != "rest_angle_deg"}
+    return out
+
+
+def test_flexible_craft_is_the_sample_missions_truth_craft():
+    """examples/spacecraft/flexible.toml is the sample mission's [spacecraft]
+    (bodies, joints with their spring-dampers, wheels), plates and the hinges'
+    rest angles aside; its hinges are flexible with non-zero rest angles, so
+    the rest-angle sign is part of what the engines check."""
+    import tomllib
+
+    flex = tomllib.loads((ROOT / DATA["crafts"]["flexible"]["toml"]).read_text())
+    truth = tomllib.loads((ROOT / "examples/scenarios/sample_mission.toml").read_text())["spacecraft"]
+    assert [_mass_properties(b) for b in flex["body"]] == [_mass_properties(b) for b in truth["body"]]
+    assert flex["wheel"] == truth["wheel"]
+    hinges = [b["joint"] for b in flex["body"][1:] if b["joint"].get("stiffness_nm_rad", 0.0) > 0.0]
+    assert len(hinges) == 2
+    assert all(h["damping_nm_s_rad"] > 0.0 and h["rest_angle_deg"] != 0.0 for h in hinges)
+    assert hinges[0]["rest_angle_deg"] != -hinges[1]["rest_angle_deg"]  # a mirrored sign error would show
+
+
+def test_mujoco_spring_damper_matches_the_joint_law():
+    """MuJoCo's own hinge forces (qfrc_spring + qfrc_damper, from the MJCF
+    stiffness / damping / springref) equal -k (theta - rest) - c theta_dot on
+    every stored flexible case (generator self-check, absolute N m)."""
+    checks = DATA["summary"]["flexible"]["engine_self_checks"]
+    assert checks["mujoco_spring_damper_vs_formula"] <= 1e-12
+
+
+def _flexible_variant(change) -> "heliotrope.Spacecraft":
+    import tomllib
+
+    doc = tomllib.loads((ROOT / DATA["crafts"]["flexible"]["toml"]).read_text())
+    for body in doc["body"][1:]:
+        if body["joint"].get("stiffness_nm_rad", 0.0) > 0.0:
+            change(body["joint"])
+    return heliotrope.Spacecraft.from_dict(doc)
+
+
+@pytest.mark.parametrize(
+    "label, change",
+    [
+        ("no spring", lambda j: j.update(stiffness_nm_rad=0.0)),
+        ("rest angle negated", lambda j: j.update(rest_angle_deg=-j["rest_angle_deg"])),
+        ("rest angle ignored", lambda j: j.update(rest_angle_deg=0.0)),
+        ("no damper", lambda j: j.update(damping_nm_s_rad=0.0)),
+        ("damper 10 % low", lambda j: j.update(damping_nm_s_rad=0.9 * j["damping_nm_s_rad"])),
+    ],
+)
+def test_flexible_cases_detect_spring_damper_errors(label, change):
+    """The comparison is not blind to the spring-damper: heliotrope with the
+    hinge law altered fails the engines' nudot by far more than TOL."""
+    sc = _flexible_variant(change)
+    blocks = _blocks("flexible")
+    worst = 0.0
+    for case in (c for c in CASES if c["craft"] == "flexible"):
+        got = heliotrope_eval(sc, _inputs(case))
+        worst = max(worst, max(GEN.block_errors(blocks, got["nudot"], np.asarray(case["pinocchio"]["nudot"])).values()))
+    assert worst > 1e3 * TOL, f"{label}: worst nudot error only {worst:.2e}"
 
 
 @pytest.mark.parametrize("case", CASES, ids=_case_id)
@@ -265,3 +333,80 @@ def test_live_fresh_cases(crafts, oracles, craft):
         for engine in ("pinocchio", "mujoco"):
             bad = _failures(blocks, got, res[engine], TOL)
             assert not bad, f"live case {k} ({frame}): heliotrope vs {engine}: " + "; ".join(bad)
+
+
+# ---------------------------------------------------------------------------
+# Free decay of the flexible craft against a MuJoCo trajectory
+# ---------------------------------------------------------------------------
+
+FREE_DECAY = json.loads((VALIDATION / "free_decay_reference.json").read_text())
+
+# heliotrope DOP853 vs MuJoCo RK4 (README "Free decay"): per quantity, the
+# largest absolute difference over the 10 s (rad, rad/s, m, m/s; the
+# quaternion up to sign), against this bound. MuJoCo's own error is
+# <= 1.5e-12 (stored estimate from its dt / 2 dt runs), heliotrope's at
+# rtol = atol = 1e-12 of the same order; measured worst 2.3e-12 (the wheel
+# speeds, 150 rad/s). 1e-9 leaves > 400x margin, while a 1e-6 relative error
+# of the hinge stiffness moves the joint angles by 1.2e-6 rad (measured).
+TOL_FREE_DECAY = 1e-9
+
+
+def _heliotrope_free_decay(sc) -> dict:
+    init = {k: np.asarray(v, dtype=float) for k, v in FREE_DECAY["initial"].items()}
+    t_ref = np.asarray(FREE_DECAY["trajectory"]["t_s"])
+    _, traj = heliotrope.dynamics.propagate(
+        sc, heliotrope.dynamics.State(**init), FREE_DECAY["duration_s"], method="dop853", rtol=1e-12, atol=1e-12,
+        samples=len(t_ref),
+    )
+    assert np.allclose(traj.t_s, t_ref, rtol=0.0, atol=1e-12)
+    return {k: getattr(traj, k) for k in ("q_bi", "omega_b", "r_i", "v_i", "theta", "theta_dot", "wheel_speed")}
+
+
+def _free_decay_module():
+    spec = importlib.util.spec_from_file_location("heliotrope_dynamics_free_decay", VALIDATION / "free_decay.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)  # imports generate.py itself; mujoco only when a trajectory is run
+    return mod
+
+
+FD = _free_decay_module()
+
+
+def test_free_decay_reference_is_current():
+    digest = hashlib.sha256((ROOT / FREE_DECAY["toml"]).read_bytes()).hexdigest()
+    assert digest == FREE_DECAY["sha256"], f"{FREE_DECAY['toml']} changed; re-run `{FREE_DECAY['command']}`"
+    assert max(FREE_DECAY["mujoco_error_estimate"].values()) <= 1e-2 * TOL_FREE_DECAY
+    # the panels really ring: many cycles about their rest angles
+    craft = GEN.load_craft(FD.CRAFT, GEN.CRAFTS[FD.CRAFT])
+    theta = np.asarray(FREE_DECAY["trajectory"]["theta"])
+    for j, a in enumerate(craft.appendages):
+        if a.stiffness > 0.0:
+            assert np.count_nonzero(np.diff(np.sign(theta[:, j] - a.rest))) >= 20, a.name
+
+
+def test_free_decay_matches_mujoco():
+    """heliotrope.dynamics.propagate (DOP853) reproduces MuJoCo's ringing of
+    both panels, with the drives, the bus attitude and rates and the wheels."""
+    got = _heliotrope_free_decay(heliotrope.Spacecraft.from_toml(ROOT / FREE_DECAY["toml"]))
+    diff = FD.max_differences(got, FREE_DECAY["trajectory"])
+    bad = {k: v for k, v in diff.items() if not v <= TOL_FREE_DECAY}
+    assert not bad, f"heliotrope vs MuJoCo free decay: {bad}"
+
+
+def test_free_decay_detects_a_small_stiffness_error():
+    """The trajectory comparison sees a 1e-6 relative stiffness error."""
+    sc = _flexible_variant(lambda j: j.update(stiffness_nm_rad=j["stiffness_nm_rad"] * (1.0 + 1e-6)))
+    diff = FD.max_differences(_heliotrope_free_decay(sc), FREE_DECAY["trajectory"])
+    assert diff["theta"] > 100.0 * TOL_FREE_DECAY, diff
+
+
+def test_live_free_decay_regeneration_matches_stored():
+    pytest.importorskip("mujoco")
+    assert FD.generate is GEN
+    craft = GEN.load_craft(FD.CRAFT, GEN.CRAFTS[FD.CRAFT])
+    state = FD.initial_state(craft)
+    for k, v in FREE_DECAY["initial"].items():
+        assert np.array_equal(state[k], np.asarray(v)), k
+    fresh = FD.mujoco_trajectory(craft, state, FREE_DECAY["mujoco_dt_s"])
+    assert max(FD.max_differences(fresh, FREE_DECAY["trajectory"]).values()) <= 1e-12
