@@ -27,7 +27,7 @@ use nalgebra::{DMatrix, DVector, Vector3, Vector4};
 
 /// Tight DOP853: integration error far below the figures measured here.
 const DOP853: Method = Method::Dop853 { rtol: 1e-12, atol: 1e-12 };
-/// Samples per damped period for the crossing interpolation.
+/// Samples per period for the crossing interpolation.
 const SAMPLES_PER_PERIOD: f64 = 400.0;
 /// Periods of ringing measured.
 const PERIODS: f64 = 12.0;
@@ -48,33 +48,34 @@ fn rest_state(sc: &Spacecraft) -> State {
     s
 }
 
-/// Closed form of hinge `j` with the nu rows `free` free (all others held):
-/// `(S_jj, omega_n, zeta)`.
-fn closed_form(sc: &Spacecraft, state: &State, free: &[usize], j: usize) -> (f64, f64, f64) {
-    let h = Multibody::new(sc.clone()).mass_matrix(&state.q_bi, &state.theta);
-    let h_free = DMatrix::from_fn(free.len(), free.len(), |r, c| h[(free[r], free[c])]);
-    let row = free.iter().position(|&r| r == 6 + j).expect("the hinge is free");
-    let h_inv = h_free.cholesky().expect("H is SPD").inverse();
-    let s_jj = 1.0 / h_inv[(row, row)];
-    let joint = sc.joint(j + 1);
-    let (k, c) = (joint.stiffness_nm_rad, joint.damping_nm_s_rad);
-    (s_jj, (k / s_jj).sqrt(), c / (2.0 * (k * s_jj).sqrt()))
-}
-
-/// `state` with generalized speeds along the mode shape of hinge `j` (free rows
-/// `free`), scaled so that the hinge rate is `rate`: `nu = rate H^-1 e_j / (H^-1)_jj`.
-fn along_mode(sc: &Spacecraft, state: &State, free: &[usize], j: usize, rate: f64) -> State {
+/// The linear mode of hinge `j` with the nu rows `free` free (all others
+/// held) at `state`'s configuration: its shape `H^-1 e_j / (H^-1)_jj` over nu
+/// (1 on the hinge, 0 on held rows) and the hinge's inertia `S_jj = 1 / (H^-1)_jj`
+/// [kg m^2], H restricted to the free rows.
+fn hinge_mode(sc: &Spacecraft, state: &State, free: &[usize], j: usize) -> (Vec<f64>, f64) {
     let h = Multibody::new(sc.clone()).mass_matrix(&state.q_bi, &state.theta);
     let h_free = DMatrix::from_fn(free.len(), free.len(), |r, c| h[(free[r], free[c])]);
     let row = free.iter().position(|&r| r == 6 + j).expect("the hinge is free");
     let mut e = DVector::zeros(free.len());
     e[row] = 1.0;
-    let shape = h_free.cholesky().expect("H is SPD").solve(&e);
-    let mut nu = vec![0.0; sc.n_dof()];
+    let column = h_free.cholesky().expect("H is SPD").solve(&e);
+    let mut shape = vec![0.0; sc.n_dof()];
     for (a, &r) in free.iter().enumerate() {
-        nu[r] = rate * shape[a] / shape[row];
+        shape[r] = column[a] / column[row];
     }
-    let nj = sc.n_joints();
+    (shape, 1.0 / column[row])
+}
+
+/// Closed form of hinge `j` of inertia `s_jj`: `(omega_n [rad/s], zeta)`.
+fn closed_form(sc: &Spacecraft, j: usize, s_jj: f64) -> (f64, f64) {
+    let joint = sc.joint(j + 1);
+    let (k, c) = (joint.stiffness_nm_rad, joint.damping_nm_s_rad);
+    ((k / s_jj).sqrt(), c / (2.0 * (k * s_jj).sqrt()))
+}
+
+/// `state` with generalized speeds `nu`.
+fn with_speeds(state: &State, nu: &[f64]) -> State {
+    let nj = state.theta.len();
     let mut s = state.clone();
     s.omega_b = Vector3::new(nu[0], nu[1], nu[2]);
     s.v_i = Vector3::new(nu[3], nu[4], nu[5]);
@@ -143,7 +144,7 @@ fn measure(samples: &[(f64, State)], j: usize, rest: f64) -> Ringing {
     Ringing { omega_d: std::f64::consts::PI / slope(&index, &times), sigma: -slope(&times, &log_rates), crossings: times.len() }
 }
 
-/// Integrates `s0` under `loads` for `PERIODS` damped periods of `omega_n`.
+/// Integrates `s0` under `loads` for `PERIODS` periods of `omega_n`, `SAMPLES_PER_PERIOD` samples each.
 fn ring(sc: &Spacecraft, s0: &State, loads: &Loads, omega_n: f64) -> Vec<(f64, State)> {
     let period = 2.0 * std::f64::consts::PI / omega_n;
     let samples = (PERIODS * SAMPLES_PER_PERIOD) as usize + 1;
@@ -151,19 +152,33 @@ fn ring(sc: &Spacecraft, s0: &State, loads: &Loads, omega_n: f64) -> Vec<(f64, S
     propagate(&mut mb, s0, loads, PERIODS * period, PropagateOptions { method: DOP853, samples }).unwrap().1
 }
 
-/// Relative errors of the measured frequency and damping ratio of hinge
-/// `j` ringing at `amplitude_rad` (the other rows of `free` free, the
-/// other joints held), against the closed form.
-fn ringing_error(sc: &Spacecraft, free: &[usize], j: usize, amplitude_rad: f64) -> (f64, f64, Ringing, (f64, f64, f64)) {
+/// What one free decay of a hinge gave against its closed form.
+struct Comparison {
+    s_jj: f64,
+    omega_n: f64,
+    zeta: f64,
+    measured: Ringing,
+}
+
+impl Comparison {
+    /// Relative errors of the measured omega_n and zeta.
+    fn errors(&self) -> (f64, f64) {
+        ((self.measured.omega_n() - self.omega_n) / self.omega_n, (self.measured.zeta() - self.zeta) / self.zeta)
+    }
+}
+
+/// Rings hinge `j` along its linear mode at `amplitude_rad` (the nu rows
+/// `free` free, the other joints held) and measures it.
+fn ring_hinge(sc: &Spacecraft, free: &[usize], j: usize, amplitude_rad: f64) -> Comparison {
     let rest = rest_state(sc);
-    let cf = closed_form(sc, &rest, free, j);
-    let (_, omega_n, zeta) = cf;
-    let s0 = along_mode(sc, &rest, free, j, amplitude_rad * omega_n);
+    let (shape, s_jj) = hinge_mode(sc, &rest, free, j);
+    let (omega_n, zeta) = closed_form(sc, j, s_jj);
+    let nu: Vec<f64> = shape.iter().map(|x| x * amplitude_rad * omega_n).collect();
     let mut loads = Loads::zero(sc);
     loads.prescribed_theta_ddot = (0..sc.n_joints()).map(|i| (!free.contains(&(6 + i))).then_some(0.0)).collect();
-    let r = measure(&ring(sc, &s0, &loads, omega_n), j, sc.joint(j + 1).rest_angle_rad);
-    assert!(r.crossings as f64 >= 2.0 * PERIODS - 1.0, "{r:?}");
-    ((r.omega_n() - omega_n) / omega_n, (r.zeta() - zeta) / zeta, r, cf)
+    let measured = measure(&ring(sc, &with_speeds(&rest, &nu), &loads, omega_n), j, sc.joint(j + 1).rest_angle_rad);
+    assert!(measured.crossings as f64 >= 2.0 * PERIODS - 1.0, "{measured:?}");
+    Comparison { s_jj, omega_n, zeta, measured }
 }
 
 /// The sample craft with only the +Y panel's hinge flexible (the -Y panel's
@@ -187,19 +202,27 @@ fn one_flexible_hinge() -> (Spacecraft, usize) {
 /// 5e-8 is 10 times the expected nonlinearity.
 const TOL_AT_1_MRAD: f64 = 5e-8;
 
+/// Prints a comparison and checks it against `TOL_AT_1_MRAD`.
+fn report(label: &str, c: &Comparison) {
+    let (ef, ez) = c.errors();
+    let tau = std::f64::consts::TAU;
+    println!(
+        "{label}: S_jj {:.6} kg m^2, closed form f_n {:.6} Hz zeta {:.6e}; measured f_n {:.6} Hz zeta {:.6e} ({} crossings); rel. errors {ef:.2e} {ez:.2e}",
+        c.s_jj,
+        c.omega_n / tau,
+        c.zeta,
+        c.measured.omega_n() / tau,
+        c.measured.zeta(),
+        c.measured.crossings
+    );
+    assert!(ef.abs() <= TOL_AT_1_MRAD && ez.abs() <= TOL_AT_1_MRAD, "{label}: frequency {ef:e}, damping {ez:e}");
+}
+
 #[test]
 fn panel_mode_with_everything_else_free_matches_the_closed_form() {
     let (sc, j) = one_flexible_hinge();
     let free: Vec<usize> = (0..sc.n_dof()).collect();
-    let (ef, ez, r, (s_jj, omega_n, zeta)) = ringing_error(&sc, &free, j, 1e-3);
-    println!(
-        "everything free: S_jj {s_jj:.6} kg m^2, closed form f_n {:.6} Hz zeta {zeta:.6e}; measured f_n {:.6} Hz zeta {:.6e} ({} crossings); rel. errors {ef:.2e} {ez:.2e}",
-        omega_n / std::f64::consts::TAU,
-        r.omega_n() / std::f64::consts::TAU,
-        r.zeta(),
-        r.crossings
-    );
-    assert!(ef.abs() <= TOL_AT_1_MRAD && ez.abs() <= TOL_AT_1_MRAD, "frequency {ef:e}, damping {ez:e}");
+    report("everything free", &ring_hinge(&sc, &free, j, 1e-3));
 }
 
 #[test]
@@ -212,22 +235,17 @@ fn panel_mode_with_drives_held_matches_the_closed_form_and_the_joint_coupling() 
     let j = joint_index(&sc, "array_py_panel");
     let nj = sc.n_joints();
     let free: Vec<usize> = (0..6).chain([6 + j]).chain(6 + nj..sc.n_dof()).collect();
-    let (ef, ez, r, (s_jj, omega_n, zeta)) = ringing_error(&sc, &free, j, 1e-3);
+    let c = ring_hinge(&sc, &free, j, 1e-3);
+    report("drives held", &c);
     let mut coupling = JointCoupling::default();
     Multibody::new(sc.clone()).joint_coupling(&rest_state(&sc), &Loads::zero(&sc), &mut coupling).unwrap();
     let s_fast = coupling.s[j * nj + j];
-    let joint = sc.joint(j + 1);
-    let i_hinge = sc.bodies[j + 1].inertia_kg_m2[(0, 0)] + sc.bodies[j + 1].mass_kg * joint.child_com_m.norm_squared();
-    println!(
-        "drives held: S_jj {s_jj:.6} kg m^2 (joint_coupling {s_fast:.6}, cantilevered {i_hinge:.6}), closed form f_n {:.6} Hz zeta {zeta:.6e}; measured f_n {:.6} Hz zeta {:.6e}; rel. errors {ef:.2e} {ez:.2e}",
-        omega_n / std::f64::consts::TAU,
-        r.omega_n() / std::f64::consts::TAU,
-        r.zeta()
-    );
-    assert!(((s_fast - s_jj) / s_jj).abs() <= 1e-12, "joint_coupling S_jj {s_fast} vs Schur complement of H {s_jj}");
+    let (body, joint) = (&sc.bodies[j + 1], sc.joint(j + 1));
+    let i_cantilevered = body.inertia_kg_m2[(0, 0)] + body.mass_kg * joint.child_com_m.norm_squared();
+    println!("drives held: joint_coupling S_jj {s_fast:.6} kg m^2, cantilevered {i_cantilevered:.6}");
+    assert!(((s_fast - c.s_jj) / c.s_jj).abs() <= 1e-12, "joint_coupling S_jj {s_fast} vs Schur complement of H {}", c.s_jj);
     // With the bus free the hinge inertia is below the cantilevered one.
-    assert!(s_jj < i_hinge, "S_jj {s_jj} vs cantilevered {i_hinge}");
-    assert!(ef.abs() <= TOL_AT_1_MRAD && ez.abs() <= TOL_AT_1_MRAD, "frequency {ef:e}, damping {ez:e}");
+    assert!(c.s_jj < i_cantilevered, "S_jj {} vs cantilevered {i_cantilevered}", c.s_jj);
 }
 
 #[test]
@@ -238,8 +256,8 @@ fn residual_is_the_amplitude_nonlinearity() {
     // 1-mrad figure, so the closed form is only the small-amplitude limit.
     let (sc, j) = one_flexible_hinge();
     let free: Vec<usize> = (0..sc.n_dof()).collect();
-    let (e10, _, _, _) = ringing_error(&sc, &free, j, 10e-3);
-    let (e20, _, _, _) = ringing_error(&sc, &free, j, 20e-3);
+    let e10 = ring_hinge(&sc, &free, j, 10e-3).errors().0;
+    let e20 = ring_hinge(&sc, &free, j, 20e-3).errors().0;
     let ratio = e20 / e10;
     println!("frequency residual at 10 mrad {e10:.3e}, at 20 mrad {e20:.3e}, ratio {ratio:.3}");
     assert!((3.6..=4.4).contains(&ratio), "ratio {ratio}");
