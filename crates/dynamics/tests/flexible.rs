@@ -23,7 +23,7 @@ mod common;
 use common::load;
 use heliotrope_dynamics::{momentum, propagate, JointCoupling, Loads, Method, Multibody, PropagateOptions, State};
 use heliotrope_model::Spacecraft;
-use nalgebra::{DMatrix, DVector, Vector3, Vector4};
+use nalgebra::{DMatrix, DVector, SymmetricEigen, Vector3, Vector4};
 
 /// Tight DOP853: integration error far below the figures measured here.
 const DOP853: Method = Method::Dop853 { rtol: 1e-12, atol: 1e-12 };
@@ -167,18 +167,24 @@ impl Comparison {
     }
 }
 
-/// Rings hinge `j` along its linear mode at `amplitude_rad` (the nu rows
-/// `free` free, the other joints held) and measures it.
-fn ring_hinge(sc: &Spacecraft, free: &[usize], j: usize, amplitude_rad: f64) -> Comparison {
-    let rest = rest_state(sc);
-    let (shape, s_jj) = hinge_mode(sc, &rest, free, j);
-    let (omega_n, zeta) = closed_form(sc, j, s_jj);
+/// Rings the linear mode of `shape` (over nu, 1 on hinge `j`) at
+/// `amplitude_rad` on hinge `j` from the rest configuration, the nu rows
+/// `free` free and the other joints held, and measures hinge `j`.
+fn ring_mode(sc: &Spacecraft, free: &[usize], j: usize, shape: &[f64], omega_n: f64, amplitude_rad: f64) -> Ringing {
     let nu: Vec<f64> = shape.iter().map(|x| x * amplitude_rad * omega_n).collect();
     let mut loads = Loads::zero(sc);
     loads.prescribed_theta_ddot = (0..sc.n_joints()).map(|i| (!free.contains(&(6 + i))).then_some(0.0)).collect();
-    let measured = measure(&ring(sc, &with_speeds(&rest, &nu), &loads, omega_n), j, sc.joint(j + 1).rest_angle_rad);
+    let measured = measure(&ring(sc, &with_speeds(&rest_state(sc), &nu), &loads, omega_n), j, sc.joint(j + 1).rest_angle_rad);
     assert!(measured.crossings as f64 >= 2.0 * PERIODS - 1.0, "{measured:?}");
-    Comparison { s_jj, omega_n, zeta, measured }
+    measured
+}
+
+/// Rings hinge `j` alone along its linear mode at `amplitude_rad` (the nu
+/// rows `free` free, the other joints held) against its closed form.
+fn ring_hinge(sc: &Spacecraft, free: &[usize], j: usize, amplitude_rad: f64) -> Comparison {
+    let (shape, s_jj) = hinge_mode(sc, &rest_state(sc), free, j);
+    let (omega_n, zeta) = closed_form(sc, j, s_jj);
+    Comparison { s_jj, omega_n, zeta, measured: ring_mode(sc, free, j, &shape, omega_n, amplitude_rad) }
 }
 
 /// The sample craft with only the +Y panel's hinge flexible (the -Y panel's
@@ -202,8 +208,17 @@ fn one_flexible_hinge() -> (Spacecraft, usize) {
 /// 5e-8 is 10 times the expected nonlinearity.
 const TOL_AT_1_MRAD: f64 = 5e-8;
 
-/// Prints a comparison and checks it against `TOL_AT_1_MRAD`.
-fn report(label: &str, c: &Comparison) {
+/// Relative tolerance on omega_n and zeta of the two coupled panel modes at
+/// 1 urad. With two modes the quadratic terms of one excite the other at
+/// O(a^2); that response beats with the measured one and biases the decay
+/// rate read at the crossings at O(a) (measured 1.5e-8, 1.6e-7, 1.6e-6,
+/// 1.6e-5 at 1, 10, 100, 1000 urad), so these run at 1 urad, where DOP853
+/// at 1e-12 is still exact enough (the residual keeps scaling). 2e-7 is 10
+/// times the measured residual.
+const TOL_COUPLED_AT_1_URAD: f64 = 2e-7;
+
+/// Prints a comparison and checks both relative errors against `tol`.
+fn report(label: &str, c: &Comparison, tol: f64) {
     let (ef, ez) = c.errors();
     let tau = std::f64::consts::TAU;
     println!(
@@ -215,14 +230,14 @@ fn report(label: &str, c: &Comparison) {
         c.measured.zeta(),
         c.measured.crossings
     );
-    assert!(ef.abs() <= TOL_AT_1_MRAD && ez.abs() <= TOL_AT_1_MRAD, "{label}: frequency {ef:e}, damping {ez:e}");
+    assert!(ef.abs() <= tol && ez.abs() <= tol, "{label}: frequency {ef:e}, damping {ez:e}");
 }
 
 #[test]
 fn panel_mode_with_everything_else_free_matches_the_closed_form() {
     let (sc, j) = one_flexible_hinge();
     let free: Vec<usize> = (0..sc.n_dof()).collect();
-    report("everything free", &ring_hinge(&sc, &free, j, 1e-3));
+    report("everything free", &ring_hinge(&sc, &free, j, 1e-3), TOL_AT_1_MRAD);
 }
 
 #[test]
@@ -236,7 +251,7 @@ fn panel_mode_with_drives_held_matches_the_closed_form_and_the_joint_coupling() 
     let nj = sc.n_joints();
     let free: Vec<usize> = (0..6).chain([6 + j]).chain(6 + nj..sc.n_dof()).collect();
     let c = ring_hinge(&sc, &free, j, 1e-3);
-    report("drives held", &c);
+    report("drives held", &c, TOL_AT_1_MRAD);
     let mut coupling = JointCoupling::default();
     Multibody::new(sc.clone()).joint_coupling(&rest_state(&sc), &Loads::zero(&sc), &mut coupling).unwrap();
     let s_fast = coupling.s[j * nj + j];
@@ -261,6 +276,54 @@ fn residual_is_the_amplitude_nonlinearity() {
     let ratio = e20 / e10;
     println!("frequency residual at 10 mrad {e10:.3e}, at 20 mrad {e20:.3e}, ratio {ratio:.3}");
     assert!((3.6..=4.4).contains(&ratio), "ratio {ratio}");
+}
+
+#[test]
+fn coupled_panel_modes_with_drives_held_match_the_generalized_eigenproblem() {
+    // The craft as flown: both panels flexible, the drives held. The two
+    // hinge modes couple through the bus, and the lumped model's closed form
+    // is the generalized eigenproblem K phi = omega^2 H phi over the free rows
+    // (bus, both hinges, wheels; K = k on the hinge diagonal). Both panels
+    // have the same c / k, so the damping is proportional (C = (c/k) K), the
+    // modes stay uncoupled and zeta_m = (c/k) omega_m / 2.
+    let sc = load("flexible");
+    let (py, my, nj) = (joint_index(&sc, "array_py_panel"), joint_index(&sc, "array_my_panel"), sc.n_joints());
+    let (jp, jm) = (sc.joint(py + 1), sc.joint(my + 1));
+    let beta = jp.damping_nm_s_rad / jp.stiffness_nm_rad;
+    assert!((jm.damping_nm_s_rad / jm.stiffness_nm_rad - beta).abs() <= 1e-15 * beta, "damping not proportional");
+    let free: Vec<usize> = (0..6).chain([6 + py, 6 + my]).chain(6 + nj..sc.n_dof()).collect();
+    let rest = rest_state(&sc);
+    let h = Multibody::new(sc.clone()).mass_matrix(&rest.q_bi, &rest.theta);
+    let h_free = DMatrix::from_fn(free.len(), free.len(), |r, c| h[(free[r], free[c])]);
+    // nu row 6 + j is joint j, the joint of body j + 1.
+    let k_free = DMatrix::from_fn(free.len(), free.len(), |r, c| if r == c && (free[r] == 6 + py || free[r] == 6 + my) { sc.joint(free[r] - 5).stiffness_nm_rad } else { 0.0 });
+    // With H = L L^T: L^-1 K L^-T y = omega^2 y, phi = L^-T y.
+    let l_inv = h_free.cholesky().expect("H is SPD").l().try_inverse().expect("L is invertible");
+    let eig = SymmetricEigen::new(&l_inv * &k_free * l_inv.transpose());
+    let row_py = free.iter().position(|&r| r == 6 + py).unwrap();
+    let mut modes = 0;
+    for (m, &lambda) in eig.eigenvalues.iter().enumerate() {
+        if lambda <= 1e-9 * k_free.max() {
+            continue; // the rigid-body and wheel rows: no stiffness
+        }
+        let phi = l_inv.transpose() * eig.eigenvectors.column(m);
+        let mut shape = vec![0.0; sc.n_dof()];
+        for (a, &r) in free.iter().enumerate() {
+            shape[r] = phi[a] / phi[row_py];
+        }
+        let omega_n = lambda.sqrt();
+        let zeta = 0.5 * beta * omega_n;
+        // s_jj: the mode's effective hinge inertia k / omega^2.
+        let ring_at = |amplitude_rad: f64| Comparison { s_jj: jp.stiffness_nm_rad / lambda, omega_n, zeta, measured: ring_mode(&sc, &free, py, &shape, omega_n, amplitude_rad) };
+        let (small, larger) = (ring_at(1e-6), ring_at(1e-5));
+        report(&format!("coupled mode {m} (-Y panel {:+.3} of +Y), 1 urad", shape[6 + my]), &small, TOL_COUPLED_AT_1_URAD);
+        // The damping residual is first order in the amplitude (see TOL_COUPLED_AT_1_URAD): x10.
+        let ratio = larger.errors().1 / small.errors().1;
+        println!("coupled mode {m}: damping residual at 10 urad {:.3e}, ratio to 1 urad {ratio:.2}", larger.errors().1);
+        assert!((8.0..=12.0).contains(&ratio), "mode {m}: damping residual ratio {ratio}");
+        modes += 1;
+    }
+    assert_eq!(modes, 2);
 }
 
 /// Kinetic plus spring energy [J].
