@@ -7,7 +7,9 @@ MuJoCo (``mujoco``) -- straight from its TOML file (parsed here with
 random states and loads, evaluates in both engines
 
 * forward dynamics (Pinocchio ``aba`` with external forces; MuJoCo
-  ``mj_forward`` -> ``qacc``),
+  ``mj_forward`` -> ``qacc``), flexible hinges' spring-dampers included
+  (Pinocchio: added to the joint torques; MuJoCo: the hinge's own
+  ``stiffness``, ``damping``, ``springref``),
 * the joint-space mass matrix (Pinocchio ``crba``; MuJoCo ``mj_fullM``),
 * the bias generalized forces C(q,nu) nu with zero loads and no gravity
   (Pinocchio ``nonLinearEffects`` and ``rnea``; MuJoCo ``qfrc_bias``),
