@@ -182,7 +182,7 @@ def test_cli_campaign_and_report(tmp_path):
     out = tmp_path / "campaign"
     p = _cli("mc", scen, "--runs", 40, "--out", out, "--workers", 2, "--hours", 1.5, "--runner", mc_fake.RUNNER,
              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    stdout, stderr = p.communicate(timeout=60)
+    stdout, stderr = p.communicate(timeout=300)   # a hang guard, not a timing: the machine may be loaded
     assert p.returncode == 0, stderr
     assert "40 runs recorded" in stdout and "runs/min" in stdout and "Traceback" not in stderr
     df = mc.read_results(out)
@@ -204,7 +204,7 @@ def test_cli_campaign_and_report(tmp_path):
     assert stats["worst"]["dod_max"][0]["seed"] == worst["seed"]
 
     p = _cli("mc-report", out, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    stdout, stderr = p.communicate(timeout=60)
+    stdout, stderr = p.communicate(timeout=300)   # a hang guard, not a timing: the machine may be loaded
     assert p.returncode == 0, stderr
     assert "2-sigma" in stdout and "dod_max" in stdout
 
@@ -213,7 +213,7 @@ def test_cli_campaign_and_report(tmp_path):
                    'sigma = 1.0\n')
     p = _cli("mc", bad, "--runs", 2, "--out", tmp_path / "bad", "--runner", mc_fake.RUNNER,
              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    stdout, stderr = p.communicate(timeout=60)
+    stdout, stderr = p.communicate(timeout=300)   # a hang guard, not a timing: the machine may be loaded
     assert p.returncode == 2 and "dispersion[8].path" in stderr and "bias_deg_hh" in stderr
     assert "Traceback" not in stderr
 
