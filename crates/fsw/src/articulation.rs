@@ -187,6 +187,10 @@ pub struct ArrayChannel {
     pub step_lead_fraction: f64,
     /// Desired angle when the last Sun-tracking step was issued.
     desired_at_step: Option<f64>,
+    /// A Sun-tracking step from rest waits while set (the flight software
+    /// staggers the arrays' starts, so their reaction torques do not add on
+    /// the wheels); a step queued behind a move is issued as usual.
+    pub hold_steps: bool,
 }
 
 impl ArrayChannel {
@@ -206,12 +210,24 @@ impl ArrayChannel {
             ff_interval_s: 0.0,
             step_lead_fraction: 0.0,
             desired_at_step: None,
+            hold_steps: false,
         }
     }
 
     /// The latest commanded target [rad].
     pub fn target_rad(&self) -> f64 {
         self.target_rad
+    }
+
+    /// Whether the drive model is in the first acceleration ramp of a move
+    /// at `t_s` (where its reaction torque on the bus peaks).
+    pub fn accelerating_at(&self, t_s: f64) -> bool {
+        self.active.is_some_and(|m| t_s >= m.start_s && t_s < m.start_s + m.t_ramp)
+    }
+
+    /// Whether the drive model moves at `t_s` (a move not yet ended, or one queued).
+    pub fn is_moving_at(&self, t_s: f64) -> bool {
+        self.pending.is_some() || self.active.is_some_and(|m| t_s < m.end_s())
     }
 
     /// The nominal (or identified) profile of a move.
@@ -321,7 +337,9 @@ impl ArrayChannel {
                         let lead = self.step_lead_fraction.clamp(0.0, 0.95) * thr;
                         let moved = self.desired_at_step.map_or(0.0, |d0| wrap_pi(d - d0));
                         let leading = lead > 0.0 && moved.abs() >= 0.25 * thr && moved * e > 0.0;
-                        if e.abs() >= if leading { thr - lead } else { thr } {
+                        // Only the steady steps wait: a catch-up (an error past twice the threshold) goes at once.
+                        let held = self.hold_steps && !self.is_moving_at(t_s) && e.abs() < 2.0 * thr;
+                        if !held && e.abs() >= if leading { thr - lead } else { thr } {
                             self.desired_at_step = Some(d);
                             self.issue(t_s, if leading { from_cmd + lead * e.signum() } else { from_cmd });
                             issued = true;
@@ -463,5 +481,30 @@ mod tests {
         assert_eq!(wrap_pi(std::f64::consts::PI), std::f64::consts::PI);
         assert!((wrap_pi(-std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-15);
         assert!((wrap_pi(7.0) - (7.0 - std::f64::consts::TAU)).abs() < 1e-15);
+    }
+
+    /// Staggering: a held channel at rest does not start a steady step, but
+    /// a catch-up (error past twice the threshold) and a step queued behind
+    /// a move go as usual; released, the steady step goes.
+    #[test]
+    fn held_channel_defers_only_steady_steps_from_rest() {
+        let deg = std::f64::consts::PI / 180.0;
+        let axis = Unit::new_normalize(Vector3::x());
+        let sun_at = |angle: f64| Vector3::new(0.0, -angle.sin(), angle.cos());
+        let mut ch = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
+        ch.update(0.0, Some(&sun_at(0.0)), true, 0.0);
+        ch.hold_steps = true;
+        let c = ch.update(1.0, Some(&sun_at(5.0 * deg)), true, 0.0);
+        assert!(!c.issued && ch.accelerating_at(1.0) == false, "a steady step waits");
+        ch.hold_steps = false;
+        let c = ch.update(1.1, Some(&sun_at(5.0 * deg)), true, 0.0);
+        assert!(c.issued && ch.accelerating_at(1.2), "released, it goes and ramps");
+        ch.hold_steps = true;
+        let c = ch.update(1.2, Some(&sun_at(10.0 * deg)), true, 0.0);
+        assert!(c.issued && ch.is_moving_at(1.2), "queued behind the move");
+        let mut far = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
+        far.update(0.0, Some(&sun_at(0.0)), true, 0.0);
+        far.hold_steps = true;
+        assert!(far.update(1.0, Some(&sun_at(30.0 * deg)), true, 0.0).issued, "a catch-up goes at once");
     }
 }

@@ -87,6 +87,7 @@
 //! power_normal_a = [0, 0, 1]       # power-face normal in the array frame
 //! identify_drive = true            # refine the drive profile from the encoder (drive_id.rs)
 //! encoder_sigma_deg = 0.0063       # encoder error, 1 sigma (14-bit: 360/16384/sqrt(12))
+//! stagger_steps = true             # a step from rest waits out another array's first ramp
 //! ```
 
 use heliotrope_model::config::{parse_toml, read_vec3, show, ConfigError, Fields, Problems};
@@ -176,6 +177,8 @@ pub struct ArticulationConfig {
     pub identify_drive: bool,
     /// The encoders' error, 1 sigma [rad].
     pub encoder_sigma_rad: f64,
+    /// A Sun-tracking step from rest waits while another array accelerates.
+    pub stagger_steps: bool,
 }
 
 /// The whole flight-software configuration.
@@ -225,6 +228,7 @@ impl Default for FswConfig {
                 power_normal_a: Vector3::z(),
                 identify_drive: true,
                 encoder_sigma_rad: std::f64::consts::TAU / 16384.0 / 12f64.sqrt(),
+                stagger_steps: true,
             },
         }
     }
@@ -509,6 +513,7 @@ impl FswConfig {
                 power_normal_a: axis(&mut a, "power_normal_a", da.power_normal_a, errs),
                 identify_drive: flag(&mut a, "identify_drive", da.identify_drive, errs),
                 encoder_sigma_rad: num(&mut a, "encoder_sigma_deg", da.encoder_sigma_rad, DEG, Check::Positive, errs),
+                stagger_steps: flag(&mut a, "stagger_steps", da.stagger_steps, errs),
             };
             a.finish(errs);
         }

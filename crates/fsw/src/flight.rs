@@ -519,12 +519,16 @@ impl Fsw {
         let mode = gout.map_or(if self.guidance.is_detumbling() { Mode::Detumble } else { Mode::SunSafe }, |g| g.mode);
 
         // --- Articulation.
-        for (j, ch) in self.arrays.iter_mut().enumerate() {
+        let t_s = t_ns as f64 * 1e-9;
+        for j in 0..self.arrays.len() {
+            let others_accelerating = (0..self.arrays.len()).any(|k| k != j && self.arrays[k].accelerating_at(t_s));
+            let ch = &mut self.arrays[j];
+            ch.hold_steps = self.cfg.articulation.stagger_steps && others_accelerating;
             let pose = &self.nominal.poses().bodies[j + 1];
             ch.axis_b = Unit::new_normalize(pose.axis_b);
             let parent = self.nominal.spacecraft().joint(j + 1).parent;
             ch.normal0_b = self.nominal.poses().bodies[parent].c_bk * self.cfg.articulation.power_normal_a;
-            let cmd = ch.update(t_ns as f64 * 1e-9, sun_b.as_ref(), sunlit, self.theta[j]);
+            let cmd = ch.update(t_s, sun_b.as_ref(), sunlit, self.theta[j]);
             self.out.array[j] = cmd;
             (self.theta_dot[j], self.theta_ddot[j]) = match self.cfg.control.coupling_rates {
                 CouplingRates::Profile => (cmd.theta_dot_pred_rad_s, cmd.theta_ddot_pred_rad_s2),

@@ -24,6 +24,8 @@ fn config(times: &[f64], offsets: &[f64]) -> (FswConfig, AnalyticEphemeris) {
     cfg.control.wheel_max_speed_rad_s = 12000.0 * std::f64::consts::TAU / 60.0;
     cfg.articulation.drive_accel_rad_s2 = 0.5f64.to_radians();
     cfg.targets = targets_along_track(&reference_orbit(), &eph, times, offsets);
+    // The paper's stepping law (the error runs through [0, s)): no staggering of the arrays' starts.
+    cfg.articulation.stagger_steps = false;
     (cfg, eph)
 }
 
