@@ -1,6 +1,19 @@
 //! Articulation guidance: Sun tracking with the corrected Eq. 24 (ERRATA E4),
-//! step commands at a threshold, fixed and eclipse-hold modes, and the
-//! nominal model of the drive's rate profile (for the coupling feedforward).
+//! step commands at a threshold, fixed and eclipse-hold modes, the travel
+//! (cable-wrap) limit with unwinding in eclipse, pre-positioning for sunrise,
+//! and the nominal model of the drive's rate profile (for the coupling feedforward).
+//!
+//! # Travel limit and unwinding
+//! The Sun-facing angle is a family `d + 2 pi k`. In sunlight the channel
+//! commands the member nearest its last command that lies within
+//! `|theta| <= travel_limit_rad` (the long way round only when the near one
+//! is beyond the limit). In eclipse it holds, and pre-positions for sunrise:
+//! once the predicted time to sunrise is down to the move's duration plus
+//! `preposition_margin_s`, it tracks the (dark) Sun direction again, and
+//! takes the member within half a turn of the travel centre when the near
+//! one is beyond midway to the limit: the cable wrap unwinds in the dark,
+//! where the long move costs no power, and every sunlit arc starts with at
+//! least half the margin beyond half a turn.
 
 use heliotrope_model::attitude::frame_rotation;
 use nalgebra::{Unit, Vector3};
@@ -126,6 +139,34 @@ impl MoveProfile {
     }
 }
 
+/// What the channel knows of the light this cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Light {
+    Sunlit,
+    /// In eclipse; the predicted time to sunrise [s] when the orbit is known.
+    Eclipse { sunrise_in_s: Option<f64> },
+}
+
+/// The angle of the Sun-facing family `d + 2 pi k` to command: the member
+/// nearest `from_rad` within `|theta| <= limit_rad`; with `unwind`, the member
+/// within half a turn of 0 when the nearest one is beyond midway between half
+/// a turn and the limit (a hysteresis: a Sun direction wandering about half a
+/// turn does not toggle a full-turn move; no unwinding without a limit).
+/// With a limit under half a turn and no member inside, the nearest limit.
+pub fn travel_target(desired_rad: f64, from_rad: f64, limit_rad: f64, unwind: bool) -> f64 {
+    let (pi, tau) = (std::f64::consts::PI, std::f64::consts::TAU);
+    let near = from_rad + wrap_pi(desired_rad - from_rad);
+    let centred = wrap_pi(desired_rad);
+    let pick = if unwind && near.abs() > 0.5 * (pi + limit_rad.max(pi)) { centred } else { near };
+    if pick.abs() <= limit_rad {
+        return pick;
+    }
+    // The other members on either side of the near one, nearest `from` first.
+    let mut alts = [near - tau * near.signum(), near + tau * near.signum()];
+    alts.sort_by(|a, b| (a - from_rad).abs().total_cmp(&(b - from_rad).abs()));
+    alts.into_iter().find(|a| a.abs() <= limit_rad).unwrap_or(centred.clamp(-limit_rad, limit_rad))
+}
+
 /// Articulation mode of one array.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ArrayMode {
@@ -160,6 +201,8 @@ pub struct ArrayCommand {
     pub theta_dot_now_rad_s: f64,
     /// Holding (eclipse, Sun along the axis, or no Sun estimate).
     pub holding: bool,
+    /// Pre-positioning for sunrise (tracking the Sun direction in eclipse).
+    pub prepositioning: bool,
 }
 
 /// One array's articulation channel: stateful step logic and drive model.
@@ -187,6 +230,12 @@ pub struct ArrayChannel {
     pub step_lead_fraction: f64,
     /// Desired angle when the last Sun-tracking step was issued.
     desired_at_step: Option<f64>,
+    /// Cable-wrap limit: commands stay within `|theta| <= travel_limit_rad` [rad] (infinite: none).
+    pub travel_limit_rad: f64,
+    /// Pre-positioning for sunrise ends this long before it [s].
+    pub preposition_margin_s: f64,
+    /// Pre-positioning for the coming sunrise has started (until sunlit).
+    prepositioning: bool,
 }
 
 impl ArrayChannel {
@@ -206,6 +255,9 @@ impl ArrayChannel {
             ff_interval_s: 0.0,
             step_lead_fraction: 0.0,
             desired_at_step: None,
+            travel_limit_rad: f64::INFINITY,
+            preposition_margin_s: 30.0,
+            prepositioning: false,
         }
     }
 
@@ -279,7 +331,7 @@ impl ArrayChannel {
     }
 
     /// One cycle. `sun_b`: estimated Sun direction in B (None if unknown);
-    /// `sunlit`: false in eclipse; `theta_est_rad`: encoder angle.
+    /// `light`: sunlit, or eclipse with the time to sunrise; `theta_est_rad`: encoder angle.
     ///
     /// Sun tracking steps when the desired angle (corrected Eq. 24) is at
     /// least the threshold `s` from the latest command, and commands the
@@ -290,7 +342,8 @@ impl ArrayChannel {
     /// commands `desired + L` ahead: the step size is still `s` but the
     /// error runs through `[-L, s - L)`, centred for `f = 1/2`. Otherwise
     /// (first step, reversal not yet confirmed, desired at rest) the plain rule applies.
-    pub fn update(&mut self, t_s: f64, sun_b: Option<&Vector3<f64>>, sunlit: bool, theta_est_rad: f64) -> ArrayCommand {
+    /// Commands stay within the travel limit (see the module notes).
+    pub fn update(&mut self, t_s: f64, sun_b: Option<&Vector3<f64>>, light: Light, theta_est_rad: f64) -> ArrayCommand {
         if !self.initialised {
             // The driver starts synchronised to the joint.
             self.target_rad = theta_est_rad;
@@ -311,11 +364,24 @@ impl ArrayChannel {
                 angle
             }
             ArrayMode::SunTrack => {
-                let d = if sunlit { sun_b.and_then(|s| sun_tracking_angle_axis(&self.axis_b, &self.normal0_b, s, theta_est_rad)) } else { None };
+                let facing = sun_b.and_then(|s| sun_tracking_angle_axis(&self.axis_b, &self.normal0_b, s, theta_est_rad));
+                let d = match light {
+                    Light::Sunlit => {
+                        self.prepositioning = false;
+                        facing
+                    }
+                    Light::Eclipse { sunrise_in_s } => {
+                        if let (Some(d), Some(dt), false) = (facing, sunrise_in_s, self.prepositioning) {
+                            let to = travel_target(d, self.target_rad, self.travel_limit_rad, true);
+                            self.prepositioning = dt <= self.profile(t_s, self.target_rad, to).duration_s + self.preposition_margin_s;
+                        }
+                        facing.filter(|_| self.prepositioning)
+                    }
+                };
                 match d {
                     Some(d) => {
                         // Compare with the latest command, not the encoder, so one error gives one command.
-                        let from_cmd = self.target_rad + wrap_pi(d - self.target_rad);
+                        let from_cmd = travel_target(d, self.target_rad, self.travel_limit_rad, self.prepositioning);
                         let e = from_cmd - self.target_rad;
                         let thr = self.step_threshold_rad;
                         let lead = self.step_lead_fraction.clamp(0.0, 0.95) * thr;
@@ -323,7 +389,8 @@ impl ArrayChannel {
                         let leading = lead > 0.0 && moved.abs() >= 0.25 * thr && moved * e > 0.0;
                         if e.abs() >= if leading { thr - lead } else { thr } {
                             self.desired_at_step = Some(d);
-                            self.issue(t_s, if leading { from_cmd + lead * e.signum() } else { from_cmd });
+                            let cmd = if leading { from_cmd + lead * e.signum() } else { from_cmd };
+                            self.issue(t_s, cmd.clamp(-self.travel_limit_rad, self.travel_limit_rad));
                             issued = true;
                         }
                         d
@@ -352,6 +419,7 @@ impl ArrayChannel {
             theta_ddot_pred_rad_s2: a,
             theta_dot_now_rad_s: v_now,
             holding,
+            prepositioning: self.prepositioning,
         }
     }
 }
@@ -386,12 +454,12 @@ mod tests {
     fn interval_means_integrate_to_the_move() {
         let mut ch = ArrayChannel::new(Vector3::x_axis(), Vector3::z(), ArrayMode::Fixed(0.0), 0.07, 2f64.to_radians(), 1f64.to_radians());
         ch.ff_interval_s = 0.1;
-        let first = ch.update(0.0, None, true, 0.0);
+        let first = ch.update(0.0, None, Light::Sunlit, 0.0);
         assert!(!first.issued);
         ch.mode = ArrayMode::Fixed(4f64.to_radians());
         let (mut angle, mut rate) = (0.0, 0.0);
         for k in 0..100 {
-            let c = ch.update(0.1 * k as f64, None, true, 0.0);
+            let c = ch.update(0.1 * k as f64, None, Light::Sunlit, 0.0);
             if k == 0 {
                 assert!(c.issued && c.theta_ddot_pred_rad_s2 > 0.0);
             }
@@ -409,18 +477,18 @@ mod tests {
     fn a_command_after_a_move_ends_queues_behind_the_pending_one() {
         let (rate, accel) = (2f64.to_radians(), 1f64.to_radians());
         let mut ch = ArrayChannel::new(Vector3::x_axis(), Vector3::z(), ArrayMode::Fixed(0.0), 0.07, rate, accel);
-        ch.update(0.0, None, true, 0.0);
+        ch.update(0.0, None, Light::Sunlit, 0.0);
         let a = 4f64.to_radians();
         ch.mode = ArrayMode::Fixed(a);
-        ch.update(0.0, None, true, 0.0); // move A: 0 -> 4 deg, 4 s
+        ch.update(0.0, None, Light::Sunlit, 0.0); // move A: 0 -> 4 deg, 4 s
         ch.mode = ArrayMode::Fixed(2.0 * a);
-        ch.update(1.0, None, true, 0.0); // pending P: 4 -> 8 deg from t = 4 s
+        ch.update(1.0, None, Light::Sunlit, 0.0); // pending P: 4 -> 8 deg from t = 4 s
         ch.mode = ArrayMode::Fixed(3.0 * a);
-        let c = ch.update(4.05, None, true, 0.0); // after A's end: queued behind P
+        let c = ch.update(4.05, None, Light::Sunlit, 0.0); // after A's end: queued behind P
         let p = MoveProfile::new(4.0, a, 2.0 * a, rate, accel);
         assert!(c.issued);
         assert!((c.theta_pred_rad - p.at(4.05).0).abs() < 1e-12, "{} vs {}", c.theta_pred_rad, p.at(4.05).0);
-        let c = ch.update(9.0, None, true, 0.0);
+        let c = ch.update(9.0, None, Light::Sunlit, 0.0);
         assert!((c.theta_pred_rad - MoveProfile::new(8.0, 2.0 * a, 3.0 * a, rate, accel).at(9.0).0).abs() < 1e-12);
     }
 
@@ -439,7 +507,7 @@ mod tests {
                 let t = 0.1 * k as f64;
                 // Desired -a: Sun at angle a in the YZ plane (see the config test); 0.1 deg/s, reversing at 200 s.
                 let a = if t < 200.0 { 0.1 * t } else { 20.0 - 0.1 * (t - 200.0) }.to_radians();
-                let c = ch.update(t, Some(&Vector3::new(0.0, a.sin(), a.cos())), true, theta);
+                let c = ch.update(t, Some(&Vector3::new(0.0, a.sin(), a.cos())), Light::Sunlit, theta);
                 steps += usize::from(c.issued);
                 theta = c.theta_pred_rad;
                 // After the first step (the plain rule, with no motion known yet).

@@ -27,6 +27,7 @@
 //! gate_chi2 = 50.0                 # innovation gate (squared Mahalanobis)
 //! star_tracker_reset_after = 5     # restart from the tracker after this many gated in a row
 //! fallback_after_s = 2.0           # Sun+mag updates after this long without a star tracker
+//! star_tracker_max_rate_deg_s = 2.0 # the trackers lose track above this body rate (slews stay below)
 //! gps_timeout_s = 60.0             # then the onboard TLE model
 //! encoder_alpha = 0.5              # joint alpha-beta-gamma tracker
 //! encoder_beta = 0.1
@@ -50,6 +51,7 @@
 //! mtq_max_dipole_am2 = [1.0, 1.0, 1.0]
 //! bdot_gain_nms = 0.0              # 0: 4 n I_min (orbit rate n)
 //! field_model_period_s = 1.0       # onboard field model refresh
+//! limit_feedback = true            # attitude feedback within the slew rate limit and the wheels' authority
 //!
 //! [fsw.guidance]
 //! payload_axis_b = [0, 0, 1]
@@ -70,6 +72,7 @@
 //! detumble_exit_rate_deg_s = 0.3
 //! detumble_exit_hold_s = 30.0
 //! detumble_entry_rate_deg_s = 5.0  # 0 disables
+//! detumble_entry_hold_s = 10.0     # ... for this long (a tumble, not a transient)
 //! target_wait_max_s = 0.0          # 0: wait for a target however long
 //! [[fsw.guidance.target]]
 //! name = "t0"
@@ -87,6 +90,8 @@
 //! power_normal_a = [0, 0, 1]       # power-face normal in the array frame
 //! identify_drive = true            # refine the drive profile from the encoder (drive_id.rs)
 //! encoder_sigma_deg = 0.0063       # encoder error, 1 sigma (14-bit: 360/16384/sqrt(12))
+//! travel_limit_deg = 270.0         # cable wrap: |theta| <= this, one value or one per array (0: no limit)
+//! preposition_margin_s = 30.0      # pre-positioning for sunrise ends this long before it
 //! ```
 
 use heliotrope_model::config::{parse_toml, read_vec3, show, ConfigError, Fields, Problems};
@@ -141,6 +146,8 @@ pub struct NavConfig {
     pub encoder_alpha: f64,
     pub encoder_beta: f64,
     pub encoder_gamma: f64,
+    /// Body rate above which the star trackers give no attitude [rad/s].
+    pub star_tracker_max_rate_rad_s: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -160,9 +167,11 @@ pub struct ControlConfig {
     /// 0: automatic (4 n I_min).
     pub bdot_gain_nms: f64,
     pub field_model_period_s: f64,
+    /// Limit the attitude feedback to the slew rate limit and the wheels' authority.
+    pub limit_feedback: bool,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct ArticulationConfig {
     pub sun_track: bool,
     pub fixed_angle_rad: f64,
@@ -176,6 +185,18 @@ pub struct ArticulationConfig {
     pub identify_drive: bool,
     /// The encoders' error, 1 sigma [rad].
     pub encoder_sigma_rad: f64,
+    /// Cable-wrap limit `|theta| <= limit` [rad]: one value for every array
+    /// or one per array (appendage order); infinite: no limit.
+    pub travel_limit_rad: Vec<f64>,
+    /// Pre-positioning for sunrise is planned to end this long before it [s].
+    pub preposition_margin_s: f64,
+}
+
+impl ArticulationConfig {
+    /// Array `j`'s travel limit [rad] (one value given: the same for every array).
+    pub fn travel_limit_of(&self, j: usize) -> f64 {
+        self.travel_limit_rad.get(j).or(self.travel_limit_rad.last()).copied().unwrap_or(f64::INFINITY)
+    }
 }
 
 /// The whole flight-software configuration.
@@ -196,7 +217,7 @@ impl Default for FswConfig {
         FswConfig {
             cycle_hz: 10.0,
             initial_mode: InitialMode::Schedule,
-            nav: NavConfig { mekf: MekfSettings::default(), star_trackers: Vec::new(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, css_min_peak: 0.3, fallback_after_s: 2.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1, encoder_gamma: 0.005 },
+            nav: NavConfig { mekf: MekfSettings::default(), star_trackers: Vec::new(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, css_min_peak: 0.3, fallback_after_s: 2.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1, encoder_gamma: 0.005, star_tracker_max_rate_rad_s: 2.0 * DEG },
             css_normals_b: Vec::new(),
             control: ControlConfig {
                 gains: Gains { natural_frequency_rad_s: 0.08 * std::f64::consts::TAU, damping: 0.9, integral_rad_s: 0.0 },
@@ -212,6 +233,7 @@ impl Default for FswConfig {
                 mtq_max_dipole_am2: Vector3::repeat(1.0),
                 bdot_gain_nms: 0.0,
                 field_model_period_s: 1.0,
+                limit_feedback: true,
             },
             guidance: GuidanceSettings::default(),
             targets: Vec::new(),
@@ -225,6 +247,8 @@ impl Default for FswConfig {
                 power_normal_a: Vector3::z(),
                 identify_drive: true,
                 encoder_sigma_rad: std::f64::consts::TAU / 16384.0 / 12f64.sqrt(),
+                travel_limit_rad: vec![270.0 * DEG],
+                preposition_margin_s: 30.0,
             },
         }
     }
@@ -373,6 +397,7 @@ impl FswConfig {
                 encoder_alpha: num(&mut n, "encoder_alpha", dn.encoder_alpha, 1.0, Check::Fraction, errs),
                 encoder_beta: num(&mut n, "encoder_beta", dn.encoder_beta, 1.0, Check::NonNegative, errs),
                 encoder_gamma: num(&mut n, "encoder_gamma", dn.encoder_gamma, 1.0, Check::NonNegative, errs),
+                star_tracker_max_rate_rad_s: num(&mut n, "star_tracker_max_rate_deg_s", dn.star_tracker_max_rate_rad_s, DEG, Check::Positive, errs),
             };
             // The tracker is stable inside 0 < alpha, 0 <= beta < 4 - 2 alpha.
             let (alpha, beta) = (c.nav.encoder_alpha, c.nav.encoder_beta);
@@ -435,6 +460,7 @@ impl FswConfig {
                 mtq_max_dipole_am2: vec3_nonneg(&mut k, "mtq_max_dipole_am2", dc.mtq_max_dipole_am2, errs),
                 bdot_gain_nms: num(&mut k, "bdot_gain_nms", dc.bdot_gain_nms, 1.0, Check::NonNegative, errs),
                 field_model_period_s: num(&mut k, "field_model_period_s", dc.field_model_period_s, 1.0, Check::NonNegative, errs),
+                limit_feedback: flag(&mut k, "limit_feedback", dc.limit_feedback, errs),
             };
             k.finish(errs);
         }
@@ -460,6 +486,7 @@ impl FswConfig {
                 detumble_exit_rate_rad_s: num(&mut g, "detumble_exit_rate_deg_s", dg.detumble_exit_rate_rad_s, DEG, Check::Positive, errs),
                 detumble_exit_hold_s: num(&mut g, "detumble_exit_hold_s", dg.detumble_exit_hold_s, 1.0, Check::NonNegative, errs),
                 detumble_entry_rate_rad_s: num(&mut g, "detumble_entry_rate_deg_s", dg.detumble_entry_rate_rad_s, DEG, Check::NonNegative, errs),
+                detumble_entry_hold_s: num(&mut g, "detumble_entry_hold_s", dg.detumble_entry_hold_s, 1.0, Check::NonNegative, errs),
                 target_wait_max_s: num(&mut g, "target_wait_max_s", dg.target_wait_max_s, 1.0, Check::NonNegative, errs),
                 ..dg
             };
@@ -491,7 +518,7 @@ impl FswConfig {
             g.finish(errs);
         }
         if let Some(mut a) = sub(t, "articulation", errs) {
-            let da = d.articulation;
+            let da = d.articulation.clone();
             c.articulation = ArticulationConfig {
                 sun_track: match a.opt_str("mode", errs) {
                     None | Some("sun_track") => true,
@@ -509,9 +536,49 @@ impl FswConfig {
                 power_normal_a: axis(&mut a, "power_normal_a", da.power_normal_a, errs),
                 identify_drive: flag(&mut a, "identify_drive", da.identify_drive, errs),
                 encoder_sigma_rad: num(&mut a, "encoder_sigma_deg", da.encoder_sigma_rad, DEG, Check::Positive, errs),
+                travel_limit_rad: travel_limits(&mut a, da.travel_limit_rad, errs),
+                preposition_margin_s: num(&mut a, "preposition_margin_s", da.preposition_margin_s, 1.0, Check::NonNegative, errs),
             };
             a.finish(errs);
         }
+        let (slew, tracker) = (c.guidance.slew_rate_max_rad_s, c.nav.star_tracker_max_rate_rad_s);
+        if slew > tracker {
+            errs.push(
+                format!("{}.guidance.slew_rate_max_deg_s", t.path()),
+                format!("{} deg/s is above the star trackers' tracking limit [fsw.nav] star_tracker_max_rate_deg_s = {} deg/s: every slew would lose the trackers", show(slew / DEG), show(tracker / DEG)),
+            );
+        }
         c
     }
+}
+
+/// `travel_limit_deg`: one number for every array or a list, one per
+/// array; each 0 (no limit) or positive. Returned in rad, no limit as infinity.
+fn travel_limits(t: &mut Fields<'_>, default: Vec<f64>, errs: &mut Problems) -> Vec<f64> {
+    let key = "travel_limit_deg";
+    let Some(v) = t.raw(key) else { return default };
+    let values = match heliotrope_model::config::as_f64(v) {
+        Some(x) => vec![x],
+        None => match t.opt_numbers(key, None, errs) {
+            Some(v) => v,
+            None => return default,
+        },
+    };
+    let path = t.key_path(key);
+    let mut ok = true;
+    for (i, x) in values.iter().enumerate() {
+        let at = if values.len() == 1 && v.as_array().is_none() { path.clone() } else { format!("{path}[{i}]") };
+        if !x.is_finite() || *x < 0.0 {
+            errs.push(at, format!("must be 0 (no limit) or a positive angle, found {}", show(*x)));
+            ok = false;
+        }
+    }
+    if values.is_empty() {
+        errs.push(path, "expected one number or a list of one per array");
+        return default;
+    }
+    if !ok {
+        return default;
+    }
+    values.iter().map(|x| if *x == 0.0 { f64::INFINITY } else { x * DEG }).collect()
 }

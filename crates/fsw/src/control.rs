@@ -65,11 +65,32 @@ pub struct AttitudeController {
     pub integral_window_rad: f64,
     /// Clamp on each component of the integral of the error [rad s].
     pub integral_limit_rad_s: f64,
+    /// Body-rate limit [rad/s]: the attitude feedback never asks a rate
+    /// correction beyond what keeps `|omega|` within it (infinite: no limit).
+    pub rate_limit_rad_s: f64,
+    /// Authority limit of the feedback angular acceleration [rad/s^2]
+    /// (the wheels' worst-direction torque over the largest inertia; infinite: no limit).
+    pub accel_limit_rad_s2: f64,
 }
+
+/// The feedback may always correct at this fraction of the rate limit, even
+/// when the reference alone moves at the limit (a slew's cruise).
+const RATE_FLOOR_FRACTION: f64 = 0.1;
+/// Fraction of the authority the rate command is shaped to decelerate with
+/// (the rest is left for the rate loop's own transients).
+const DECEL_FRACTION: f64 = 0.5;
 
 impl AttitudeController {
     pub fn new(gains: Gains, flags: ControlFlags) -> Self {
-        AttitudeController { gains, flags, integral_b: Vector3::zeros(), integral_window_rad: 1f64.to_radians(), integral_limit_rad_s: 0.05 }
+        AttitudeController {
+            gains,
+            flags,
+            integral_b: Vector3::zeros(),
+            integral_window_rad: 1f64.to_radians(),
+            integral_limit_rad_s: 0.05,
+            rate_limit_rad_s: f64::INFINITY,
+            accel_limit_rad_s2: f64::INFINITY,
+        }
     }
 
     pub fn reset_integral(&mut self) {
@@ -89,12 +110,35 @@ impl AttitudeController {
             self.integral_b = self.integral_b.map(|x| x.clamp(-l, l));
         }
         let (kp, kd, ki) = self.gains.normalised();
-        let mut a = -(phi * kp + dw * kd + self.integral_b * ki);
+        let w_fb = self.rate_command(&phi, kp / kd, w_r.norm());
+        let a_fb = -(dw - w_fb) * kd - self.integral_b * ki;
+        let mut a = match a_fb.norm() {
+            n if n > self.accel_limit_rad_s2 => a_fb * (self.accel_limit_rad_s2 / n),
+            _ => a_fb,
+        };
         if self.flags.feedforward {
             // d/dt (C_BR w_r) = C_BR wdot_r + w_r(B) x omega.
             a += c_br * r.omega_dot_r_rad_s2 + w_r.cross(omega_b);
         }
         AttitudeControlOutput { omega_dot_cmd_b: a, error_b_rad: phi, rate_error_b_rad_s: dw, omega_ref_b_rad_s: w_r }
+    }
+
+    /// The rate correction the attitude error asks for, B [rad/s]: `-(kp/kd) phi`
+    /// (so that `-kd (dw - w_fb)` is the plain PD law), limited in magnitude to
+    /// the rate from which `DECEL_FRACTION` of the authority stops the
+    /// correction at zero error (`sqrt(2 a phi)`), and to what the rate limit
+    /// leaves beside the reference rate `w_ref` (at least `RATE_FLOOR_FRACTION` of it).
+    /// An estimate jump of degrees is so flown out at the rate limit, not as
+    /// a swing the saturated wheels cannot stop.
+    fn rate_command(&self, phi: &Vector3<f64>, k_per_s: f64, w_ref: f64) -> Vector3<f64> {
+        let n = phi.norm();
+        if n == 0.0 {
+            return Vector3::zeros();
+        }
+        let decel = (2.0 * DECEL_FRACTION * self.accel_limit_rad_s2 * n).sqrt();
+        let room = (self.rate_limit_rad_s - w_ref).max(RATE_FLOOR_FRACTION * self.rate_limit_rad_s);
+        let mag = (k_per_s * n).min(decel).min(room);
+        -phi * (mag / n)
     }
 }
 

@@ -7,7 +7,7 @@ use heliotrope_model::Spacecraft;
 use nalgebra::{Matrix3, Unit, Vector3, Vector4};
 
 use crate::align::AttitudeReference;
-use crate::articulation::{ArrayChannel, ArrayCommand, ArrayMode};
+use crate::articulation::{ArrayChannel, ArrayCommand, ArrayMode, Light};
 use crate::config::{CouplingRates, FswConfig, InitialMode};
 use crate::control::{AttitudeController, Bdot, MomentumManager, WheelAllocator};
 use crate::coupling_id::{CouplingEstimator, MODEL_TRACKING_RAD};
@@ -16,6 +16,7 @@ use crate::guidance::{Guidance, GuidanceInput, Mode, References, Rva, Sky};
 use crate::models::{OnboardEphemeris, OnboardOrbitModel};
 use crate::nav::{css_sun_vector_b, star_tracker_covariance_b, triad, GpsFix, JointEstimator, Mekf, OrbitEstimator, OrbitSource};
 use crate::nominal::Nominal;
+use crate::sunrise::sunrise_in_s;
 use heliotrope_model::attitude as quat;
 
 /// A gyro sample: body rate [rad/s] (the mean over the interval ending at `t_ns`).
@@ -217,7 +218,14 @@ pub struct Fsw {
     last_st_ns: Option<i64>,
     field_cache: Option<(i64, Vector3<f64>)>,
     last_omega_dot_cmd: Vector3<f64>,
+    /// In eclipse: the predicted sunrise [ns] and when it was predicted.
+    sunrise: Option<(i64, i64)>,
 }
+
+/// How far ahead the sunrise is searched [s] (longer than any eclipse in low orbit).
+const SUNRISE_HORIZON_S: f64 = 7200.0;
+/// The sunrise prediction is refreshed this often in eclipse (the orbit estimate moves) [s].
+const SUNRISE_REFRESH_S: f64 = 60.0;
 
 impl Fsw {
     /// Builds the flight software for the nominal spacecraft `sc`.
@@ -231,6 +239,9 @@ impl Fsw {
         let nominal = Nominal::new(sc);
         let n = nominal.n_joints();
         let a = &cfg.articulation;
+        if a.travel_limit_rad.len() > 1 && a.travel_limit_rad.len() != n {
+            return Err(BuildError::Invalid(format!("fsw.articulation.travel_limit_deg: expected one value or {n} (one per array), found {}", a.travel_limit_rad.len())));
+        }
         let arrays = (1..=n)
             .map(|k| {
                 let pose = &nominal.poses().bodies[k];
@@ -241,6 +252,8 @@ impl Fsw {
                 ch.step_lead_fraction = a.step_lead_fraction;
                 ch.identify = a.identify_drive;
                 ch.drive = crate::drive_id::DriveIdentifier::new(a.drive_rate_rad_s, a.drive_accel_rad_s2, a.encoder_sigma_rad);
+                ch.travel_limit_rad = a.travel_limit_of(k - 1);
+                ch.preposition_margin_s = a.preposition_margin_s;
                 ch
             })
             .collect();
@@ -253,6 +266,11 @@ impl Fsw {
         let nw = alloc.n();
         let rate_sigma = cfg.nav.mekf.arw_rad_rt_s * cfg.cycle_hz.sqrt();
         let m = &cfg.nav.mekf;
+        let mut ctrl = AttitudeController::new(c.gains, c.flags);
+        if c.limit_feedback {
+            ctrl.rate_limit_rad_s = cfg.guidance.slew_rate_max_rad_s;
+            ctrl.accel_limit_rad_s2 = alloc.torque_envelope_nm / nominal.i_sys_b_kg_m2().symmetric_eigenvalues().max();
+        }
         let st_heads = if cfg.nav.star_trackers.is_empty() {
             vec![star_tracker_covariance_b(&m.st_boresight_b, m.st_cross_rad, m.st_about_rad)]
         } else {
@@ -267,7 +285,7 @@ impl Fsw {
             orbit: OrbitEstimator::new(cfg.nav.gps_timeout_s),
             joints: vec![JointEstimator::new(cfg.nav.encoder_alpha, cfg.nav.encoder_beta, cfg.nav.encoder_gamma); n],
             guidance,
-            ctrl: AttitudeController::new(c.gains, c.flags),
+            ctrl,
             momentum: MomentumManager { gain_per_s: c.momentum_gain_per_s, set_point_b_nms: c.momentum_set_point_b_nms, max_dipole_am2: c.mtq_max_dipole_am2 },
             bdot: Bdot::new(bdot_gain, c.mtq_max_dipole_am2, 2.0),
             arrays,
@@ -324,6 +342,7 @@ impl Fsw {
             last_st_ns: None,
             field_cache: None,
             last_omega_dot_cmd: Vector3::zeros(),
+            sunrise: None,
         })
     }
 
@@ -406,6 +425,20 @@ impl Fsw {
         let i_scale = self.nominal.i_sys_b_kg_m2().trace() / 3.0;
         let tau_known = self.out.telemetry.mtq_torque_b_nm;
         self.coupling_id.update(t_ns, moving, model_tracks, &h, omega_b, omega_ref_b, &tau_known, i_scale, &self.coupling_phi);
+    }
+
+    /// In eclipse: seconds to the predicted sunrise (from the orbit estimate,
+    /// refreshed every `SUNRISE_REFRESH_S`); `None` without an orbit or beyond the horizon.
+    fn sunrise_in_s(&mut self, t_ns: i64) -> Option<f64> {
+        if !self.orbit.is_valid() {
+            return None;
+        }
+        let stale = self.sunrise.is_none_or(|(_, at)| (t_ns - at) as f64 * 1e-9 >= SUNRISE_REFRESH_S);
+        if stale {
+            let dt = sunrise_in_s(&self.orbit.predictor(), self.ephem.as_ref(), t_ns, SUNRISE_HORIZON_S);
+            self.sunrise = dt.map(|dt| (t_ns + (dt * 1e9) as i64, t_ns));
+        }
+        self.sunrise.map(|(rise, _)| (rise - t_ns) as f64 * 1e-9)
     }
 
     /// How far the flight software believes each array's coupling is from the nominal (`eps_j`).
@@ -519,12 +552,16 @@ impl Fsw {
         let mode = gout.map_or(if self.guidance.is_detumbling() { Mode::Detumble } else { Mode::SunSafe }, |g| g.mode);
 
         // --- Articulation.
+        let light = if sunlit { Light::Sunlit } else { Light::Eclipse { sunrise_in_s: self.sunrise_in_s(t_ns) } };
+        if sunlit {
+            self.sunrise = None;
+        }
         for (j, ch) in self.arrays.iter_mut().enumerate() {
             let pose = &self.nominal.poses().bodies[j + 1];
             ch.axis_b = Unit::new_normalize(pose.axis_b);
             let parent = self.nominal.spacecraft().joint(j + 1).parent;
             ch.normal0_b = self.nominal.poses().bodies[parent].c_bk * self.cfg.articulation.power_normal_a;
-            let cmd = ch.update(t_ns as f64 * 1e-9, sun_b.as_ref(), sunlit, self.theta[j]);
+            let cmd = ch.update(t_ns as f64 * 1e-9, sun_b.as_ref(), light, self.theta[j]);
             self.out.array[j] = cmd;
             (self.theta_dot[j], self.theta_ddot[j]) = match self.cfg.control.coupling_rates {
                 CouplingRates::Profile => (cmd.theta_dot_pred_rad_s, cmd.theta_ddot_pred_rad_s2),

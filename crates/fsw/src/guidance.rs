@@ -84,8 +84,10 @@ pub struct GuidanceSettings {
     /// Leave detumble when |omega| stays below this for `detumble_exit_hold_s`.
     pub detumble_exit_rate_rad_s: f64,
     pub detumble_exit_hold_s: f64,
-    /// Enter detumble when |omega| exceeds this (0 disables).
+    /// Enter detumble when |omega| exceeds this (0 disables) for `detumble_entry_hold_s`:
+    /// a tumble the wheels cannot stop, not a transient they are flying out.
     pub detumble_entry_rate_rad_s: f64,
+    pub detumble_entry_hold_s: f64,
     /// Give up on a target not yet seen after this long pointing at it (0: never).
     pub target_wait_max_s: f64,
     /// Wheel limits for slew planning (3-axis envelopes) [N m], [N m s].
@@ -114,6 +116,7 @@ impl Default for GuidanceSettings {
             detumble_exit_rate_rad_s: 0.3_f64.to_radians(),
             detumble_exit_hold_s: 30.0,
             detumble_entry_rate_rad_s: 5.0_f64.to_radians(),
+            detumble_entry_hold_s: 10.0,
             target_wait_max_s: 0.0,
             torque_limit_nm: f64::INFINITY,
             momentum_limit_nms: f64::INFINITY,
@@ -539,6 +542,7 @@ pub struct Guidance {
     phase: Phase,
     detumble: bool,
     low_rate_since_ns: Option<i64>,
+    high_rate_since_ns: Option<i64>,
     current: usize,
     seen: bool,
     pointing_since_ns: i64,
@@ -590,6 +594,7 @@ impl Guidance {
             phase: Phase::Point(if has_targets { Source::Target { index: 0, roll: Roll::Sun } } else { Source::SunSafe }),
             detumble: start_in_detumble,
             low_rate_since_ns: None,
+            high_rate_since_ns: None,
             current: 0,
             seen: false,
             pointing_since_ns: 0,
@@ -614,6 +619,7 @@ impl Guidance {
     pub fn force_detumble(&mut self) {
         self.detumble = true;
         self.low_rate_since_ns = None;
+        self.high_rate_since_ns = None;
     }
 
     fn start(&mut self, inp: &GuidanceInput, from: Source, to: Source, kind: TransitionKind) {
@@ -672,7 +678,12 @@ impl Guidance {
         // Detumble entry/exit.
         let w = inp.omega_b_est.norm();
         if !self.detumble && st.detumble_entry_rate_rad_s > 0.0 && w > st.detumble_entry_rate_rad_s {
-            self.force_detumble();
+            let since = *self.high_rate_since_ns.get_or_insert(t);
+            if (t - since) as f64 * 1e-9 >= st.detumble_entry_hold_s {
+                self.force_detumble();
+            }
+        } else {
+            self.high_rate_since_ns = None;
         }
         if self.detumble {
             if w < st.detumble_exit_rate_rad_s {

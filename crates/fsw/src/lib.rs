@@ -25,6 +25,7 @@ pub mod jet;
 pub mod models;
 pub mod nav;
 pub mod nominal;
+pub mod sunrise;
 
 pub use align::{align_constrain, AlignConstrain, AlignError, AttitudeReference};
 pub use articulation::{sun_tracking_angle, sun_tracking_angle_axis, sun_tracking_angle_printed_eq24};

@@ -1,7 +1,7 @@
 //! Configuration reading (every problem with its path), the no-truth rule
 //! on the crate's dependencies, and the articulation step logic.
 
-use heliotrope_fsw::articulation::{ArrayChannel, ArrayMode};
+use heliotrope_fsw::articulation::{ArrayChannel, ArrayMode, Light};
 use heliotrope_fsw::config::{CouplingRates, InitialMode};
 use heliotrope_fsw::FswConfig;
 use nalgebra::Vector3;
@@ -128,7 +128,7 @@ fn steps_at_the_threshold_holds_in_eclipse_and_fixed_mode() {
     for k in 0..200 {
         let t = k as f64;
         let a = (0.1 * t).to_radians(); // 0.1 deg/s
-        let c = ch.update(t, Some(&sun(a)), true, theta);
+        let c = ch.update(t, Some(&sun(a)), Light::Sunlit, theta);
         if c.issued {
             issued.push((t, c.target_rad.to_degrees()));
         }
@@ -138,19 +138,19 @@ fn steps_at_the_threshold_holds_in_eclipse_and_fixed_mode() {
     // Desired reaches -4 deg at t = 40 s, then every 40 s.
     assert_eq!(issued.len(), 4, "{issued:?}");
     assert!((issued[0].0 - 40.0).abs() <= 1.0 && (issued[0].1 + 4.0).abs() < 0.11);
-    // Eclipse: no commands whatever the Sun estimate says.
+    // Eclipse with no sunrise predicted: no commands whatever the Sun estimate says.
     let n = ch.steps_commanded;
     for k in 0..50 {
-        let c = ch.update(300.0 + k as f64, Some(&sun(1.0 + k as f64 * 0.1)), false, theta);
+        let c = ch.update(300.0 + k as f64, Some(&sun(1.0 + k as f64 * 0.1)), Light::Eclipse { sunrise_in_s: None }, theta);
         assert!(!c.issued && c.holding);
     }
     assert_eq!(ch.steps_commanded, n);
     // Sun along the joint axis: hold.
-    let c = ch.update(400.0, Some(&Vector3::x()), true, theta);
+    let c = ch.update(400.0, Some(&Vector3::x()), Light::Sunlit, theta);
     assert!(!c.issued && c.holding);
     // Fixed mode: one command to the fixed angle, then none.
     let mut fx = ArrayChannel::new(Vector3::x_axis(), Vector3::z(), ArrayMode::Fixed(0.5), thr, 0.0175, 0.035);
-    let c = fx.update(0.0, Some(&sun(1.0)), true, 0.0);
+    let c = fx.update(0.0, Some(&sun(1.0)), Light::Sunlit, 0.0);
     assert!(c.issued && c.target_rad == 0.5);
-    assert!(!fx.update(1.0, Some(&sun(2.0)), true, 0.1).issued);
+    assert!(!fx.update(1.0, Some(&sun(2.0)), Light::Sunlit, 0.1).issued);
 }
