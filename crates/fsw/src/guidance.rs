@@ -23,6 +23,14 @@
 //! are checked against their limits. Violations scale the profile down and
 //! the check repeats.
 //!
+//! With `sun_aware_slew` a target-to-target slew may instead move the line
+//! of sight along the great circle between the two targets' with the roll
+//! kept Sun-constrained (the arrays stay on the Sun), blended onto the two
+//! end references exactly. It is flown when its path stays clear of the Sun
+//! and anti-Sun (where that roll spins), it meets every limit, and it costs
+//! no payload time: at most 10 % slower than the plain slew, or settled
+//! before the target rises; otherwise the plain slew is.
+//!
 //! # Line of sight near the Sun
 //! With the Sun close to the line of sight the Sun-constrained roll about the
 //! payload axis turns fast (about `LOS rate / tan(angle)`) and is undefined at
@@ -311,6 +319,14 @@ pub struct References {
 
 /// Half-step of the central differences through a transition [s].
 const FD_H_S: f64 = 0.05;
+/// A Sun-aware slew is flown only when its line of sight stays this many
+/// `degenerate_angle_rad` away from the Sun and the anti-Sun.
+const SUN_AWARE_CLEARANCE_FACTOR: f64 = 2.0;
+/// ... and when it takes at most this factor of the plain slew's time, or
+/// ends and settles before its target rises (so no payload time is lost).
+const SUN_AWARE_SLOWDOWN_MAX: f64 = 1.1;
+/// Settling allowed for after a slew on top of `settle_hold_s` [s].
+const SETTLE_ALLOWANCE_S: f64 = 30.0;
 
 impl References {
     pub fn new(targets: Vec<Target>, settings: GuidanceSettings) -> Result<Self, crate::align::AlignError> {
@@ -364,18 +380,52 @@ impl References {
         let (sigma, _, _) = tr.profile.sigma((t_ns - tr.t0_ns) as f64 * 1e-9);
         if tr.sun_aware {
             if let (Source::Target { index: a, .. }, Source::Target { index: b, .. }) = (tr.from, tr.to) {
-                let la = self.los_jet(a, t_ns, sky, o).v.normalize();
-                let lb = self.los_jet(b, t_ns, sky, o).v.normalize();
-                let ang = la.cross(&lb).norm().atan2(la.dot(&lb));
-                let los = if ang < 1e-9 { la } else { (la * ((1.0 - sigma) * ang).sin() + lb * (sigma * ang).sin()).normalize() };
-                let r = self.track.reference(&Jet3::constant(los), &sky.sun_jet(t_ns), &o.orbit_normal_jet());
-                return r.q_ri;
+                // Along the great circle of lines of sight with the Sun-constrained
+                // roll; the rotations from that path's ends to the two references
+                // (a frozen roll at either end) blended out and in, so the
+                // blend starts and ends exactly on them.
+                let along = |s: f64| self.track.reference(&Jet3::constant(self.sun_aware_los(a, b, s, t_ns, sky, o)), &sky.sun_jet(t_ns), &o.orbit_normal_jet()).q_ri;
+                let qa = self.eval(&tr.from, t_ns, sky, o).q_ri;
+                let qb = self.eval(&tr.to, t_ns, sky, o).q_ri;
+                let ra = quat::error_rotation_vector(&qa, &along(0.0));
+                let rb = quat::error_rotation_vector(&qb, &along(1.0));
+                return quat::mul(&quat::from_rotation_vector(&(ra * (1.0 - sigma) + rb * sigma)), &along(sigma));
             }
         }
         let qa = self.eval(&tr.from, t_ns, sky, o).q_ri;
         let qb = self.eval(&tr.to, t_ns, sky, o).q_ri;
         let phi = branch_near(quat::error_rotation_vector(&qb, &qa), &tr.phi_ref);
         quat::mul(&quat::from_rotation_vector(&(phi * sigma)), &qa)
+    }
+
+    /// The line of sight a fraction `sigma` along the great circle from target
+    /// `a`'s to target `b`'s at `t_ns` (ECI, unit).
+    fn sun_aware_los(&self, a: usize, b: usize, sigma: f64, t_ns: i64, sky: &Sky, o: &Rva) -> Vector3<f64> {
+        let la = self.los_jet(a, t_ns, sky, o).v.normalize();
+        let lb = self.los_jet(b, t_ns, sky, o).v.normalize();
+        let ang = la.cross(&lb).norm().atan2(la.dot(&lb));
+        if ang < 1e-9 {
+            la
+        } else {
+            (la * ((1.0 - sigma) * ang).sin() + lb * (sigma * ang).sin()).normalize()
+        }
+    }
+
+    /// Smallest angle between the Sun-aware path's line of sight and the Sun
+    /// or the anti-Sun over a transition (at its middle instant, 33 points
+    /// along the path) [rad]: near either the Sun-constrained roll spins.
+    fn sun_aware_clearance_rad(&self, tr: &Transition, sky: &Sky, orbit: &OrbitPredictor) -> f64 {
+        let (Source::Target { index: a, .. }, Source::Target { index: b, .. }) = (tr.from, tr.to) else { return 0.0 };
+        let t_mid = tr.t0_ns + (tr.end_ns() - tr.t0_ns) / 2;
+        let mut pred = *orbit;
+        let o = rva_at(&mut pred, t_mid);
+        let sun = sky.sun_jet(t_mid).v;
+        (0..=32)
+            .map(|k| {
+                let los = self.sun_aware_los(a, b, k as f64 / 32.0, t_mid, sky, &o);
+                los.cross(&sun).norm().atan2(los.dot(&sun).abs())
+            })
+            .fold(f64::INFINITY, f64::min)
     }
 
     /// A transition's reference at `t_ns`: rate and acceleration by central
@@ -412,21 +462,13 @@ impl References {
         let ra = self.eval(&from, t0_ns, sky, &o0);
         let rb = self.eval(&to, t0_ns, sky, &o0);
         let phi_ref = quat::error_rotation_vector(&rb.q_ri, &ra.q_ri);
-        let phi0 = phi_ref.norm();
-        let rate_lim = st.slew_rate_max_rad_s * st.slew_margin;
-        // Start at the limit: the sampled peaks below scale the profile down
-        // to what the moving end references leave (their rates add to the
-        // blend's vectorially, so subtracting their magnitude is too cautious).
-        let mut rate = rate_lim;
-        let mut accel = st.slew_accel_max_rad_s2 * st.slew_margin;
-        let sun_aware = st.sun_aware_slew && kind == TransitionKind::Slew && matches!((from, to), (Source::Target { .. }, Source::Target { .. }));
         let h_total = i_sys * omega_b + h_wheels_b;
-        let mut tr = Transition {
+        let draft = Transition {
             from,
             to,
             t0_ns,
-            profile: SlewProfile::design(phi0.max(1e-3), rate, accel),
-            sun_aware,
+            profile: SlewProfile::design(phi_ref.norm().max(1e-3), st.slew_rate_max_rad_s * st.slew_margin, st.slew_accel_max_rad_s2 * st.slew_margin),
+            sun_aware: false,
             kind,
             phi_ref,
             peak_rate_rad_s: 0.0,
@@ -435,31 +477,66 @@ impl References {
             peak_momentum_nms: 0.0,
             limits_met: false,
         };
-        for attempt in 0..10 {
+        let plain = self.fit(draft, sky, orbit, i_sys, &h_total);
+        let sun_aware = st.sun_aware_slew && kind == TransitionKind::Slew && matches!((from, to), (Source::Target { .. }, Source::Target { .. }));
+        if !sun_aware {
+            return plain;
+        }
+        // The Sun-aware path when it is flyable within every limit and costs
+        // no payload time: clear of the Sun and anti-Sun, and no slower than
+        // the plain slew by more than `SUN_AWARE_SLOWDOWN_MAX`.
+        let sa = Transition { sun_aware: true, ..draft };
+        if self.sun_aware_clearance_rad(&plain, sky, orbit) < SUN_AWARE_CLEARANCE_FACTOR * st.degenerate_angle_rad {
+            return plain;
+        }
+        let sa = self.fit(sa, sky, orbit, i_sys, &h_total);
+        let in_time = sa.profile.duration_s <= plain.profile.duration_s * SUN_AWARE_SLOWDOWN_MAX || !self.visible_after_settling(&sa, sky, orbit);
+        if sa.limits_met && in_time {
+            sa
+        } else {
+            plain
+        }
+    }
+
+    /// Whether a transition's target is above the elevation mask by the time
+    /// the transition has ended and settled (then a slower slew costs payload time).
+    fn visible_after_settling(&self, tr: &Transition, sky: &Sky, orbit: &OrbitPredictor) -> bool {
+        let Source::Target { index, .. } = tr.to else { return false };
+        let t = tr.end_ns() + ((self.settings.settle_hold_s + SETTLE_ALLOWANCE_S) * 1e9) as i64;
+        let mut pred = *orbit;
+        self.elevation_rad(index, t, sky, &rva_at(&mut pred, t).r) >= self.settings.elevation_mask_rad
+    }
+
+    /// Sizes a transition's profile: starts at the rate and acceleration
+    /// limits and scales down from the sampled peaks until the rate,
+    /// acceleration, torque and momentum limits are met (or ten attempts).
+    fn fit(&self, mut tr: Transition, sky: &Sky, orbit: &OrbitPredictor, i_sys: &Matrix3<f64>, h_total: &Vector3<f64>) -> Transition {
+        let st = &self.settings;
+        let phi0 = tr.phi_ref.norm();
+        let rate_lim = st.slew_rate_max_rad_s * st.slew_margin;
+        // Start at the limit: the sampled peaks below scale the profile down
+        // to what the moving end references leave (their rates add to the
+        // blend's vectorially, so subtracting their magnitude is too cautious).
+        let mut rate = rate_lim;
+        let mut accel = st.slew_accel_max_rad_s2 * st.slew_margin;
+        for _ in 0..10 {
             tr.profile = SlewProfile::design(phi0.max(1e-3), rate, accel);
-            let (pw, pa, pt, ph, pref) = self.peaks(&tr, sky, orbit, i_sys, &h_total);
+            let (pw, pa, pt, ph, pref) = self.peaks(&tr, sky, orbit, i_sys, h_total);
             tr.peak_rate_rad_s = pw;
             tr.peak_accel_rad_s2 = pa;
             tr.peak_torque_nm = pt;
             tr.peak_momentum_nms = ph;
-            let kw = pw / (st.slew_rate_max_rad_s * st.slew_margin);
+            let kw = pw / rate_lim;
             let ka = (pa / (st.slew_accel_max_rad_s2 * st.slew_margin)).max(pt / (st.torque_limit_nm * st.slew_margin));
             let kh = ph / (st.momentum_limit_nms * st.slew_margin);
             if kw <= 1.0 && ka <= 1.0 && kh <= 1.0 {
                 tr.limits_met = true;
                 break;
             }
-            if pref > st.slew_rate_max_rad_s * st.slew_margin && kw > 1.0 {
+            if pref > rate_lim && kw > 1.0 {
                 // The end references themselves are faster than the limit: a
                 // slower blend cannot help; keep the profile and report it.
                 break;
-            }
-            if attempt == 5 && tr.sun_aware {
-                // The Sun-aware path keeps violating (Sun near the path): use the plain blend.
-                tr.sun_aware = false;
-                rate = rate_lim;
-                accel = st.slew_accel_max_rad_s2 * st.slew_margin;
-                continue;
             }
             let kr = kw.max(kh).max(1.0);
             rate = (rate / (kr * 1.02)).max(0.05 * rate_lim);

@@ -73,6 +73,8 @@ pub struct TargetsSpec {
 pub struct Initial {
     /// `None`: start at the first reference attitude.
     pub q_bi: Option<Vector4<f64>>,
+    /// Rotation vector from that attitude to the initial one, bus frame [rad].
+    pub attitude_error_b_rad: Vector3<f64>,
     pub omega_b_rad_s: Vector3<f64>,
     /// `None`: the case's starting angle for every joint.
     pub theta_rad: Option<Vec<f64>>,
@@ -453,6 +455,9 @@ fn read_targets(t: &mut Fields<'_>, errs: &mut Problems) -> Option<TargetsSpec> 
     Some(TargetsSpec { count: count? as usize, seed: seed?, max_lat_rad: max_lat.to_radians(), mask_rad: mask.to_radians(), gap_s, min_pass_s })
 }
 
+/// Largest initial attitude error [deg]: half a turn.
+const MAX_ATTITUDE_ERROR_DEG: f64 = 180.0;
+
 /// Largest initial joint angle magnitude [deg]: one turn either way.
 const MAX_INITIAL_THETA_DEG: f64 = 360.0;
 
@@ -468,6 +473,10 @@ fn read_initial(t: &mut Fields<'_>, sc: Option<&Spacecraft>, errs: &mut Problems
             None
         }
     });
+    let attitude_error = t.opt_vec3("attitude_error_deg", errs).unwrap_or_default();
+    if attitude_error.norm() > MAX_ATTITUDE_ERROR_DEG {
+        errs.push(t.key_path("attitude_error_deg"), format!("|rotation| = {:.4} deg is above {MAX_ATTITUDE_ERROR_DEG} deg (a rotation vector is unique up to half a turn)", attitude_error.norm()));
+    }
     let omega = t.opt_vec3("omega_b_deg_s", errs).unwrap_or_default();
     let max_rate = crate::watch::MAX_BODY_RATE_DEG_S;
     if omega.norm() >= max_rate {
@@ -485,6 +494,7 @@ fn read_initial(t: &mut Fields<'_>, sc: Option<&Spacecraft>, errs: &mut Problems
     (errs.len() == before).then_some(())?;
     Some(Initial {
         q_bi,
+        attitude_error_b_rad: attitude_error * 1f64.to_radians(),
         omega_b_rad_s: omega * 1f64.to_radians(),
         theta_rad: theta.map(|v| v.into_iter().map(f64::to_radians).collect()),
         wheel_speed_rad_s: wheels.map(|v| v.into_iter().map(|x| x * std::f64::consts::TAU / 60.0).collect()),

@@ -143,7 +143,7 @@ impl Servo {
 pub fn run(o: &Options) -> Outcome {
     let nominal = super::reference_craft();
     let mut truth_sc = nominal.clone();
-    let art = o.cfg.articulation;
+    let art = &o.cfg.articulation;
     let spec = ArrayDriveSpec { max_rate_deg_s: art.drive_rate_rad_s.to_degrees(), accel_deg_s2: art.drive_accel_rad_s2.to_degrees(), ..ArrayDriveSpec::default() };
     let mut steppers: Vec<ArrayDrive> = Vec::new();
     for name in ["array_py", "array_my"] {

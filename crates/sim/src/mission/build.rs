@@ -144,10 +144,12 @@ fn truth_on_first_target(s: &Scenario, tle: Tle, earth: EarthRotationTable, arra
     let mut truth = Truth::new(sc, state, tle, s.epoch, earth, hw)?;
     let los = truth.env.c_itrf_gcrf.transpose() * first_site_itrf_m - truth.r_gcrf_m;
     let sun = truth.env.sun_gcrf_m - truth.r_gcrf_m;
-    let q0 = match s.initial.q_bi {
+    let q_ref = match s.initial.q_bi {
         Some(q) => q,
         None => align_constrain(&Vector3::z(), &los, &Vector3::y(), &sun).map_err(|e| MissionError::Fsw(e.to_string()))?,
     };
+    // The initial error turns the bus about its own axes: q = dq (x) q_ref.
+    let q0 = heliotrope_model::attitude::mul(&heliotrope_model::attitude::from_rotation_vector(&s.initial.attitude_error_b_rad), &q_ref);
     truth.set_attitude(q0);
     if let (None, ArraysCase::SunTrack) = (&s.initial.theta_rad, s.arrays) {
         let sun_b = dcm_from_quat(&q0) * sun;
