@@ -7,30 +7,13 @@
 mod common;
 
 use common::sim::{reference_orbit, targets_along_track};
+use common::FixedSun;
 use heliotrope_fsw::guidance::{Guidance, GuidanceInput, Mode, References, Roll, Rva, Sky, Source};
 use heliotrope_fsw::models::{AnalyticEphemeris, OnboardEphemeris};
 use heliotrope_fsw::nav::{GpsFix, OrbitEstimator};
 use heliotrope_fsw::FswConfig;
 use heliotrope_model::attitude::dcm_from_quat;
 use nalgebra::{Matrix3, Vector3};
-
-/// The analytic ephemeris with the Sun held at a chosen direction.
-struct FixedSun {
-    sun: Vector3<f64>,
-    inner: AnalyticEphemeris,
-}
-
-impl OnboardEphemeris for FixedSun {
-    fn sun_dir_eci(&self, _t_ns: i64) -> Vector3<f64> {
-        self.sun
-    }
-    fn b_field_eci_t(&self, t_ns: i64, r: &Vector3<f64>) -> Vector3<f64> {
-        self.inner.b_field_eci_t(t_ns, r)
-    }
-    fn c_ecef_eci(&self, t_ns: i64) -> Matrix3<f64> {
-        self.inner.c_ecef_eci(t_ns)
-    }
-}
 
 #[test]
 fn roll_freezes_near_the_sun_and_rates_stay_within_the_limit() {

@@ -38,4 +38,22 @@ pub fn quantile(x: &[f64], p: f64) -> f64 {
     v[((v.len() - 1) as f64 * p).round() as usize]
 }
 
+/// The analytic ephemeris with the Sun held at a chosen direction.
+pub struct FixedSun {
+    pub sun: Vector3<f64>,
+    pub inner: heliotrope_fsw::models::AnalyticEphemeris,
+}
+
+impl heliotrope_fsw::models::OnboardEphemeris for FixedSun {
+    fn sun_dir_eci(&self, _t_ns: i64) -> Vector3<f64> {
+        self.sun
+    }
+    fn b_field_eci_t(&self, t_ns: i64, r: &Vector3<f64>) -> Vector3<f64> {
+        self.inner.b_field_eci_t(t_ns, r)
+    }
+    fn c_ecef_eci(&self, t_ns: i64) -> nalgebra::Matrix3<f64> {
+        self.inner.c_ecef_eci(t_ns)
+    }
+}
+
 pub mod sim;
