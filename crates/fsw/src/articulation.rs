@@ -7,13 +7,14 @@
 //! The Sun-facing angle is a family `d + 2 pi k`. In sunlight the channel
 //! commands the member nearest its last command that lies within
 //! `|theta| <= travel_limit_rad` (the long way round only when the near one
-//! is beyond the limit). In eclipse it holds, and pre-positions for sunrise:
-//! once the predicted time to sunrise is down to the move's duration plus
-//! `preposition_margin_s`, it tracks the (dark) Sun direction again, and
-//! takes the member within half a turn of the travel centre when the near
-//! one is beyond midway to the limit: the cable wrap unwinds in the dark,
-//! where the long move costs no power, and every sunlit arc starts with at
-//! least half the margin beyond half a turn.
+//! is beyond the limit: a forced unwind, which costs power). The channel
+//! remembers how far the drive wound either way between two unwindings. At
+//! eclipse entry it unwinds, in the dark where a full-turn move costs no
+//! power: it moves to the member from which the coming eclipse and sunlit
+//! arc, winding as the last ones did, stay furthest inside the limit. It then holds, and
+//! pre-positions for sunrise: once the predicted time to sunrise is down to
+//! the drive's remaining and next move plus `preposition_margin_s`, it
+//! tracks the (dark) Sun direction again, so the arrays face the Sun when it rises.
 
 use heliotrope_model::attitude::frame_rotation;
 use nalgebra::{Unit, Vector3};
@@ -147,24 +148,41 @@ pub enum Light {
     Eclipse { sunrise_in_s: Option<f64> },
 }
 
-/// The angle of the Sun-facing family `d + 2 pi k` to command: the member
-/// nearest `from_rad` within `|theta| <= limit_rad`; with `unwind`, the member
-/// within half a turn of 0 when the nearest one is beyond midway between half
-/// a turn and the limit (a hysteresis: a Sun direction wandering about half a
-/// turn does not toggle a full-turn move; no unwinding without a limit).
-/// With a limit under half a turn and no member inside, the nearest limit.
-pub fn travel_target(desired_rad: f64, from_rad: f64, limit_rad: f64, unwind: bool) -> f64 {
-    let (pi, tau) = (std::f64::consts::PI, std::f64::consts::TAU);
+/// The member of the Sun-facing family `d + 2 pi k` nearest `from_rad` within
+/// `|theta| <= limit_rad` (the nearest limit when none is inside, a limit under half a turn).
+pub fn travel_target(desired_rad: f64, from_rad: f64, limit_rad: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
     let near = from_rad + wrap_pi(desired_rad - from_rad);
-    let centred = wrap_pi(desired_rad);
-    let pick = if unwind && near.abs() > 0.5 * (pi + limit_rad.max(pi)) { centred } else { near };
-    if pick.abs() <= limit_rad {
-        return pick;
+    if near.abs() <= limit_rad {
+        return near;
     }
     // The other members on either side of the near one, nearest `from` first.
     let mut alts = [near - tau * near.signum(), near + tau * near.signum()];
     alts.sort_by(|a, b| (a - from_rad).abs().total_cmp(&(b - from_rad).abs()));
-    alts.into_iter().find(|a| a.abs() <= limit_rad).unwrap_or(centred.clamp(-limit_rad, limit_rad))
+    alts.into_iter().find(|a| a.abs() <= limit_rad).unwrap_or(wrap_pi(desired_rad).clamp(-limit_rad, limit_rad))
+}
+
+/// The member of the Sun-facing family `d + 2 pi k` within `|theta| <= limit_rad`
+/// from which an arc winding `up_rad` upwards and `down_rad` downwards (both >= 0)
+/// stays furthest inside the limit; ties to the one nearest `from_rad`.
+pub fn unwound_target(desired_rad: f64, from_rad: f64, limit_rad: f64, up_rad: f64, down_rad: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let base = wrap_pi(desired_rad);
+    let peak = |m: f64| (m + up_rad).abs().max((m - down_rad).abs());
+    (-3..=3)
+        .map(|k| base + tau * k as f64)
+        .filter(|m| m.abs() <= limit_rad)
+        .min_by(|a, b| peak(*a).total_cmp(&peak(*b)).then((a - from_rad).abs().total_cmp(&(b - from_rad).abs())))
+        .unwrap_or_else(|| travel_target(desired_rad, from_rad, limit_rad))
+}
+
+/// How far the drive wound from one unwinding to the next (an eclipse's
+/// pre-positioning and a sunlit arc), from its command after the first [rad].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Arc {
+    start_rad: f64,
+    min_rad: f64,
+    max_rad: f64,
 }
 
 /// Articulation mode of one array.
@@ -236,6 +254,11 @@ pub struct ArrayChannel {
     pub preposition_margin_s: f64,
     /// Pre-positioning for the coming sunrise has started (until sunlit).
     prepositioning: bool,
+    /// The winding since the last unwinding, and how far the previous one went up and down [rad].
+    arc: Option<Arc>,
+    last_winding_rad: (f64, f64),
+    /// The unwinding of this eclipse has been decided.
+    unwound: bool,
 }
 
 impl ArrayChannel {
@@ -258,6 +281,9 @@ impl ArrayChannel {
             travel_limit_rad: f64::INFINITY,
             preposition_margin_s: 30.0,
             prepositioning: false,
+            arc: None,
+            last_winding_rad: (0.0, 0.0),
+            unwound: false,
         }
     }
 
@@ -330,6 +356,24 @@ impl ArrayChannel {
         }
     }
 
+    /// Once per eclipse, with the Sun-facing angle `d` known: a full-turn move
+    /// to the member from which the coming arc, wound as the last one, stays
+    /// furthest inside the travel limit (none without a limit). True when commanded.
+    fn unwind(&mut self, t_s: f64, d: f64) -> bool {
+        if self.unwound || !self.travel_limit_rad.is_finite() {
+            return false;
+        }
+        self.unwound = true;
+        let (up, down) = self.last_winding_rad;
+        let to = unwound_target(d, self.target_rad, self.travel_limit_rad, up, down);
+        if (to - travel_target(d, self.target_rad, self.travel_limit_rad)).abs() > std::f64::consts::PI {
+            self.issue(t_s, to);
+            true
+        } else {
+            false
+        }
+    }
+
     /// One cycle. `sun_b`: estimated Sun direction in B (None if unknown);
     /// `light`: sunlit, or eclipse with the time to sunrise; `theta_est_rad`: encoder angle.
     ///
@@ -368,20 +412,30 @@ impl ArrayChannel {
                 let d = match light {
                     Light::Sunlit => {
                         self.prepositioning = false;
+                        self.unwound = false;
                         facing
                     }
                     Light::Eclipse { sunrise_in_s } => {
-                        if let (Some(d), Some(dt), false) = (facing, sunrise_in_s, self.prepositioning) {
-                            let to = travel_target(d, self.target_rad, self.travel_limit_rad, true);
-                            self.prepositioning = dt <= self.profile(t_s, self.target_rad, to).duration_s + self.preposition_margin_s;
+                        if !self.unwound {
+                            if let Some(a) = self.arc.take() {
+                                self.last_winding_rad = (a.max_rad - a.start_rad, a.start_rad - a.min_rad);
+                            }
+                        }
+                        if let Some(d) = facing {
+                            issued |= self.unwind(t_s, d);
+                            if let (Some(dt), false) = (sunrise_in_s, self.prepositioning) {
+                                let to = travel_target(d, self.target_rad, self.travel_limit_rad);
+                                let busy_s = self.active.map_or(0.0, |m| (m.end_s() - t_s).max(0.0));
+                                self.prepositioning = dt <= busy_s + self.profile(t_s, self.target_rad, to).duration_s + self.preposition_margin_s;
+                            }
                         }
                         facing.filter(|_| self.prepositioning)
                     }
                 };
-                match d {
+                let desired = match d {
                     Some(d) => {
                         // Compare with the latest command, not the encoder, so one error gives one command.
-                        let from_cmd = travel_target(d, self.target_rad, self.travel_limit_rad, self.prepositioning);
+                        let from_cmd = travel_target(d, self.target_rad, self.travel_limit_rad);
                         let e = from_cmd - self.target_rad;
                         let thr = self.step_threshold_rad;
                         let lead = self.step_lead_fraction.clamp(0.0, 0.95) * thr;
@@ -399,7 +453,14 @@ impl ArrayChannel {
                         holding = true;
                         self.target_rad
                     }
+                };
+                // The winding since the last unwinding (or the start).
+                let c = self.target_rad;
+                if light == Light::Sunlit || self.unwound {
+                    let a = self.arc.get_or_insert(Arc { start_rad: c, min_rad: c, max_rad: c });
+                    (a.min_rad, a.max_rad) = (a.min_rad.min(c), a.max_rad.max(c));
                 }
+                desired
             }
         };
         let (p, mut v, mut a) = self.advance(t_s);

@@ -60,7 +60,7 @@
 //! slew_rate_max_deg_s = 1.5
 //! slew_accel_max_deg_s2 = 0.1
 //! slew_margin = 0.9
-//! sun_aware_slew = false
+//! sun_aware_slew = true          # Sun-constrained roll along slews where it costs no time (guidance.rs)
 //! degenerate_angle_deg = 5.0
 //! roll_rate_fraction = 0.6
 //! lookahead_s = 30.0

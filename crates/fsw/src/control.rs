@@ -75,7 +75,7 @@ pub struct AttitudeController {
 
 /// The feedback may always correct at this fraction of the rate limit, even
 /// when the reference alone moves at the limit (a slew's cruise).
-const RATE_FLOOR_FRACTION: f64 = 0.1;
+const RATE_FLOOR_FRACTION: f64 = 0.05;
 /// Fraction of the authority the rate command is shaped to decelerate with
 /// (the rest is left for the rate loop's own transients).
 const DECEL_FRACTION: f64 = 0.5;

@@ -112,7 +112,7 @@ impl Default for GuidanceSettings {
             slew_rate_max_rad_s: 1.5_f64.to_radians(),
             slew_accel_max_rad_s2: 0.1_f64.to_radians(),
             slew_margin: 0.9,
-            sun_aware_slew: false,
+            sun_aware_slew: true,
             degenerate_angle_rad: 5.0_f64.to_radians(),
             roll_rate_fraction: 0.6,
             lookahead_s: 30.0,

@@ -150,18 +150,20 @@ fn fly(g: &Geometry, days: f64, limit_rad: f64, preposition: bool) -> Flown {
 #[test]
 fn sun_tracking_stays_within_the_travel_limit_over_days() {
     // Winding per orbit and swing per pass; each pass's excursion from its
-    // sunrise angle fits the 90 deg the limit leaves beyond half a turn.
-    for (wind, swing) in [(-40.0, 40.0), (55.0, 30.0), (-120.0, 20.0)] {
+    // sunrise angle fits inside the limit from some Sun-facing angle.
+    // The last: arcs winding ~210 deg one way, as the sample mission's do
+    // (a two-turn wrap, unwound to the side the arcs wind away from).
+    for (wind, swing, limit_deg) in [(-40.0, 40.0, 270.0), (55.0, 30.0, 270.0), (-120.0, 20.0, 270.0), (-330.0, 10.0, 360.0)] {
         let g = Geometry { period_s: 5700.0, eclipse_s: 2100.0, wind_deg_per_orbit: wind, swing_deg: swing };
-        let limit = 270.0 * DEG;
+        let limit = limit_deg * DEG;
         let free = fly(&g, 3.0, f64::INFINITY, false);
         let lim = fly(&g, 3.0, limit, true);
         println!(
-            "wind {wind} deg/orbit, swing {swing}: no limit |theta| max {:.0} deg; limit 270: |theta| max {:.1} deg, worst sunlit excess {:.2} deg, after sunrise {:.2} deg",
+            "wind {wind} deg/orbit, swing {swing}: no limit |theta| max {:.0} deg; limit {limit_deg}: |theta| max {:.1} deg, worst sunlit excess {:.2} deg, after sunrise {:.2} deg",
             free.max_abs_theta_deg, lim.max_abs_theta_deg, lim.worst_sunlit_deg, lim.worst_after_sunrise_deg
         );
         assert!(free.max_abs_theta_deg > 360.0, "the geometry must wind arrays that hold in eclipse with no limit");
-        assert!(lim.max_abs_theta_deg <= 270.0 + 1e-9);
+        assert!(lim.max_abs_theta_deg <= limit_deg + 1e-9);
         // Unwound in the dark: in sunlight the arrays stay within the step threshold (4 deg, lead 2).
         assert!(lim.worst_sunlit_deg < 4.0 + 0.1, "{}", lim.worst_sunlit_deg);
     }
