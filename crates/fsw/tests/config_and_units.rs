@@ -33,7 +33,7 @@ fn defaults_and_units() {
         wheel_max_speed_rpm = 3000
         [guidance]
         slew_rate_max_deg_s = 2.0
-        sun_aware_slew = true
+        sun_aware_slew = false
         [[guidance.target]]
         name = "a"
         lat_deg = 10.0
@@ -55,7 +55,7 @@ fn defaults_and_units() {
     assert!((c.control.gains.natural_frequency_rad_s - 0.2 * std::f64::consts::PI).abs() < 1e-15);
     assert_eq!(c.control.coupling_rates, CouplingRates::Encoder);
     assert!((c.control.wheel_max_speed_rad_s - 100.0 * std::f64::consts::PI).abs() < 1e-12);
-    assert!(c.guidance.sun_aware_slew);
+    assert!(!c.guidance.sun_aware_slew);
     assert_eq!(c.targets.len(), 2);
     assert_eq!(c.targets[1].name, "target[1]");
     assert!(!c.articulation.sun_track && (c.articulation.fixed_angle_rad - 30f64.to_radians()).abs() < 1e-15);
@@ -72,6 +72,7 @@ fn every_problem_is_reported_with_its_path() {
         gyro_arw_deg_rt_h = "small"
         encoder_alpha = 2.0
         css_normals_b = [[1, 0, 0], [0, 0, 0]]
+        star_tracker_max_rate_deg_s = 1.0
         [control]
         damping = -1
         mtq_max_dipole_am2 = [1, -1, 1]
@@ -83,6 +84,7 @@ fn every_problem_is_reported_with_its_path() {
         mode = "wobble"
         step_threshold_deg = 0
         step_lead_fraction = 1.0
+        travel_limit_deg = [300.0, -5.0]
         "#,
     )
     .unwrap_err();
@@ -102,6 +104,8 @@ fn every_problem_is_reported_with_its_path() {
         "fsw.articulation.mode",
         "fsw.articulation.step_threshold_deg",
         "fsw.articulation.step_lead_fraction",
+        "fsw.articulation.travel_limit_deg[1]",
+        "fsw.guidance.slew_rate_max_deg_s",
     ] {
         assert!(paths.contains(&want), "missing {want} in {paths:?}");
     }

@@ -6,7 +6,8 @@
 use heliotrope_fsw::align::AttitudeReference;
 use heliotrope_fsw::articulation::{array_sun_angle, ArrayChannel, ArrayMode, Light};
 use heliotrope_fsw::control::{AttitudeController, ControlFlags};
-use heliotrope_fsw::FswConfig;
+use heliotrope_fsw::models::AnalyticEphemeris;
+use heliotrope_fsw::{Fsw, FswConfig};
 use heliotrope_model::attitude as quat;
 use nalgebra::{Matrix3, Vector3, Vector4};
 
@@ -180,4 +181,53 @@ fn arrays_face_the_sun_at_sunrise_after_prepositioning() {
     println!("after sunrise (120 s): held worst excess {:.1} deg, pre-positioned {:.2} deg", held.worst_after_sunrise_deg, pre.worst_after_sunrise_deg);
     assert!(held.worst_after_sunrise_deg > 30.0);
     assert!(pre.worst_after_sunrise_deg < 4.0 + 0.1);
+}
+
+#[test]
+fn travel_limits_are_one_for_all_or_one_per_array() {
+    let c = FswConfig::from_toml_str("[articulation]\ntravel_limit_deg = [300.0, 0.0]\n").unwrap();
+    assert!((c.articulation.travel_limit_of(0) - 300.0 * DEG).abs() < 1e-15 && c.articulation.travel_limit_of(1).is_infinite());
+    let c = FswConfig::from_toml_str("[articulation]\ntravel_limit_deg = 200\n").unwrap();
+    assert_eq!(c.articulation.travel_limit_of(0), c.articulation.travel_limit_of(5));
+    // Three limits for a craft with two arrays: an error naming the key, not a panic.
+    let c = FswConfig::from_toml_str("[articulation]\ntravel_limit_deg = [300.0, 300.0, 300.0]\n").unwrap();
+    let sc = heliotrope_model::Spacecraft::from_toml_str(&std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/spacecraft/reference.toml")).unwrap()).unwrap();
+    let e = Fsw::new(sc, c, Box::new(AnalyticEphemeris::default()), None).err().expect("three limits for two arrays");
+    assert!(e.to_string().contains("fsw.articulation.travel_limit_deg"), "{e}");
+}
+
+/// Detumble is entered on a rate above the entry limit held for
+/// `detumble_entry_hold_s`, not on a transient above it.
+#[test]
+fn detumble_only_when_truly_tumbling() {
+    use heliotrope_fsw::guidance::{Guidance, GuidanceInput, References, Rva, Sky};
+    use heliotrope_fsw::models::OnboardEphemeris;
+    use heliotrope_fsw::nav::{GpsFix, OrbitEstimator};
+    let eph = AnalyticEphemeris::default();
+    let cfg = FswConfig::default();
+    let hold = cfg.guidance.detumble_entry_hold_s;
+    let fast = cfg.guidance.detumble_entry_rate_rad_s * 1.5;
+    let r = Vector3::new(6.9e6, 0.0, 0.0);
+    let v = Vector3::new(0.0, 1000.0, 7500.0);
+    // The rate `fast` for `burst_s`, then at rest; true when detumble was entered.
+    let run = |burst_s: f64| {
+        let mut g = Guidance::new(References::new(Vec::new(), cfg.guidance).unwrap(), false);
+        let mut orb = OrbitEstimator::new(60.0);
+        for k in 0..600 {
+            let t_ns = k * 100_000_000i64;
+            let c = eph.c_ecef_eci(t_ns);
+            orb.update(t_ns, Some(&GpsFix { t_ns, r_ecef_m: c * r, v_ecef_m_s: c * v - Vector3::new(0.0, 0.0, 7.2921151467e-5).cross(&(c * r)) }), &eph, None);
+            let sky = Sky::new(t_ns, &eph);
+            let pred = orb.predictor();
+            let w = if (k as f64) * 0.1 < burst_s { Vector3::new(0.0, fast, 0.0) } else { Vector3::zeros() };
+            let inp = GuidanceInput { t_ns, sky: &sky, orbit_now: Rva { r, v, a: Vector3::zeros() }, orbit: &pred, q_bi_est: Vector4::new(0.0, 0.0, 0.0, 1.0), omega_b_est: w, i_sys: Matrix3::identity() * 8.0, h_wheels_b: Vector3::zeros() };
+            g.update(&inp);
+            if g.is_detumbling() {
+                return true;
+            }
+        }
+        false
+    };
+    assert!(!run(0.5 * hold), "a transient of half the hold time must not start detumble");
+    assert!(run(1.5 * hold), "a rate held beyond the hold time is a tumble");
 }
