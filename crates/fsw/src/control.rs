@@ -1,6 +1,7 @@
 //! Attitude control: quaternion-error PID with rate and trajectory-
 //! acceleration feedforward and gyroscopic compensation, gains re-scheduled
-//! from I_sys(theta_est); wheel torque distribution with null-space momentum
+//! from I_sys(theta_est), its feedback limited in body rate and authority
+//! (`AttitudeController::rate_command`); wheel torque distribution with null-space momentum
 //! management and saturation; magnetorquer momentum dumping; B-dot detumble.
 
 use heliotrope_model::attitude::dcm_from_quat;
@@ -65,8 +66,8 @@ pub struct AttitudeController {
     pub integral_window_rad: f64,
     /// Clamp on each component of the integral of the error [rad s].
     pub integral_limit_rad_s: f64,
-    /// Body-rate limit [rad/s]: the attitude feedback never asks a rate
-    /// correction beyond what keeps `|omega|` within it (infinite: no limit).
+    /// Body-rate limit [rad/s]: the commanded rate (reference plus feedback
+    /// correction) never exceeds it (infinite: no limit).
     pub rate_limit_rad_s: f64,
     /// Authority limit of the feedback angular acceleration [rad/s^2]
     /// (the wheels' worst-direction torque over the largest inertia; infinite: no limit).
@@ -110,13 +111,21 @@ impl AttitudeController {
             self.integral_b = self.integral_b.map(|x| x.clamp(-l, l));
         }
         let (kp, kd, ki) = self.gains.normalised();
-        let w_fb = self.rate_command(&phi, kp / kd, w_r.norm());
-        let a_fb = -(dw - w_fb) * kd - self.integral_b * ki;
+        // The rate to fly: the reference's plus the correction, never beyond
+        // the limit, even when the reference itself is faster (an unflyable
+        // reference is then lagged, not followed into a spin the star trackers
+        // cannot track, and its acceleration is not fed forward).
+        let mut w_cmd = w_r + self.rate_command(&phi, kp / kd, w_r.norm());
+        let following = w_cmd.norm() <= self.rate_limit_rad_s;
+        if !following {
+            w_cmd *= self.rate_limit_rad_s / w_cmd.norm();
+        }
+        let a_fb = -(omega_b - w_cmd) * kd - self.integral_b * ki;
         let mut a = match a_fb.norm() {
             n if n > self.accel_limit_rad_s2 => a_fb * (self.accel_limit_rad_s2 / n),
             _ => a_fb,
         };
-        if self.flags.feedforward {
+        if self.flags.feedforward && following {
             // d/dt (C_BR w_r) = C_BR wdot_r + w_r(B) x omega.
             a += c_br * r.omega_dot_r_rad_s2 + w_r.cross(omega_b);
         }

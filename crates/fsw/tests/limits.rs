@@ -65,6 +65,41 @@ fn an_estimate_jump_is_flown_out_within_the_rate_limit() {
     assert!(peak > 2.0 * 1.5 * DEG);
 }
 
+/// A reference spinning faster than the limit (an unflyable Sun-constrained
+/// roll near the Sun line) is lagged at the limit, then caught up with.
+#[test]
+fn a_reference_faster_than_the_limit_is_lagged_not_followed() {
+    let cfg = FswConfig::default();
+    let i = Matrix3::from_diagonal(&Vector3::new(6.0, 7.0, 5.0));
+    let tau_max = 0.03;
+    let mut c = AttitudeController::new(cfg.control.gains, ControlFlags::default());
+    c.rate_limit_rad_s = 1.5 * DEG;
+    c.accel_limit_rad_s2 = tau_max / 7.0;
+    let (mut q, mut w) = (Vector4::new(0.0, 0.0, 0.0, 1.0), Vector3::zeros());
+    let dt = 0.1;
+    let (mut peak, mut last_err): (f64, f64) = (0.0, 0.0);
+    // The reference turns 90 deg about z at 5 deg/s (18 s), then holds.
+    let spin = 5.0 * DEG;
+    for k in 0..3000 {
+        let t = k as f64 * dt;
+        let (angle, rate) = if t < 18.0 { (spin * t, spin) } else { (90.0 * DEG, 0.0) };
+        let r = AttitudeReference { q_ri: quat::from_rotation_vector(&Vector3::new(0.0, 0.0, angle)), omega_r_rad_s: Vector3::new(0.0, 0.0, rate), omega_dot_r_rad_s2: Vector3::zeros() };
+        let out = c.update(dt, &q, &w, &r);
+        let mut tau = i * out.omega_dot_cmd_b + w.cross(&(i * w));
+        let s = tau.amax() / tau_max;
+        if s > 1.0 {
+            tau /= s;
+        }
+        w += i.try_inverse().unwrap() * (tau - w.cross(&(i * w))) * dt;
+        q = quat::propagate(&q, &w, dt);
+        peak = peak.max(w.norm());
+        last_err = out.error_b_rad.norm();
+    }
+    println!("reference at 5 deg/s: body peak {:.3} deg/s, error after 300 s {:.1e} deg", peak / DEG, last_err / DEG);
+    assert!(peak <= 1.5 * DEG * 1.03);
+    assert!(last_err < 1e-3 * DEG);
+}
+
 #[test]
 fn small_errors_see_the_plain_pid() {
     // Inside the limits the law is the linear PD: same command either way.
