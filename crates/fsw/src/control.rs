@@ -66,9 +66,12 @@ pub struct AttitudeController {
     pub integral_window_rad: f64,
     /// Clamp on each component of the integral of the error [rad s].
     pub integral_limit_rad_s: f64,
-    /// Body-rate limit [rad/s]: the commanded rate (reference plus feedback
-    /// correction) never exceeds it (infinite: no limit).
+    /// Body-rate limit [rad/s]: the feedback's rate correction is at most what
+    /// it leaves beside the reference rate (infinite: no limit).
     pub rate_limit_rad_s: f64,
+    /// Hard cap on the commanded rate, reference plus correction [rad/s]
+    /// (below the star trackers' tracking limit; infinite: none).
+    pub rate_cap_rad_s: f64,
     /// Authority limit of the feedback angular acceleration [rad/s^2]
     /// (the wheels' worst-direction torque over the largest inertia; infinite: no limit).
     pub accel_limit_rad_s2: f64,
@@ -90,6 +93,7 @@ impl AttitudeController {
             integral_window_rad: 1f64.to_radians(),
             integral_limit_rad_s: 0.05,
             rate_limit_rad_s: f64::INFINITY,
+            rate_cap_rad_s: f64::INFINITY,
             accel_limit_rad_s2: f64::INFINITY,
         }
     }
@@ -112,13 +116,13 @@ impl AttitudeController {
         }
         let (kp, kd, ki) = self.gains.normalised();
         // The rate to fly: the reference's plus the correction, never beyond
-        // the limit, even when the reference itself is faster (an unflyable
+        // the cap, even when the reference itself is faster (an unflyable
         // reference is then lagged, not followed into a spin the star trackers
         // cannot track, and its acceleration is not fed forward).
         let mut w_cmd = w_r + self.rate_command(&phi, kp / kd, w_r.norm());
-        let following = w_cmd.norm() <= self.rate_limit_rad_s;
+        let following = w_cmd.norm() <= self.rate_cap_rad_s;
         if !following {
-            w_cmd *= self.rate_limit_rad_s / w_cmd.norm();
+            w_cmd *= self.rate_cap_rad_s / w_cmd.norm();
         }
         let a_fb = -(omega_b - w_cmd) * kd - self.integral_b * ki;
         let mut a = match a_fb.norm() {
@@ -126,8 +130,13 @@ impl AttitudeController {
             _ => a_fb,
         };
         if self.flags.feedforward && following {
-            // d/dt (C_BR w_r) = C_BR wdot_r + w_r(B) x omega.
-            a += c_br * r.omega_dot_r_rad_s2 + w_r.cross(omega_b);
+            // d/dt (C_BR w_r) = C_BR wdot_r + w_r(B) x omega, within the same
+            // authority (a reference with a corner asks an impulse the wheels cannot give).
+            let ff = c_br * r.omega_dot_r_rad_s2 + w_r.cross(omega_b);
+            a += match ff.norm() {
+                n if n > self.accel_limit_rad_s2 => ff * (self.accel_limit_rad_s2 / n),
+                _ => ff,
+            };
         }
         AttitudeControlOutput { omega_dot_cmd_b: a, error_b_rad: phi, rate_error_b_rad_s: dw, omega_ref_b_rad_s: w_r }
     }

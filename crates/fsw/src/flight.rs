@@ -222,6 +222,8 @@ pub struct Fsw {
     sunrise: Option<(i64, i64)>,
 }
 
+/// The commanded body rate is capped at this fraction of the star trackers' tracking limit.
+const RATE_CAP_FRACTION: f64 = 0.9;
 /// How far ahead the sunrise is searched [s] (longer than any eclipse in low orbit).
 const SUNRISE_HORIZON_S: f64 = 7200.0;
 /// The sunrise prediction is refreshed this often in eclipse (the orbit estimate moves) [s].
@@ -269,6 +271,7 @@ impl Fsw {
         let mut ctrl = AttitudeController::new(c.gains, c.flags);
         if c.limit_feedback {
             ctrl.rate_limit_rad_s = cfg.guidance.slew_rate_max_rad_s;
+            ctrl.rate_cap_rad_s = RATE_CAP_FRACTION * cfg.nav.star_tracker_max_rate_rad_s;
             ctrl.accel_limit_rad_s2 = alloc.torque_envelope_nm / nominal.i_sys_b_kg_m2().symmetric_eigenvalues().max();
         }
         let st_heads = if cfg.nav.star_trackers.is_empty() {

@@ -83,13 +83,21 @@ fn sun_aware_slews_stay_within_the_rate_limit_and_join_their_references() {
             let join1 = quat::angle_between(&refs.eval_transition(&tr, t_end, &sky, &o_end).q_ri, &refs.eval(&to, t_end, &sky, &o_end).q_ri);
             worst_join = worst_join.max(join0).max(join1);
             let mut p = est.predictor();
-            let mut peak: f64 = 0.0;
+            // Rate from the central differences, and the turn between samples (a jump between two samples shows there).
+            let (mut peak, mut jump): (f64, f64) = (0.0, 0.0);
+            let mut prev: Option<nalgebra::Vector4<f64>> = None;
             let mut t = t_ns;
             while t <= t_end {
                 let (r, v, a) = p.at(t);
-                peak = peak.max(refs.eval_transition(&tr, t, &sky, &Rva { r, v, a }).omega_r_rad_s.norm());
+                let x = refs.eval_transition(&tr, t, &sky, &Rva { r, v, a });
+                peak = peak.max(x.omega_r_rad_s.norm());
+                if let Some(q) = prev {
+                    jump = jump.max(quat::angle_between(&x.q_ri, &q) / 0.2);
+                }
+                prev = Some(x.q_ri);
                 t += 200_000_000;
             }
+            assert!(jump <= 1.05 * limit, "case {case} ({from_roll:?}, Sun-aware {}): the reference turns {:.3} deg/s between samples", tr.sun_aware, jump.to_degrees());
             worst_rate = worst_rate.max(peak);
             assert!(tr.limits_met, "case {case} ({from_roll:?}, Sun-aware {}): limits not met, planned peak {:.3} deg/s, sampled {:.3}", tr.sun_aware, tr.peak_rate_rad_s.to_degrees(), peak.to_degrees());
             assert!(peak <= limit, "case {case} ({from_roll:?}, Sun-aware {}): reference reaches {:.3} deg/s", tr.sun_aware, peak.to_degrees());

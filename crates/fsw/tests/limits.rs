@@ -24,6 +24,7 @@ fn fly_out(step_rad: f64, axis: Vector3<f64>, limited: bool) -> (f64, f64) {
     let mut c = AttitudeController::new(cfg.control.gains, ControlFlags::default());
     if limited {
         c.rate_limit_rad_s = 1.5 * DEG;
+        c.rate_cap_rad_s = 1.8 * DEG;
         c.accel_limit_rad_s2 = tau_max / 7.0;
     }
     let r = AttitudeReference::fixed(Vector4::new(0.0, 0.0, 0.0, 1.0));
@@ -65,8 +66,8 @@ fn an_estimate_jump_is_flown_out_within_the_rate_limit() {
     assert!(peak > 2.0 * 1.5 * DEG);
 }
 
-/// A reference spinning faster than the limit (an unflyable Sun-constrained
-/// roll near the Sun line) is lagged at the limit, then caught up with.
+/// A reference spinning faster than the cap (an unflyable Sun-constrained
+/// roll near the Sun line) is lagged at the cap, then caught up with.
 #[test]
 fn a_reference_faster_than_the_limit_is_lagged_not_followed() {
     let cfg = FswConfig::default();
@@ -74,6 +75,7 @@ fn a_reference_faster_than_the_limit_is_lagged_not_followed() {
     let tau_max = 0.03;
     let mut c = AttitudeController::new(cfg.control.gains, ControlFlags::default());
     c.rate_limit_rad_s = 1.5 * DEG;
+    c.rate_cap_rad_s = 1.8 * DEG;
     c.accel_limit_rad_s2 = tau_max / 7.0;
     let (mut q, mut w) = (Vector4::new(0.0, 0.0, 0.0, 1.0), Vector3::zeros());
     let dt = 0.1;
@@ -95,8 +97,8 @@ fn a_reference_faster_than_the_limit_is_lagged_not_followed() {
         peak = peak.max(w.norm());
         last_err = out.error_b_rad.norm();
     }
-    println!("reference at 5 deg/s: body peak {:.3} deg/s, error after 300 s {:.1e} deg", peak / DEG, last_err / DEG);
-    assert!(peak <= 1.5 * DEG * 1.03);
+    println!("reference at 5 deg/s: body peak {:.3} deg/s (cap 1.8), error after 300 s {:.1e} deg", peak / DEG, last_err / DEG);
+    assert!(peak <= 1.8 * DEG * 1.03);
     assert!(last_err < 1e-3 * DEG);
 }
 
