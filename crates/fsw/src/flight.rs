@@ -271,7 +271,7 @@ impl Fsw {
         let mut ctrl = AttitudeController::new(c.gains, c.flags);
         if c.limit_feedback {
             ctrl.rate_limit_rad_s = cfg.guidance.slew_rate_max_rad_s;
-            ctrl.rate_cap_rad_s = RATE_CAP_FRACTION * cfg.nav.star_tracker_max_rate_rad_s;
+            ctrl.rate_cap_rad_s = cfg.guidance.slew_rate_max_rad_s.min(RATE_CAP_FRACTION * cfg.nav.star_tracker_max_rate_rad_s);
             ctrl.accel_limit_rad_s2 = alloc.torque_envelope_nm / nominal.i_sys_b_kg_m2().symmetric_eigenvalues().max();
         }
         let st_heads = if cfg.nav.star_trackers.is_empty() {
