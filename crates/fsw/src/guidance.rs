@@ -412,21 +412,17 @@ impl References {
     }
 
     /// Smallest angle between the Sun-aware path's line of sight and the Sun
-    /// or the anti-Sun over a transition, at 65 instants of its profile (the
-    /// lines of sight move with the orbit meanwhile) [rad]: near either the
-    /// Sun-constrained roll spins.
+    /// or the anti-Sun over a transition (at its middle instant, 33 points
+    /// along the path) [rad]: near either the Sun-constrained roll spins.
     fn sun_aware_clearance_rad(&self, tr: &Transition, sky: &Sky, orbit: &OrbitPredictor) -> f64 {
         let (Source::Target { index: a, .. }, Source::Target { index: b, .. }) = (tr.from, tr.to) else { return 0.0 };
+        let t_mid = tr.t0_ns + (tr.end_ns() - tr.t0_ns) / 2;
         let mut pred = *orbit;
-        let n = 64;
-        let dur_ns = tr.end_ns() - tr.t0_ns;
-        (0..=n)
+        let o = rva_at(&mut pred, t_mid);
+        let sun = sky.sun_jet(t_mid).v;
+        (0..=32)
             .map(|k| {
-                let t = tr.t0_ns + dur_ns * k / n;
-                let o = rva_at(&mut pred, t);
-                let (sigma, _, _) = tr.profile.sigma((t - tr.t0_ns) as f64 * 1e-9);
-                let los = self.sun_aware_los(a, b, sigma, t, sky, &o);
-                let sun = sky.sun_jet(t).v;
+                let los = self.sun_aware_los(a, b, k as f64 / 32.0, t_mid, sky, &o);
                 los.cross(&sun).norm().atan2(los.dot(&sun).abs())
             })
             .fold(f64::INFINITY, f64::min)
@@ -489,10 +485,13 @@ impl References {
         // The Sun-aware path when it is flyable within every limit and costs
         // no payload time: clear of the Sun and anti-Sun, and no slower than
         // the plain slew by more than `SUN_AWARE_SLOWDOWN_MAX`.
-        let sa = self.fit(Transition { sun_aware: true, ..draft }, sky, orbit, i_sys, &h_total);
-        let clear = self.sun_aware_clearance_rad(&sa, sky, orbit) >= SUN_AWARE_CLEARANCE_FACTOR * st.degenerate_angle_rad;
+        let sa = Transition { sun_aware: true, ..draft };
+        if self.sun_aware_clearance_rad(&plain, sky, orbit) < SUN_AWARE_CLEARANCE_FACTOR * st.degenerate_angle_rad {
+            return plain;
+        }
+        let sa = self.fit(sa, sky, orbit, i_sys, &h_total);
         let in_time = sa.profile.duration_s <= plain.profile.duration_s * SUN_AWARE_SLOWDOWN_MAX || !self.visible_after_settling(&sa, sky, orbit);
-        if clear && sa.limits_met && in_time {
+        if sa.limits_met && in_time {
             sa
         } else {
             plain
