@@ -13,6 +13,19 @@ use nalgebra::{Matrix3, Vector3, Vector4};
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
+/// One step of a rigid body of inertia `i` commanded `a_cmd`: the torque
+/// `I a + w x I w` scaled into `tau_max` per axis (wheel saturation), then
+/// semi-implicit Euler (rate, then attitude with the new rate).
+fn step_body(i: &Matrix3<f64>, tau_max: f64, a_cmd: &Vector3<f64>, dt: f64, q: &mut Vector4<f64>, w: &mut Vector3<f64>) {
+    let mut tau = i * a_cmd + w.cross(&(i * *w));
+    let s = tau.amax() / tau_max;
+    if s > 1.0 {
+        tau /= s;
+    }
+    *w += i.try_inverse().unwrap() * (tau - w.cross(&(i * *w))) * dt;
+    *q = quat::propagate(q, w, dt);
+}
+
 /// A rigid body under the controller with wheel torque saturation (uniform
 /// scaling into `tau_max` per axis), starting at rest `step_rad` about
 /// `axis` from a fixed reference: the estimate jumped by that much. Returns
@@ -34,14 +47,7 @@ fn fly_out(step_rad: f64, axis: Vector3<f64>, limited: bool) -> (f64, f64) {
     let mut peak: f64 = 0.0;
     for _ in 0..6000 {
         let out = c.update(dt, &q, &w, &r);
-        let mut tau = i * out.omega_dot_cmd_b + w.cross(&(i * w));
-        let s = tau.amax() / tau_max;
-        if s > 1.0 {
-            tau /= s;
-        }
-        // Semi-implicit Euler: rate, then attitude with the new rate.
-        w += i.try_inverse().unwrap() * (tau - w.cross(&(i * w))) * dt;
-        q = quat::propagate(&q, &w, dt);
+        step_body(&i, tau_max, &out.omega_dot_cmd_b, dt, &mut q, &mut w);
         peak = peak.max(w.norm());
     }
     let err = quat::to_rotation_vector(&quat::mul(&q, &quat::conj(&r.q_ri))).norm();
@@ -87,13 +93,7 @@ fn a_reference_faster_than_the_limit_is_lagged_not_followed() {
         let (angle, rate) = if t < 18.0 { (spin * t, spin) } else { (90.0 * DEG, 0.0) };
         let r = AttitudeReference { q_ri: quat::from_rotation_vector(&Vector3::new(0.0, 0.0, angle)), omega_r_rad_s: Vector3::new(0.0, 0.0, rate), omega_dot_r_rad_s2: Vector3::zeros() };
         let out = c.update(dt, &q, &w, &r);
-        let mut tau = i * out.omega_dot_cmd_b + w.cross(&(i * w));
-        let s = tau.amax() / tau_max;
-        if s > 1.0 {
-            tau /= s;
-        }
-        w += i.try_inverse().unwrap() * (tau - w.cross(&(i * w))) * dt;
-        q = quat::propagate(&q, &w, dt);
+        step_body(&i, tau_max, &out.omega_dot_cmd_b, dt, &mut q, &mut w);
         peak = peak.max(w.norm());
         last_err = out.error_b_rad.norm();
     }
