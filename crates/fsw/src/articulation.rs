@@ -1,6 +1,20 @@
 //! Articulation guidance: Sun tracking with the corrected Eq. 24 (ERRATA E4),
-//! step commands at a threshold, fixed and eclipse-hold modes, and the
-//! nominal model of the drive's rate profile (for the coupling feedforward).
+//! step commands at a threshold, fixed and eclipse-hold modes, the travel
+//! (cable-wrap) limit with unwinding in eclipse, pre-positioning for sunrise,
+//! and the nominal model of the drive's rate profile (for the coupling feedforward).
+//!
+//! # Travel limit and unwinding
+//! The Sun-facing angle is a family `d + 2 pi k`. In sunlight the channel
+//! commands the member nearest its last command that lies within
+//! `|theta| <= travel_limit_rad` (the long way round only when the near one
+//! is beyond the limit: a forced unwind, which costs power). The channel
+//! remembers how far the drive wound either way between two unwindings. At
+//! eclipse entry it unwinds, in the dark where a full-turn move costs no
+//! power: it moves to the member from which the coming eclipse and sunlit
+//! arc, winding as the last ones did, stay furthest inside the limit. It then holds, and
+//! pre-positions for sunrise: once the predicted time to sunrise is down to
+//! the drive's remaining and next move plus `preposition_margin_s`, it
+//! tracks the (dark) Sun direction again, so the arrays face the Sun when it rises.
 
 use heliotrope_model::attitude::frame_rotation;
 use nalgebra::{Unit, Vector3};
@@ -126,6 +140,51 @@ impl MoveProfile {
     }
 }
 
+/// What the channel knows of the light this cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Light {
+    Sunlit,
+    /// In eclipse; the predicted time to sunrise [s] when the orbit is known.
+    Eclipse { sunrise_in_s: Option<f64> },
+}
+
+/// The member of the Sun-facing family `d + 2 pi k` nearest `from_rad` within
+/// `|theta| <= limit_rad` (the nearest limit when none is inside, a limit under half a turn).
+pub fn travel_target(desired_rad: f64, from_rad: f64, limit_rad: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let near = from_rad + wrap_pi(desired_rad - from_rad);
+    if near.abs() <= limit_rad {
+        return near;
+    }
+    // The other members on either side of the near one, nearest `from` first.
+    let mut alts = [near - tau * near.signum(), near + tau * near.signum()];
+    alts.sort_by(|a, b| (a - from_rad).abs().total_cmp(&(b - from_rad).abs()));
+    alts.into_iter().find(|a| a.abs() <= limit_rad).unwrap_or(wrap_pi(desired_rad).clamp(-limit_rad, limit_rad))
+}
+
+/// The member of the Sun-facing family `d + 2 pi k` within `|theta| <= limit_rad`
+/// from which an arc winding `up_rad` upwards and `down_rad` downwards (both >= 0)
+/// stays furthest inside the limit; ties to the one nearest `from_rad`.
+pub fn unwound_target(desired_rad: f64, from_rad: f64, limit_rad: f64, up_rad: f64, down_rad: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let base = wrap_pi(desired_rad);
+    let peak = |m: f64| (m + up_rad).abs().max((m - down_rad).abs());
+    (-3..=3)
+        .map(|k| base + tau * k as f64)
+        .filter(|m| m.abs() <= limit_rad)
+        .min_by(|a, b| peak(*a).total_cmp(&peak(*b)).then((a - from_rad).abs().total_cmp(&(b - from_rad).abs())))
+        .unwrap_or_else(|| travel_target(desired_rad, from_rad, limit_rad))
+}
+
+/// How far the drive wound from one unwinding to the next (an eclipse's
+/// pre-positioning and a sunlit arc), from its command after the first [rad].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Arc {
+    start_rad: f64,
+    min_rad: f64,
+    max_rad: f64,
+}
+
 /// Articulation mode of one array.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ArrayMode {
@@ -160,6 +219,8 @@ pub struct ArrayCommand {
     pub theta_dot_now_rad_s: f64,
     /// Holding (eclipse, Sun along the axis, or no Sun estimate).
     pub holding: bool,
+    /// Pre-positioning for sunrise (tracking the Sun direction in eclipse).
+    pub prepositioning: bool,
 }
 
 /// One array's articulation channel: stateful step logic and drive model.
@@ -191,6 +252,17 @@ pub struct ArrayChannel {
     /// staggers the arrays' starts, so their reaction torques do not add on
     /// the wheels); a step queued behind a move is issued as usual.
     pub hold_steps: bool,
+    /// Cable-wrap limit: commands stay within `|theta| <= travel_limit_rad` [rad] (infinite: none).
+    pub travel_limit_rad: f64,
+    /// Pre-positioning for sunrise ends this long before it [s].
+    pub preposition_margin_s: f64,
+    /// Pre-positioning for the coming sunrise has started (until sunlit).
+    prepositioning: bool,
+    /// The winding since the last unwinding, and how far the previous one went up and down [rad].
+    arc: Option<Arc>,
+    last_winding_rad: (f64, f64),
+    /// The unwinding of this eclipse has been decided.
+    unwound: bool,
 }
 
 impl ArrayChannel {
@@ -211,6 +283,12 @@ impl ArrayChannel {
             step_lead_fraction: 0.0,
             desired_at_step: None,
             hold_steps: false,
+            travel_limit_rad: f64::INFINITY,
+            preposition_margin_s: 30.0,
+            prepositioning: false,
+            arc: None,
+            last_winding_rad: (0.0, 0.0),
+            unwound: false,
         }
     }
 
@@ -294,8 +372,26 @@ impl ArrayChannel {
         }
     }
 
+    /// Once per eclipse, with the Sun-facing angle `d` known: a full-turn move
+    /// to the member from which the coming arc, wound as the last one, stays
+    /// furthest inside the travel limit (none without a limit). True when commanded.
+    fn unwind(&mut self, t_s: f64, d: f64) -> bool {
+        if self.unwound || !self.travel_limit_rad.is_finite() {
+            return false;
+        }
+        self.unwound = true;
+        let (up, down) = self.last_winding_rad;
+        let to = unwound_target(d, self.target_rad, self.travel_limit_rad, up, down);
+        if (to - travel_target(d, self.target_rad, self.travel_limit_rad)).abs() > std::f64::consts::PI {
+            self.issue(t_s, to);
+            true
+        } else {
+            false
+        }
+    }
+
     /// One cycle. `sun_b`: estimated Sun direction in B (None if unknown);
-    /// `sunlit`: false in eclipse; `theta_est_rad`: encoder angle.
+    /// `light`: sunlit, or eclipse with the time to sunrise; `theta_est_rad`: encoder angle.
     ///
     /// Sun tracking steps when the desired angle (corrected Eq. 24) is at
     /// least the threshold `s` from the latest command, and commands the
@@ -306,7 +402,8 @@ impl ArrayChannel {
     /// commands `desired + L` ahead: the step size is still `s` but the
     /// error runs through `[-L, s - L)`, centred for `f = 1/2`. Otherwise
     /// (first step, reversal not yet confirmed, desired at rest) the plain rule applies.
-    pub fn update(&mut self, t_s: f64, sun_b: Option<&Vector3<f64>>, sunlit: bool, theta_est_rad: f64) -> ArrayCommand {
+    /// Commands stay within the travel limit (see the module notes).
+    pub fn update(&mut self, t_s: f64, sun_b: Option<&Vector3<f64>>, light: Light, theta_est_rad: f64) -> ArrayCommand {
         if !self.initialised {
             // The driver starts synchronised to the joint.
             self.target_rad = theta_est_rad;
@@ -327,11 +424,34 @@ impl ArrayChannel {
                 angle
             }
             ArrayMode::SunTrack => {
-                let d = if sunlit { sun_b.and_then(|s| sun_tracking_angle_axis(&self.axis_b, &self.normal0_b, s, theta_est_rad)) } else { None };
-                match d {
+                let facing = sun_b.and_then(|s| sun_tracking_angle_axis(&self.axis_b, &self.normal0_b, s, theta_est_rad));
+                let d = match light {
+                    Light::Sunlit => {
+                        self.prepositioning = false;
+                        self.unwound = false;
+                        facing
+                    }
+                    Light::Eclipse { sunrise_in_s } => {
+                        if !self.unwound {
+                            if let Some(a) = self.arc.take() {
+                                self.last_winding_rad = (a.max_rad - a.start_rad, a.start_rad - a.min_rad);
+                            }
+                        }
+                        if let Some(d) = facing {
+                            issued |= self.unwind(t_s, d);
+                            if let (Some(dt), false) = (sunrise_in_s, self.prepositioning) {
+                                let to = travel_target(d, self.target_rad, self.travel_limit_rad);
+                                let busy_s = self.active.map_or(0.0, |m| (m.end_s() - t_s).max(0.0));
+                                self.prepositioning = dt <= busy_s + self.profile(t_s, self.target_rad, to).duration_s + self.preposition_margin_s;
+                            }
+                        }
+                        facing.filter(|_| self.prepositioning)
+                    }
+                };
+                let desired = match d {
                     Some(d) => {
                         // Compare with the latest command, not the encoder, so one error gives one command.
-                        let from_cmd = self.target_rad + wrap_pi(d - self.target_rad);
+                        let from_cmd = travel_target(d, self.target_rad, self.travel_limit_rad);
                         let e = from_cmd - self.target_rad;
                         let thr = self.step_threshold_rad;
                         let lead = self.step_lead_fraction.clamp(0.0, 0.95) * thr;
@@ -341,7 +461,8 @@ impl ArrayChannel {
                         let held = self.hold_steps && !self.is_moving_at(t_s) && e.abs() < 2.0 * thr;
                         if !held && e.abs() >= if leading { thr - lead } else { thr } {
                             self.desired_at_step = Some(d);
-                            self.issue(t_s, if leading { from_cmd + lead * e.signum() } else { from_cmd });
+                            let cmd = if leading { from_cmd + lead * e.signum() } else { from_cmd };
+                            self.issue(t_s, cmd.clamp(-self.travel_limit_rad, self.travel_limit_rad));
                             issued = true;
                         }
                         d
@@ -350,7 +471,14 @@ impl ArrayChannel {
                         holding = true;
                         self.target_rad
                     }
+                };
+                // The winding since the last unwinding (or the start).
+                let c = self.target_rad;
+                if light == Light::Sunlit || self.unwound {
+                    let a = self.arc.get_or_insert(Arc { start_rad: c, min_rad: c, max_rad: c });
+                    (a.min_rad, a.max_rad) = (a.min_rad.min(c), a.max_rad.max(c));
                 }
+                desired
             }
         };
         let (p, mut v, mut a) = self.advance(t_s);
@@ -370,6 +498,7 @@ impl ArrayChannel {
             theta_ddot_pred_rad_s2: a,
             theta_dot_now_rad_s: v_now,
             holding,
+            prepositioning: self.prepositioning,
         }
     }
 }
@@ -404,12 +533,12 @@ mod tests {
     fn interval_means_integrate_to_the_move() {
         let mut ch = ArrayChannel::new(Vector3::x_axis(), Vector3::z(), ArrayMode::Fixed(0.0), 0.07, 2f64.to_radians(), 1f64.to_radians());
         ch.ff_interval_s = 0.1;
-        let first = ch.update(0.0, None, true, 0.0);
+        let first = ch.update(0.0, None, Light::Sunlit, 0.0);
         assert!(!first.issued);
         ch.mode = ArrayMode::Fixed(4f64.to_radians());
         let (mut angle, mut rate) = (0.0, 0.0);
         for k in 0..100 {
-            let c = ch.update(0.1 * k as f64, None, true, 0.0);
+            let c = ch.update(0.1 * k as f64, None, Light::Sunlit, 0.0);
             if k == 0 {
                 assert!(c.issued && c.theta_ddot_pred_rad_s2 > 0.0);
             }
@@ -427,18 +556,18 @@ mod tests {
     fn a_command_after_a_move_ends_queues_behind_the_pending_one() {
         let (rate, accel) = (2f64.to_radians(), 1f64.to_radians());
         let mut ch = ArrayChannel::new(Vector3::x_axis(), Vector3::z(), ArrayMode::Fixed(0.0), 0.07, rate, accel);
-        ch.update(0.0, None, true, 0.0);
+        ch.update(0.0, None, Light::Sunlit, 0.0);
         let a = 4f64.to_radians();
         ch.mode = ArrayMode::Fixed(a);
-        ch.update(0.0, None, true, 0.0); // move A: 0 -> 4 deg, 4 s
+        ch.update(0.0, None, Light::Sunlit, 0.0); // move A: 0 -> 4 deg, 4 s
         ch.mode = ArrayMode::Fixed(2.0 * a);
-        ch.update(1.0, None, true, 0.0); // pending P: 4 -> 8 deg from t = 4 s
+        ch.update(1.0, None, Light::Sunlit, 0.0); // pending P: 4 -> 8 deg from t = 4 s
         ch.mode = ArrayMode::Fixed(3.0 * a);
-        let c = ch.update(4.05, None, true, 0.0); // after A's end: queued behind P
+        let c = ch.update(4.05, None, Light::Sunlit, 0.0); // after A's end: queued behind P
         let p = MoveProfile::new(4.0, a, 2.0 * a, rate, accel);
         assert!(c.issued);
         assert!((c.theta_pred_rad - p.at(4.05).0).abs() < 1e-12, "{} vs {}", c.theta_pred_rad, p.at(4.05).0);
-        let c = ch.update(9.0, None, true, 0.0);
+        let c = ch.update(9.0, None, Light::Sunlit, 0.0);
         assert!((c.theta_pred_rad - MoveProfile::new(8.0, 2.0 * a, 3.0 * a, rate, accel).at(9.0).0).abs() < 1e-12);
     }
 
@@ -457,7 +586,7 @@ mod tests {
                 let t = 0.1 * k as f64;
                 // Desired -a: Sun at angle a in the YZ plane (see the config test); 0.1 deg/s, reversing at 200 s.
                 let a = if t < 200.0 { 0.1 * t } else { 20.0 - 0.1 * (t - 200.0) }.to_radians();
-                let c = ch.update(t, Some(&Vector3::new(0.0, a.sin(), a.cos())), true, theta);
+                let c = ch.update(t, Some(&Vector3::new(0.0, a.sin(), a.cos())), Light::Sunlit, theta);
                 steps += usize::from(c.issued);
                 theta = c.theta_pred_rad;
                 // After the first step (the plain rule, with no motion known yet).
@@ -492,19 +621,19 @@ mod tests {
         let axis = Unit::new_normalize(Vector3::x());
         let sun_at = |angle: f64| Vector3::new(0.0, -angle.sin(), angle.cos());
         let mut ch = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
-        ch.update(0.0, Some(&sun_at(0.0)), true, 0.0);
+        ch.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
         ch.hold_steps = true;
-        let c = ch.update(1.0, Some(&sun_at(5.0 * deg)), true, 0.0);
+        let c = ch.update(1.0, Some(&sun_at(5.0 * deg)), Light::Sunlit, 0.0);
         assert!(!c.issued && ch.accelerating_at(1.0) == false, "a steady step waits");
         ch.hold_steps = false;
-        let c = ch.update(1.1, Some(&sun_at(5.0 * deg)), true, 0.0);
+        let c = ch.update(1.1, Some(&sun_at(5.0 * deg)), Light::Sunlit, 0.0);
         assert!(c.issued && ch.accelerating_at(1.2), "released, it goes and ramps");
         ch.hold_steps = true;
-        let c = ch.update(1.2, Some(&sun_at(10.0 * deg)), true, 0.0);
+        let c = ch.update(1.2, Some(&sun_at(10.0 * deg)), Light::Sunlit, 0.0);
         assert!(c.issued && ch.is_moving_at(1.2), "queued behind the move");
         let mut far = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
-        far.update(0.0, Some(&sun_at(0.0)), true, 0.0);
+        far.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
         far.hold_steps = true;
-        assert!(far.update(1.0, Some(&sun_at(30.0 * deg)), true, 0.0).issued, "a catch-up goes at once");
+        assert!(far.update(1.0, Some(&sun_at(30.0 * deg)), Light::Sunlit, 0.0).issued, "a catch-up goes at once");
     }
 }

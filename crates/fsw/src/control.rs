@@ -1,6 +1,7 @@
 //! Attitude control: quaternion-error PID with rate and trajectory-
 //! acceleration feedforward and gyroscopic compensation, gains re-scheduled
-//! from I_sys(theta_est); wheel torque distribution with null-space momentum
+//! from I_sys(theta_est), its feedback limited in body rate and authority
+//! (`AttitudeController::rate_command`); wheel torque distribution with null-space momentum
 //! management and saturation; magnetorquer momentum dumping; B-dot detumble.
 
 use heliotrope_model::attitude::dcm_from_quat;
@@ -65,11 +66,36 @@ pub struct AttitudeController {
     pub integral_window_rad: f64,
     /// Clamp on each component of the integral of the error [rad s].
     pub integral_limit_rad_s: f64,
+    /// Body-rate limit [rad/s]: the feedback's rate correction is at most what
+    /// it leaves beside the reference rate (infinite: no limit).
+    pub rate_limit_rad_s: f64,
+    /// Hard cap on the commanded rate, reference plus correction [rad/s]
+    /// (below the star trackers' tracking limit; infinite: none).
+    pub rate_cap_rad_s: f64,
+    /// Authority limit of the feedback angular acceleration [rad/s^2]
+    /// (the wheels' worst-direction torque over the largest inertia; infinite: no limit).
+    pub accel_limit_rad_s2: f64,
 }
+
+/// The feedback may always correct at this fraction of the rate limit, even
+/// when the reference alone moves at the limit (a slew's cruise).
+const RATE_FLOOR_FRACTION: f64 = 0.05;
+/// Fraction of the authority the rate command is shaped to decelerate with
+/// (the rest is left for the rate loop's own transients).
+const DECEL_FRACTION: f64 = 0.5;
 
 impl AttitudeController {
     pub fn new(gains: Gains, flags: ControlFlags) -> Self {
-        AttitudeController { gains, flags, integral_b: Vector3::zeros(), integral_window_rad: 1f64.to_radians(), integral_limit_rad_s: 0.05 }
+        AttitudeController {
+            gains,
+            flags,
+            integral_b: Vector3::zeros(),
+            integral_window_rad: 1f64.to_radians(),
+            integral_limit_rad_s: 0.05,
+            rate_limit_rad_s: f64::INFINITY,
+            rate_cap_rad_s: f64::INFINITY,
+            accel_limit_rad_s2: f64::INFINITY,
+        }
     }
 
     pub fn reset_integral(&mut self) {
@@ -89,12 +115,48 @@ impl AttitudeController {
             self.integral_b = self.integral_b.map(|x| x.clamp(-l, l));
         }
         let (kp, kd, ki) = self.gains.normalised();
-        let mut a = -(phi * kp + dw * kd + self.integral_b * ki);
-        if self.flags.feedforward {
-            // d/dt (C_BR w_r) = C_BR wdot_r + w_r(B) x omega.
-            a += c_br * r.omega_dot_r_rad_s2 + w_r.cross(omega_b);
+        // The rate to fly: the reference's plus the correction, never beyond
+        // the cap, even when the reference itself is faster (an unflyable
+        // reference is then lagged, not followed into a spin the star trackers
+        // cannot track, and its acceleration is not fed forward).
+        let mut w_cmd = w_r + self.rate_command(&phi, kp / kd, w_r.norm());
+        let following = w_cmd.norm() <= self.rate_cap_rad_s;
+        if !following {
+            w_cmd *= self.rate_cap_rad_s / w_cmd.norm();
+        }
+        let a_fb = -(omega_b - w_cmd) * kd - self.integral_b * ki;
+        let mut a = match a_fb.norm() {
+            n if n > self.accel_limit_rad_s2 => a_fb * (self.accel_limit_rad_s2 / n),
+            _ => a_fb,
+        };
+        if self.flags.feedforward && following {
+            // d/dt (C_BR w_r) = C_BR wdot_r + w_r(B) x omega, within the same
+            // authority (a reference with a corner asks an impulse the wheels cannot give).
+            let ff = c_br * r.omega_dot_r_rad_s2 + w_r.cross(omega_b);
+            a += match ff.norm() {
+                n if n > self.accel_limit_rad_s2 => ff * (self.accel_limit_rad_s2 / n),
+                _ => ff,
+            };
         }
         AttitudeControlOutput { omega_dot_cmd_b: a, error_b_rad: phi, rate_error_b_rad_s: dw, omega_ref_b_rad_s: w_r }
+    }
+
+    /// The rate correction the attitude error asks for, B [rad/s]: `-(kp/kd) phi`
+    /// (so that `-kd (dw - w_fb)` is the plain PD law), limited in magnitude to
+    /// the rate from which `DECEL_FRACTION` of the authority stops the
+    /// correction at zero error (`sqrt(2 a phi)`), and to what the rate limit
+    /// leaves beside the reference rate `w_ref` (at least `RATE_FLOOR_FRACTION` of it).
+    /// An estimate jump of degrees is so flown out at the rate limit, not as
+    /// a swing the saturated wheels cannot stop.
+    fn rate_command(&self, phi: &Vector3<f64>, k_per_s: f64, w_ref: f64) -> Vector3<f64> {
+        let n = phi.norm();
+        if n == 0.0 {
+            return Vector3::zeros();
+        }
+        let decel = (2.0 * DECEL_FRACTION * self.accel_limit_rad_s2 * n).sqrt();
+        let room = (self.rate_limit_rad_s - w_ref).max(RATE_FLOOR_FRACTION * self.rate_limit_rad_s);
+        let mag = (k_per_s * n).min(decel).min(room);
+        -phi * (mag / n)
     }
 }
 

@@ -1,7 +1,7 @@
 //! Configuration reading (every problem with its path), the no-truth rule
 //! on the crate's dependencies, and the articulation step logic.
 
-use heliotrope_fsw::articulation::{ArrayChannel, ArrayMode};
+use heliotrope_fsw::articulation::{ArrayChannel, ArrayMode, Light};
 use heliotrope_fsw::config::{CouplingRates, InitialMode};
 use heliotrope_fsw::FswConfig;
 use nalgebra::Vector3;
@@ -33,7 +33,7 @@ fn defaults_and_units() {
         wheel_max_speed_rpm = 3000
         [guidance]
         slew_rate_max_deg_s = 2.0
-        sun_aware_slew = true
+        sun_aware_slew = false
         [[guidance.target]]
         name = "a"
         lat_deg = 10.0
@@ -55,7 +55,7 @@ fn defaults_and_units() {
     assert!((c.control.gains.natural_frequency_rad_s - 0.2 * std::f64::consts::PI).abs() < 1e-15);
     assert_eq!(c.control.coupling_rates, CouplingRates::Encoder);
     assert!((c.control.wheel_max_speed_rad_s - 100.0 * std::f64::consts::PI).abs() < 1e-12);
-    assert!(c.guidance.sun_aware_slew);
+    assert!(!c.guidance.sun_aware_slew);
     assert_eq!(c.targets.len(), 2);
     assert_eq!(c.targets[1].name, "target[1]");
     assert!(!c.articulation.sun_track && (c.articulation.fixed_angle_rad - 30f64.to_radians()).abs() < 1e-15);
@@ -72,6 +72,7 @@ fn every_problem_is_reported_with_its_path() {
         gyro_arw_deg_rt_h = "small"
         encoder_alpha = 2.0
         css_normals_b = [[1, 0, 0], [0, 0, 0]]
+        star_tracker_max_rate_deg_s = 1.0
         [control]
         damping = -1
         mtq_max_dipole_am2 = [1, -1, 1]
@@ -83,6 +84,7 @@ fn every_problem_is_reported_with_its_path() {
         mode = "wobble"
         step_threshold_deg = 0
         step_lead_fraction = 1.0
+        travel_limit_deg = [300.0, -5.0]
         "#,
     )
     .unwrap_err();
@@ -102,6 +104,8 @@ fn every_problem_is_reported_with_its_path() {
         "fsw.articulation.mode",
         "fsw.articulation.step_threshold_deg",
         "fsw.articulation.step_lead_fraction",
+        "fsw.articulation.travel_limit_deg[1]",
+        "fsw.guidance.slew_rate_max_deg_s",
     ] {
         assert!(paths.contains(&want), "missing {want} in {paths:?}");
     }
@@ -128,7 +132,7 @@ fn steps_at_the_threshold_holds_in_eclipse_and_fixed_mode() {
     for k in 0..200 {
         let t = k as f64;
         let a = (0.1 * t).to_radians(); // 0.1 deg/s
-        let c = ch.update(t, Some(&sun(a)), true, theta);
+        let c = ch.update(t, Some(&sun(a)), Light::Sunlit, theta);
         if c.issued {
             issued.push((t, c.target_rad.to_degrees()));
         }
@@ -138,19 +142,19 @@ fn steps_at_the_threshold_holds_in_eclipse_and_fixed_mode() {
     // Desired reaches -4 deg at t = 40 s, then every 40 s.
     assert_eq!(issued.len(), 4, "{issued:?}");
     assert!((issued[0].0 - 40.0).abs() <= 1.0 && (issued[0].1 + 4.0).abs() < 0.11);
-    // Eclipse: no commands whatever the Sun estimate says.
+    // Eclipse with no sunrise predicted: no commands whatever the Sun estimate says.
     let n = ch.steps_commanded;
     for k in 0..50 {
-        let c = ch.update(300.0 + k as f64, Some(&sun(1.0 + k as f64 * 0.1)), false, theta);
+        let c = ch.update(300.0 + k as f64, Some(&sun(1.0 + k as f64 * 0.1)), Light::Eclipse { sunrise_in_s: None }, theta);
         assert!(!c.issued && c.holding);
     }
     assert_eq!(ch.steps_commanded, n);
     // Sun along the joint axis: hold.
-    let c = ch.update(400.0, Some(&Vector3::x()), true, theta);
+    let c = ch.update(400.0, Some(&Vector3::x()), Light::Sunlit, theta);
     assert!(!c.issued && c.holding);
     // Fixed mode: one command to the fixed angle, then none.
     let mut fx = ArrayChannel::new(Vector3::x_axis(), Vector3::z(), ArrayMode::Fixed(0.5), thr, 0.0175, 0.035);
-    let c = fx.update(0.0, Some(&sun(1.0)), true, 0.0);
+    let c = fx.update(0.0, Some(&sun(1.0)), Light::Sunlit, 0.0);
     assert!(c.issued && c.target_rad == 0.5);
-    assert!(!fx.update(1.0, Some(&sun(2.0)), true, 0.1).issued);
+    assert!(!fx.update(1.0, Some(&sun(2.0)), Light::Sunlit, 0.1).issued);
 }
