@@ -16,7 +16,7 @@ import numbers
 import pathlib
 import time
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -42,7 +42,11 @@ SUMMARY_KEYS = (
 class MissionResult:
     """One case: the ``summary.json`` metrics (``None`` where undefined),
     telemetry and the target schedule. ``divergence`` is the
-    :class:`heliotrope.DivergenceError` message of a run stopped as diverged."""
+    :class:`heliotrope.DivergenceError` message of a run stopped as diverged.
+    ``faults`` is ``summary.json``'s list of ``{kind, target, injected_s,
+    detected_s, response}``: each ``[[fault]]`` of the scenario with the
+    flight software's detection of it (``detected_s`` None: not detected),
+    then its other detections and mode changes (``injected_s`` None)."""
 
     case: str
     summary: dict
@@ -51,6 +55,7 @@ class MissionResult:
     passes: pd.DataFrame
     interrupted: bool
     divergence: str | None = None
+    faults: list = field(default_factory=list)
 
     @property
     def status(self) -> str:
@@ -157,8 +162,9 @@ def _result(out: dict, wall_s: float, divergence: str | None = None) -> MissionR
     for col in ("payload_op", "slewing", "est_3sigma_ok", "target_visible_est"):
         telemetry[col] = telemetry[col].astype(bool)
     telemetry["target_id"] = telemetry["target_id"].astype(int)
+    faults = [{k: (_plain(v) if k.endswith("_s") and v is not None else v) for k, v in f.items()} for f in out["faults"]]
     return MissionResult(out["case"], summary, telemetry, pd.DataFrame(out["targets"]), pd.DataFrame(out["passes"]),
-                         bool(out["interrupted"]), divergence)
+                         bool(out["interrupted"]), divergence, faults)
 
 
 def run_summary(scenario: dict, *, hours: float | None = None, seed: int | None = None) -> dict:
@@ -182,12 +188,13 @@ def write_case(result: MissionResult, out_dir: pathlib.Path) -> None:
 
 def write_summary(out_dir: pathlib.Path, results: dict[str, MissionResult], scenario: dict) -> pathlib.Path:
     """``summary.json``: ``cases`` (metrics by case name, with ``interrupted``,
-    ``status`` -- ``"ok"``, ``"interrupted"`` or ``"diverged"`` -- and for a
-    diverged case its ``divergence`` message) and ``scenario`` (the resolved
-    scenario). Strict JSON: undefined or non-finite numbers are ``null``."""
+    ``status`` -- ``"ok"``, ``"interrupted"`` or ``"diverged"`` --, ``faults``
+    (see :class:`MissionResult`) and for a diverged case its ``divergence``
+    message) and ``scenario`` (the resolved scenario). Strict JSON: undefined
+    or non-finite numbers are ``null``."""
     cases = {}
     for name, r in results.items():
-        cases[name] = r.summary | {"interrupted": r.interrupted, "status": r.status}
+        cases[name] = r.summary | {"interrupted": r.interrupted, "status": r.status, "faults": list(getattr(r, "faults", []))}
         if r.divergence:
             cases[name]["divergence"] = r.divergence
     doc = _finite({"cases": cases, "scenario": scenario})

@@ -28,6 +28,7 @@ class FailedCase:
     divergence: str
     interrupted: bool = False
     status: str = "diverged"
+    faults: tuple = ()
 
 
 def failed_case(case: str, divergence: str) -> FailedCase:
@@ -45,7 +46,7 @@ def summaries(results: dict[str, Any]) -> dict[str, dict]:
     """Each case's metrics with its ``status`` and, for a diverged case, its ``divergence``."""
     out = {}
     for name, r in results.items():
-        out[name] = {**r.summary, "status": status(r), "interrupted": r.interrupted}
+        out[name] = {**r.summary, "status": status(r), "interrupted": r.interrupted, "faults": list(getattr(r, "faults", ()))}
         if getattr(r, "divergence", None):
             out[name]["divergence"] = r.divergence
     return out

@@ -22,6 +22,7 @@
 //! css_threshold = 0.05             # lit when current > threshold x peak
 //! css_min_peak = 0.3               # no Sun solution unless the brightest cell reads this (full scale)
 //! magnetometer_sigma_deg = 2.0     # direction noise incl. onboard field model error
+//! magnetometer_correlation_s = 0.0 # its correlation time: the filter takes in at most one sigma's worth per this long (0: white)
 //! initial_attitude_sigma_deg = 2.0
 //! initial_bias_sigma_deg_h = 20.0
 //! gate_chi2 = 50.0                 # innovation gate (squared Mahalanobis)
@@ -88,6 +89,23 @@
 //! identify_drive = true            # refine the drive profile from the encoder (drive_id.rs)
 //! encoder_sigma_deg = 0.0063       # encoder error, 1 sigma (14-bit: 360/16384/sqrt(12))
 //! stagger_steps = true             # a step from rest waits out another array's first ramp
+//!
+//! [fsw.fdir]                       # fault detection and recovery (fdir.rs)
+//! enabled = true
+//! wheel_residual_nm = 0.001        # torque a wheel's speed response leaves unexplained
+//! wheel_confirm_s = 3.0            # ... filtered over and held this long: the wheel failed
+//! drive_error_deg = 0.5            # encoder off the drive model by this much
+//! drive_confirm_s = 1.0            # ... this long: the drive is stuck or slipped
+//! star_tracker_timeout_s = 60.0    # a head silent this long with its view predicted clear
+//! star_tracker_sun_clear_deg = 50.0
+//! star_tracker_earth_clear_deg = 30.0  # from the Earth limb
+//! star_tracker_rate_limit_deg_s = 1.5  # silence above this rate is expected
+//! magnetometer_timeout_s = 10.0
+//! gyro_bias_jump_deg_h = 3.0       # filter bias estimate moving this much
+//! gyro_bias_window_s = 600.0       # ... within this window
+//! power_safe = true                # power-safe mode on a predicted DoD above the limit
+//! dod_limit = 0.2                  # default: [power.battery] dod_limit
+//! dod_margin = 0.01                # leave once a whole eclipse fits below the limit by this
 //! ```
 
 use heliotrope_model::config::{parse_toml, read_vec3, show, ConfigError, Fields, Problems};
@@ -95,6 +113,7 @@ use nalgebra::Vector3;
 use toml::Value;
 
 use crate::control::{ControlFlags, Gains};
+use crate::fdir::FdirConfig;
 use crate::guidance::{GuidanceSettings, SlewProfile, Target};
 use crate::nav::MekfSettings;
 
@@ -138,6 +157,11 @@ pub struct NavConfig {
     /// least cos 54.7 deg = 0.58, in eclipse they read noise (about 0.01).
     pub css_min_peak: f64,
     pub fallback_after_s: f64,
+    /// Correlation time of the magnetometer's direction error (bias, scale,
+    /// misalignment, field model) [s]: updates closer together than this
+    /// are de-weighted so the information per correlation time is one
+    /// measurement's (0: white noise).
+    pub magnetometer_correlation_s: f64,
     pub gps_timeout_s: f64,
     pub encoder_alpha: f64,
     pub encoder_beta: f64,
@@ -192,6 +216,7 @@ pub struct FswConfig {
     pub guidance: GuidanceSettings,
     pub targets: Vec<Target>,
     pub articulation: ArticulationConfig,
+    pub fdir: FdirConfig,
 }
 
 impl Default for FswConfig {
@@ -199,7 +224,7 @@ impl Default for FswConfig {
         FswConfig {
             cycle_hz: 10.0,
             initial_mode: InitialMode::Schedule,
-            nav: NavConfig { mekf: MekfSettings::default(), star_trackers: Vec::new(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, css_min_peak: 0.3, fallback_after_s: 2.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1, encoder_gamma: 0.005 },
+            nav: NavConfig { mekf: MekfSettings::default(), star_trackers: Vec::new(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, css_min_peak: 0.3, fallback_after_s: 2.0, magnetometer_correlation_s: 0.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1, encoder_gamma: 0.005 },
             css_normals_b: Vec::new(),
             control: ControlConfig {
                 gains: Gains { natural_frequency_rad_s: 0.08 * std::f64::consts::TAU, damping: 0.9, integral_rad_s: 0.0 },
@@ -230,6 +255,7 @@ impl Default for FswConfig {
                 encoder_sigma_rad: std::f64::consts::TAU / 16384.0 / 12f64.sqrt(),
                 stagger_steps: true,
             },
+            fdir: FdirConfig::default(),
         }
     }
 }
@@ -373,6 +399,7 @@ impl FswConfig {
                 css_threshold: num(&mut n, "css_threshold", dn.css_threshold, 1.0, Check::NonNegative, errs),
                 css_min_peak: num(&mut n, "css_min_peak", dn.css_min_peak, 1.0, Check::Fraction, errs),
                 fallback_after_s: num(&mut n, "fallback_after_s", dn.fallback_after_s, 1.0, Check::NonNegative, errs),
+                magnetometer_correlation_s: num(&mut n, "magnetometer_correlation_s", dn.magnetometer_correlation_s, 1.0, Check::NonNegative, errs),
                 gps_timeout_s: num(&mut n, "gps_timeout_s", dn.gps_timeout_s, 1.0, Check::NonNegative, errs),
                 encoder_alpha: num(&mut n, "encoder_alpha", dn.encoder_alpha, 1.0, Check::Fraction, errs),
                 encoder_beta: num(&mut n, "encoder_beta", dn.encoder_beta, 1.0, Check::NonNegative, errs),
@@ -516,6 +543,28 @@ impl FswConfig {
                 stagger_steps: flag(&mut a, "stagger_steps", da.stagger_steps, errs),
             };
             a.finish(errs);
+        }
+        if let Some(mut f) = sub(t, "fdir", errs) {
+            let df = d.fdir;
+            c.fdir = FdirConfig {
+                enabled: flag(&mut f, "enabled", df.enabled, errs),
+                wheel_residual_nm: num(&mut f, "wheel_residual_nm", df.wheel_residual_nm, 1.0, Check::Positive, errs),
+                wheel_confirm_s: num(&mut f, "wheel_confirm_s", df.wheel_confirm_s, 1.0, Check::Positive, errs),
+                drive_error_rad: num(&mut f, "drive_error_deg", df.drive_error_rad, DEG, Check::Positive, errs),
+                drive_confirm_s: num(&mut f, "drive_confirm_s", df.drive_confirm_s, 1.0, Check::NonNegative, errs),
+                star_tracker_timeout_s: num(&mut f, "star_tracker_timeout_s", df.star_tracker_timeout_s, 1.0, Check::Positive, errs),
+                star_tracker_sun_clear_rad: num(&mut f, "star_tracker_sun_clear_deg", df.star_tracker_sun_clear_rad, DEG, Check::NonNegativeAtMost(180.0), errs),
+                star_tracker_earth_clear_rad: num(&mut f, "star_tracker_earth_clear_deg", df.star_tracker_earth_clear_rad, DEG, Check::NonNegativeAtMost(180.0), errs),
+                star_tracker_rate_limit_rad_s: num(&mut f, "star_tracker_rate_limit_deg_s", df.star_tracker_rate_limit_rad_s, DEG, Check::Positive, errs),
+                magnetometer_timeout_s: num(&mut f, "magnetometer_timeout_s", df.magnetometer_timeout_s, 1.0, Check::Positive, errs),
+                gyro_bias_jump_rad_s: num(&mut f, "gyro_bias_jump_deg_h", df.gyro_bias_jump_rad_s, DEG / 3600.0, Check::Positive, errs),
+                gyro_bias_window_s: num(&mut f, "gyro_bias_window_s", df.gyro_bias_window_s, 1.0, Check::Positive, errs),
+                power_safe: flag(&mut f, "power_safe", df.power_safe, errs),
+                dod_limit: num(&mut f, "dod_limit", df.dod_limit, 1.0, Check::Fraction, errs),
+                dod_margin: num(&mut f, "dod_margin", df.dod_margin, 1.0, Check::NonNegativeAtMost(1.0), errs),
+                ..df
+            };
+            f.finish(errs);
         }
         c
     }

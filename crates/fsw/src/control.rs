@@ -111,6 +111,8 @@ pub struct WheelAllocator {
     /// First null-space direction (unit; the spin-bias direction).
     null_dir: Vec<f64>,
     spin_inertia: Vec<f64>,
+    /// Wheels taking part (a failed one is left out).
+    active: Vec<bool>,
     pub max_torque_nm: f64,
     pub max_speed_rad_s: f64,
     /// Null-space gain [1/s].
@@ -136,53 +138,94 @@ impl WheelAllocator {
     /// For the spacecraft's wheels. Needs at least 3 wheels spanning 3 axes.
     pub fn new(sc: &Spacecraft, max_torque_nm: f64, max_speed_rad_s: f64, null_gain_per_s: f64, null_bias_nms: f64) -> Result<Self, String> {
         let n = sc.n_wheels();
-        if n < 3 {
-            return Err(format!("attitude control needs at least 3 reaction wheels, the spacecraft has {n}"));
+        let mut alloc = WheelAllocator {
+            axes: sc.wheels.iter().map(|w| w.axis_b.into_inner()).collect(),
+            pinv: vec![Vector3::zeros(); n],
+            null_proj: vec![0.0; n * n],
+            null_dir: vec![0.0; n],
+            spin_inertia: sc.wheels.iter().map(|w| w.spin_inertia_kg_m2).collect(),
+            active: vec![true; n],
+            max_torque_nm,
+            max_speed_rad_s,
+            null_gain_per_s,
+            null_bias_nms,
+            torque_envelope_nm: 0.0,
+            momentum_envelope_nms: 0.0,
+            target: vec![0.0; n],
+        };
+        alloc.derive()?;
+        Ok(alloc)
+    }
+
+    /// Takes wheel `w` out of the allocation (FDIR: its motor failed) and
+    /// re-derives the distribution over the others; errors (and keeps the
+    /// previous distribution) if they no longer span three axes.
+    pub fn disable_wheel(&mut self, w: usize) -> Result<(), String> {
+        let before = self.active.clone();
+        self.active[w] = false;
+        let out = self.derive();
+        if out.is_err() {
+            self.active = before;
+            self.derive()?;
         }
-        let a = DMatrix::from_fn(3, n, |r, c| sc.wheels[c].axis_b[r]);
+        out
+    }
+
+    /// Whether each wheel takes part in the allocation.
+    pub fn active(&self) -> &[bool] {
+        &self.active
+    }
+
+    /// Rotor spin inertias [kg m^2], wheel order.
+    pub fn spin_inertia_kg_m2(&self) -> &[f64] {
+        &self.spin_inertia
+    }
+
+    /// The pseudo-inverse, null space and envelopes of the active wheels
+    /// (an inactive wheel's column is zero: it gets no torque).
+    fn derive(&mut self) -> Result<(), String> {
+        let n = self.n();
+        let m = self.active.iter().filter(|a| **a).count();
+        if m < 3 {
+            let have = if m == n { format!("the spacecraft has {n}") } else { format!("{m} of {n} are usable") };
+            return Err(format!("attitude control needs at least 3 reaction wheels, {have}"));
+        }
+        let a = DMatrix::from_fn(3, n, |r, c| if self.active[c] { self.axes[c][r] } else { 0.0 });
         let aat = &a * a.transpose();
         let Some(inv) = aat.clone().try_inverse().filter(|_| aat.determinant().abs() > 1e-9) else {
             return Err("the reaction-wheel axes do not span three dimensions".into());
         };
         let pinv = a.transpose() * inv; // n x 3
-        let proj = DMatrix::identity(n, n) - &pinv * &a;
+        // The projector on the active wheels' null space (inactive rows and columns zero).
+        let mask = DMatrix::from_fn(n, n, |r, c| if r == c && self.active[r] { 1.0 } else { 0.0 });
+        let proj = &mask - &pinv * &a;
         // Null direction: the column of the projector with the largest norm, normalised.
-        let mut null_dir = vec![0.0; n];
-        if n > 3 {
+        self.null_dir.iter_mut().for_each(|x| *x = 0.0);
+        if m > 3 {
             let (best, _) = (0..n).map(|c| (c, proj.column(c).norm())).fold((0, 0.0), |b, x| if x.1 > b.1 { x } else { b });
             let col = proj.column(best).normalize();
             let sign = if col.iter().find(|x| x.abs() > 1e-12).copied().unwrap_or(1.0) < 0.0 { -1.0 } else { 1.0 };
             for i in 0..n {
-                null_dir[i] = col[i] * sign;
+                self.null_dir[i] = col[i] * sign;
             }
         }
-        let pinv_rows: Vec<Vector3<f64>> = (0..n).map(|i| Vector3::new(pinv[(i, 0)], pinv[(i, 1)], pinv[(i, 2)])).collect();
+        self.pinv = (0..n).map(|i| Vector3::new(pinv[(i, 0)], pinv[(i, 1)], pinv[(i, 2)])).collect();
+        self.null_proj = (0..n * n).map(|k| proj[(k / n, k % n)]).collect();
         // Worst-direction envelope: min over directions d of 1 / max_i |pinv_i . d|.
         let mut worst: f64 = f64::INFINITY;
-        let m = 2000;
-        for k in 0..m {
-            let z = 1.0 - 2.0 * (k as f64 + 0.5) / m as f64;
+        let samples = 2000;
+        for k in 0..samples {
+            let z = 1.0 - 2.0 * (k as f64 + 0.5) / samples as f64;
             let phi = k as f64 * 2.399_963_229_728_653;
             let rxy = (1.0 - z * z).sqrt();
             let d = Vector3::new(rxy * phi.cos(), rxy * phi.sin(), z);
-            let peak = pinv_rows.iter().map(|p| p.dot(&d).abs()).fold(0.0, f64::max);
+            let peak = self.pinv.iter().map(|p| p.dot(&d).abs()).fold(0.0, f64::max);
             worst = worst.min(1.0 / peak);
         }
-        let jmin = sc.wheels.iter().map(|w| w.spin_inertia_kg_m2).fold(f64::INFINITY, f64::min);
-        Ok(WheelAllocator {
-            axes: sc.wheels.iter().map(|w| w.axis_b.into_inner()).collect(),
-            pinv: pinv_rows,
-            null_proj: (0..n * n).map(|k| proj[(k / n, k % n)]).collect(),
-            null_dir,
-            spin_inertia: sc.wheels.iter().map(|w| w.spin_inertia_kg_m2).collect(),
-            max_torque_nm,
-            max_speed_rad_s,
-            null_gain_per_s,
-            null_bias_nms,
-            torque_envelope_nm: worst * max_torque_nm,
-            momentum_envelope_nms: worst * max_speed_rad_s * jmin,
-            target: vec![0.0; n],
-        })
+        let jmin = self.spin_inertia.iter().zip(&self.active).filter(|(_, a)| **a).map(|(j, _)| *j).fold(f64::INFINITY, f64::min);
+        self.torque_envelope_nm = worst * self.max_torque_nm;
+        self.momentum_envelope_nms = worst * self.max_speed_rad_s * jmin;
+        Ok(())
     }
 
     pub fn n(&self) -> usize {

@@ -12,6 +12,7 @@ use crate::config::{CouplingRates, FswConfig, InitialMode};
 use crate::control::{AttitudeController, Bdot, MomentumManager, WheelAllocator};
 use crate::coupling_id::{CouplingEstimator, MODEL_TRACKING_RAD};
 use crate::earth;
+use crate::fdir::{next_eclipse_s, EventKind, Fdir, FdirInput};
 use crate::guidance::{Guidance, GuidanceInput, Mode, References, Rva, Sky};
 use crate::models::{OnboardEphemeris, OnboardOrbitModel};
 use crate::nav::{css_sun_vector_b, star_tracker_covariance_b, triad, GpsFix, JointEstimator, Mekf, OrbitEstimator, OrbitSource};
@@ -59,6 +60,8 @@ pub struct Measurements {
     pub encoder_rad: Vec<Option<f64>>,
     /// Wheel speeds relative to the bus [rad/s] (tachometers).
     pub wheel_speed_rad_s: Vec<f64>,
+    /// The battery's depth of discharge from the power system's telemetry [-] (None: no new reading).
+    pub battery_dod: Option<f64>,
 }
 
 impl Measurements {
@@ -79,6 +82,7 @@ impl Measurements {
             gps: None,
             encoder_rad: vec![None; fsw.nominal.n_joints()],
             wheel_speed_rad_s: vec![0.0; fsw.alloc.n()],
+            battery_dod: None,
         }
     }
 
@@ -91,6 +95,7 @@ impl Measurements {
         self.magnetometers.iter_mut().for_each(|m| *m = None);
         self.gps = None;
         self.encoder_rad.iter_mut().for_each(|e| *e = None);
+        self.battery_dod = None;
     }
 
     /// The mean of this cycle's gyro samples (those of the latest sample time).
@@ -161,6 +166,10 @@ pub struct Telemetry {
     pub sunlit_est: bool,
     pub sun_b_est: Vector3<f64>,
     pub i_sys_b_kg_m2: Matrix3<f64>,
+    /// Power-safe mode (FDIR) is on.
+    pub power_safe: bool,
+    /// FDIR detections and mode changes so far.
+    pub fdir_events: u64,
 }
 
 /// Actuator commands and telemetry.
@@ -217,6 +226,15 @@ pub struct Fsw {
     last_st_ns: Option<i64>,
     field_cache: Option<(i64, Vector3<f64>)>,
     last_omega_dot_cmd: Vector3<f64>,
+    fdir: Fdir,
+    /// Scratch for FDIR: each array's predicted drive angle, each head's validity and boresight.
+    drive_pred: Vec<f64>,
+    drive_moving: Vec<bool>,
+    st_valid: Vec<bool>,
+    st_boresights_b: Vec<Vector3<f64>>,
+    last_eclipse: Option<(i64, (f64, f64))>,
+    /// The latest magnetometer update of the attitude filter.
+    last_mag_update_ns: Option<i64>,
 }
 
 impl Fsw {
@@ -253,11 +271,13 @@ impl Fsw {
         let nw = alloc.n();
         let rate_sigma = cfg.nav.mekf.arw_rad_rt_s * cfg.cycle_hz.sqrt();
         let m = &cfg.nav.mekf;
-        let st_heads = if cfg.nav.star_trackers.is_empty() {
+        let st_heads: Vec<Matrix3<f64>> = if cfg.nav.star_trackers.is_empty() {
             vec![star_tracker_covariance_b(&m.st_boresight_b, m.st_cross_rad, m.st_about_rad)]
         } else {
             cfg.nav.star_trackers.iter().map(|h| star_tracker_covariance_b(&h.boresight_b, h.cross_rad, h.about_rad)).collect()
         };
+        let st_boresights_b: Vec<Vector3<f64>> = if cfg.nav.star_trackers.is_empty() { vec![m.st_boresight_b] } else { cfg.nav.star_trackers.iter().map(|h| h.boresight_b).collect() };
+        let fdir = Fdir::new(cfg.fdir, nw, n, st_heads.len());
         Ok(Fsw {
             st_heads,
             coupling_id: CouplingEstimator::new(n, rate_sigma),
@@ -314,6 +334,8 @@ impl Fsw {
                     sunlit_est: true,
                     sun_b_est: Vector3::zeros(),
                     i_sys_b_kg_m2: nominal.i_sys_b_kg_m2(),
+                    power_safe: false,
+                    fdir_events: 0,
                 },
             },
             nominal,
@@ -324,6 +346,13 @@ impl Fsw {
             last_st_ns: None,
             field_cache: None,
             last_omega_dot_cmd: Vector3::zeros(),
+            fdir,
+            drive_pred: vec![0.0; n],
+            drive_moving: vec![false; n],
+            st_valid: vec![false; st_boresights_b.len()],
+            st_boresights_b,
+            last_eclipse: None,
+            last_mag_update_ns: None,
         })
     }
 
@@ -367,6 +396,11 @@ impl Fsw {
 
     pub fn allocator(&self) -> &WheelAllocator {
         &self.alloc
+    }
+
+    /// Fault detection and recovery: its verdicts and events.
+    pub fn fdir(&self) -> &Fdir {
+        &self.fdir
     }
 
     /// Switches control-law terms on or off (for comparisons).
@@ -486,7 +520,13 @@ impl Fsw {
                     used |= self.mekf.update_vector(s, &sun_eci, self.mekf.settings.sun_sigma_rad);
                 }
                 if let (Some(mag), Some(b_i)) = (magnetometer, field_eci) {
-                    used |= self.mekf.update_vector(&mag.b_b_t, &b_i, self.mekf.settings.mag_sigma_rad);
+                    // A correlated error is one measurement per correlation time, however often sampled.
+                    let gap_s = self.last_mag_update_ns.map_or(f64::INFINITY, |t0| (t_ns - t0) as f64 * 1e-9);
+                    let sigma = self.mekf.settings.mag_sigma_rad * (self.cfg.nav.magnetometer_correlation_s / gap_s).max(1.0).sqrt();
+                    if self.mekf.update_vector(&mag.b_b_t, &b_i, sigma) {
+                        used = true;
+                        self.last_mag_update_ns = Some(t_ns);
+                    }
                 }
                 if used {
                     nav_mode = NavMode::Fallback;
@@ -519,6 +559,7 @@ impl Fsw {
         let mode = gout.map_or(if self.guidance.is_detumbling() { Mode::Detumble } else { Mode::SunSafe }, |g| g.mode);
 
         // --- Articulation.
+        let stagger = self.fdir.state.wheel_failed.iter().any(|f| *f);
         let t_s = t_ns as f64 * 1e-9;
         for j in 0..self.arrays.len() {
             let others_accelerating = (0..self.arrays.len()).any(|k| k != j && self.arrays[k].accelerating_at(t_s));
@@ -528,8 +569,29 @@ impl Fsw {
             ch.axis_b = Unit::new_normalize(pose.axis_b);
             let parent = self.nominal.spacecraft().joint(j + 1).parent;
             ch.normal0_b = self.nominal.poses().bodies[parent].c_bk * self.cfg.articulation.power_normal_a;
+            if self.fdir.state.array_failed[j] {
+                // A failed drive gets no steps and no feedforward: the array is where its encoder says.
+                let (at, hold) = (self.theta[j], self.out.array[j].target_rad);
+                self.out.array[j] = ArrayCommand { target_rad: hold, desired_rad: hold, error_rad: hold - at, theta_pred_rad: at, holding: true, ..ArrayCommand::default() };
+                (self.theta_dot[j], self.theta_ddot[j]) = (0.0, 0.0);
+                self.drive_pred[j] = at;
+                self.drive_moving[j] = false;
+                self.out.theta_est_rad[j] = at;
+                self.out.theta_dot_est_rad_s[j] = self.joints[j].theta_dot_rad_s;
+                continue;
+            }
+            // With a wheel lost the torque left about the drive axes may not cancel two drives'
+            // reactions at once: an array at rest waits while another moves.
+            let other_moving = self.drive_moving.iter().enumerate().any(|(k, m)| k != j && *m);
+            if stagger && other_moving && !self.drive_moving[j] {
+                self.out.array[j].issued = false;
+                continue;
+            }
             let cmd = ch.update(t_s, sun_b.as_ref(), sunlit, self.theta[j]);
             self.out.array[j] = cmd;
+            self.drive_pred[j] = cmd.theta_pred_rad;
+            // Moving now or over the coming cycle (a move starts at rest).
+            self.drive_moving[j] = cmd.theta_dot_now_rad_s != 0.0 || cmd.theta_dot_pred_rad_s != 0.0;
             (self.theta_dot[j], self.theta_ddot[j]) = match self.cfg.control.coupling_rates {
                 CouplingRates::Profile => (cmd.theta_dot_pred_rad_s, cmd.theta_ddot_pred_rad_s2),
                 CouplingRates::Encoder => (self.joints[j].theta_dot_rad_s, self.joints[j].theta_ddot_rad_s2),
@@ -537,6 +599,9 @@ impl Fsw {
             self.out.theta_est_rad[j] = self.theta[j];
             self.out.theta_dot_est_rad_s[j] = self.joints[j].theta_dot_rad_s;
         }
+
+        // --- Fault detection and recovery (before control: a failed wheel gets no torque this cycle).
+        self.detect_and_recover(t_ns, m, &c_bi, &sun_eci, sun_b, sunlit, &omega_est, magnetometer.is_some());
 
         // --- Control.
         let b_b = field_eci.map(|b| c_bi * b).or(magnetometer.map(|s| s.b_b_t));
@@ -625,7 +690,94 @@ impl Fsw {
             sunlit_est: sunlit,
             sun_b_est: sun_b.unwrap_or_else(Vector3::zeros),
             i_sys_b_kg_m2: i_sys,
+            power_safe: self.fdir.state.power_safe,
+            fdir_events: self.fdir.events.len() as u64,
         };
         &self.out
+    }
+
+    /// One FDIR cycle from this cycle's measurements and last cycle's wheel
+    /// commands, then the recovery of whatever it newly found.
+    #[allow(clippy::too_many_arguments)]
+    fn detect_and_recover(&mut self, t_ns: i64, m: &Measurements, c_bi: &Matrix3<f64>, sun_eci: &Vector3<f64>, sun_b: Option<Vector3<f64>>, sunlit: bool, omega_b: &Vector3<f64>, magnetometer_valid: bool) {
+        for (v, st) in self.st_valid.iter_mut().zip(&m.star_trackers) {
+            *v = st.is_some();
+        }
+        let orbit = self.orbit.is_valid().then_some((self.orbit.r_eci_m, self.orbit.v_eci_m_s));
+        // The next eclipse, refreshed every minute (a sweep of the orbit).
+        if orbit.is_some() && self.last_eclipse.is_none_or(|(t0, _)| t_ns - t0 >= 60_000_000_000) {
+            let (r, v) = (self.orbit.r_eci_m, self.orbit.v_eci_m_s);
+            self.last_eclipse = next_eclipse_s(&r, &v, sun_eci).map(|e| (t_ns, e));
+        }
+        let eclipse_s = self.last_eclipse.map(|(t0, (to, len))| {
+            let since = (t_ns - t0) as f64 * 1e-9;
+            if since <= to { (to - since, len) } else { (0.0, (to + len - since).max(0.0)) }
+        });
+        let init = self.mekf.is_initialised();
+        // The arrays' estimated output: each power face's cosine to the estimated Sun.
+        let array_cosines = match sun_b.filter(|_| sunlit) {
+            Some(s) => self.arrays.iter().zip(&self.theta).map(|(ch, th)| (heliotrope_model::attitude::frame_rotation(&ch.axis_b, *th).transpose() * ch.normal0_b).normalize().dot(&s.normalize()).max(0.0)).sum(),
+            None => 0.0,
+        };
+        let inp = FdirInput {
+            t_ns,
+            wheel_speed_rad_s: &m.wheel_speed_rad_s,
+            wheel_torque_cmd_nm: &self.out.wheel_torque_nm,
+            wheel_spin_inertia_kg_m2: self.alloc.spin_inertia_kg_m2(),
+            wheel_max_speed_rad_s: self.alloc.max_speed_rad_s,
+            encoder_rad: &m.encoder_rad,
+            drive_pred_rad: &self.drive_pred,
+            drive_moving: &self.drive_moving,
+            star_tracker_valid: &self.st_valid,
+            star_tracker_boresight_b: &self.st_boresights_b,
+            sun_b: sun_b.filter(|_| init),
+            nadir_b: orbit.filter(|_| init).map(|(r, _)| -(c_bi * r).normalize()),
+            earth_radius_rad: orbit.map_or(0.0, |(r, _)| (earth::R_EARTH_M / r.norm()).min(1.0).asin()),
+            omega_b_rad_s: *omega_b,
+            magnetometer_valid,
+            gps_fix_age_s: self.orbit.fix_age_s(t_ns),
+            gps_timeout_s: self.cfg.nav.gps_timeout_s,
+            gyro_bias_b_rad_s: init.then(|| self.mekf.bias_b_rad_s()),
+            gyro_bias_3sigma_rad_s: self.mekf.bias_3sigma_rad_s().max(),
+            dod: m.battery_dod,
+            array_cosines,
+            eclipse_s,
+            sunlit,
+        };
+        let first_new = self.fdir.events.len();
+        if !self.fdir.update(&inp) {
+            return;
+        }
+        for k in first_new..self.fdir.events.len() {
+            let e = self.fdir.events[k];
+            match e.kind {
+                EventKind::WheelFailed => {
+                    // Fewer than three usable wheels: the allocation stays as it was (nothing better to do).
+                    if self.alloc.disable_wheel(e.unit).is_ok() {
+                        let g = &mut self.guidance.refs.settings;
+                        (g.torque_limit_nm, g.momentum_limit_nms) = (self.alloc.torque_envelope_nm, self.alloc.momentum_envelope_nms);
+                    }
+                    self.out.wheel_torque_nm[e.unit] = 0.0;
+                }
+                EventKind::GyroBiasStep => self.mekf.reopen_bias(self.cfg.nav.mekf.init_bias_sigma_rad_s),
+                EventKind::PowerSafeEntered | EventKind::PowerSafeLeft | EventKind::DriveFailed => {}
+                EventKind::StarTrackerLost | EventKind::MagnetometerLost | EventKind::GpsLost => {}
+            }
+        }
+        self.set_power_safe_axis();
+        self.guidance.set_power_safe(self.fdir.state.power_safe);
+    }
+
+    /// Safe mode's Sun axis: a failed array's power face (the working arrays
+    /// turn to the Sun anyway), else the configured one.
+    fn set_power_safe_axis(&mut self) {
+        let axis = match self.fdir.state.array_failed.iter().position(|f| *f) {
+            Some(j) => {
+                let ch = &self.arrays[j];
+                heliotrope_model::attitude::frame_rotation(&ch.axis_b, self.theta[j]).transpose() * ch.normal0_b
+            }
+            None => self.cfg.guidance.safe_sun_axis_b,
+        };
+        self.guidance.refs.set_safe_sun_axis(&axis);
     }
 }

@@ -320,6 +320,15 @@ impl References {
         })
     }
 
+    /// Points safe mode's Sun axis along `sun_axis_b` (e.g. a failed array's
+    /// power face); kept as it was if that is parallel to the secondary axis.
+    pub fn set_safe_sun_axis(&mut self, sun_axis_b: &Vector3<f64>) {
+        if let Ok(safe) = AlignConstrain::new(sun_axis_b, &self.settings.safe_secondary_b, 1e-4) {
+            self.safe = safe;
+            self.settings.safe_sun_axis_b = sun_axis_b.normalize();
+        }
+    }
+
     /// Line of sight from the spacecraft to target `k`, ECI, with derivatives.
     pub fn los_jet(&self, k: usize, t_ns: i64, sky: &Sky, o: &Rva) -> Jet3 {
         let c_ie = sky.c_ecef_eci(t_ns).transpose();
@@ -547,6 +556,8 @@ pub struct Guidance {
     pub roll_switches: u64,
     /// The latest planned transition (slew or roll switch).
     pub last_transition: Option<Transition>,
+    /// Power-safe mode (FDIR): hold Sun-pointing safe mode, payload off.
+    power_safe: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -597,6 +608,7 @@ impl Guidance {
             report: SlewReport { last_settle_s: f64::NAN, ..Default::default() },
             roll_switches: 0,
             last_transition: None,
+            power_safe: false,
         }
         .with_initial_blend_pending()
     }
@@ -609,6 +621,16 @@ impl Guidance {
 
     pub fn is_detumbling(&self) -> bool {
         self.detumble
+    }
+
+    /// Enters or leaves power-safe mode: Sun-pointing safe mode held while
+    /// on (the targets' passes go by uncounted), the schedule resumed after.
+    pub fn set_power_safe(&mut self, on: bool) {
+        self.power_safe = on;
+    }
+
+    pub fn is_power_safe(&self) -> bool {
+        self.power_safe
     }
 
     pub fn force_detumble(&mut self) {
@@ -637,7 +659,7 @@ impl Guidance {
     }
 
     fn next_source(&self) -> Source {
-        if self.current < self.refs.targets.len() {
+        if self.current < self.refs.targets.len() && !self.power_safe {
             Source::Target { index: self.current, roll: Roll::Sun }
         } else {
             Source::SunSafe
@@ -718,6 +740,7 @@ impl Guidance {
         let mut visible = false;
         if let Phase::Point(src) = self.phase {
             match src {
+                Source::Target { .. } if self.power_safe => self.start(inp, src, Source::SunSafe, TransitionKind::Slew),
                 Source::Target { index, roll } => {
                     visible = self.refs.elevation_rad(index, t, inp.sky, &inp.orbit_now.r) >= st.elevation_mask_rad;
                     if visible {
@@ -731,6 +754,16 @@ impl Guidance {
                         self.start(inp, src, to, TransitionKind::Slew);
                     } else {
                         self.manage_roll(inp, index, roll);
+                    }
+                }
+                Source::SunSafe if self.power_safe => {
+                    // Passes flown by in safe mode are skipped: the one under way when it rises, and those before.
+                    if self.current < self.refs.targets.len() {
+                        let up = self.refs.elevation_rad(self.current, t, inp.sky, &inp.orbit_now.r) >= st.elevation_mask_rad;
+                        if self.seen && !up {
+                            self.current += 1;
+                        }
+                        self.seen = up;
                     }
                 }
                 Source::SunSafe => {

@@ -19,6 +19,7 @@ pub mod control;
 pub mod coupling_id;
 pub mod drive_id;
 pub mod earth;
+pub mod fdir;
 pub mod flight;
 pub mod guidance;
 pub mod jet;

@@ -158,6 +158,21 @@ impl Mekf {
         Vector3::new(self.p[(0, 0)].sqrt(), self.p[(1, 1)].sqrt(), self.p[(2, 2)].sqrt()) * 3.0
     }
 
+    /// Re-opens the bias uncertainty to at least `sigma_rad_s` per axis (a
+    /// detected bias step), decoupled from the attitude, so the filter
+    /// learns the new bias at the measurements' pace instead of its random walk's.
+    pub fn reopen_bias(&mut self, sigma_rad_s: f64) {
+        for i in 3..6 {
+            for k in 0..6 {
+                if k != i {
+                    self.p[(i, k)] = 0.0;
+                    self.p[(k, i)] = 0.0;
+                }
+            }
+            self.p[(i, i)] = self.p[(i, i)].max(sigma_rad_s * sigma_rad_s);
+        }
+    }
+
     pub fn bias_3sigma_rad_s(&self) -> Vector3<f64> {
         Vector3::new(self.p[(3, 3)].sqrt(), self.p[(4, 4)].sqrt(), self.p[(5, 5)].sqrt()) * 3.0
     }
@@ -404,6 +419,11 @@ impl OrbitEstimator {
 
     pub fn is_valid(&self) -> bool {
         self.source != OrbitSource::None
+    }
+
+    /// Age of the latest GPS fix at `t_ns` [s] (None before the first).
+    pub fn fix_age_s(&self, t_ns: i64) -> Option<f64> {
+        self.last_fix_ns.map(|t| (t_ns - t) as f64 * 1e-9)
     }
 
     /// One cycle at `t_ns`.

@@ -48,6 +48,11 @@
 //!   for the joint-rate term and overstates the rotor's coupling to bus rates
 //!   (by `(N^2 - N) J_r` on the cross term, `(N^2 - 1) J_r` on the bus axis).
 //!
+//! * **Missed-step burst** (a fault, [`ArrayDrive::miss_steps`]): the next
+//!   `k` full steps the driver counts never reach the rotor (its field stays
+//!   put while the count runs on), so the joint ends `k` full steps short of
+//!   every later command and the driver does not know.
+//!
 //! [`ArrayDrive::torque_at`] evaluates the torque at any state without
 //! changing the drive (an integrator's trial stages); [`ArrayDrive::commit`]
 //! then advances the driver and the slip count to an accepted state.
@@ -372,6 +377,10 @@ pub struct ArrayDrive {
     /// Electrical cycles the rotor sits ahead of the field (quasi-static
     /// rotor behind a compliant gear; always 0 with a rigid gear).
     well: i64,
+    /// Microsteps counted by the driver that the field never made (signed, along +theta).
+    lost_n: i64,
+    /// A missed-step burst being consumed: from the count `from_n`, the next `len_n` microsteps are lost.
+    burst: Option<(i64, i64)>,
 }
 
 impl ArrayDrive {
@@ -380,7 +389,7 @@ impl ArrayDrive {
         let d_f = spec.full_step_rad();
         let d_m = spec.step_rad();
         let n = (theta0_rad / d_m).round() as i64;
-        ArrayDrive { mode: spec.mode, d_f, d_m, driver: Driver { n, active: None, pending: None, idle_since_ns: None }, target_n: n, well: 0, spec }
+        ArrayDrive { mode: spec.mode, d_f, d_m, driver: Driver { n, active: None, pending: None, idle_since_ns: None }, target_n: n, well: 0, lost_n: 0, burst: None, spec }
     }
 
     pub fn spec(&self) -> &ArrayDriveSpec {
@@ -405,6 +414,38 @@ impl ArrayDrive {
     /// The field angle the driver believes the joint is at [rad].
     pub fn field_angle_rad(&self) -> f64 {
         self.driver.n as f64 * self.d_m
+    }
+
+    /// Microsteps the field is behind the driver's count `n` (signed, along
+    /// +theta): those lost before and those of a burst being consumed.
+    fn missed_n(&self, n: i64) -> i64 {
+        self.lost_n + self.burst.map_or(0, |(from, len)| (n - from).signum() * (n - from).abs().min(len))
+    }
+
+    /// Whether a burst is swallowing the driver's steps at count `n` (the field does not move).
+    fn stalled(&self, n: i64) -> bool {
+        self.burst.is_some_and(|(from, len)| (n - from).abs() < len)
+    }
+
+    /// A missed-step burst from `t_ns`: the next `full_steps` full steps the
+    /// driver counts (in whichever direction it moves) never reach the
+    /// rotor. Its field stays put meanwhile, so no torque spike comes of it;
+    /// the joint ends that far short of every later command.
+    pub fn miss_steps(&mut self, t_ns: i64, full_steps: u64) {
+        self.driver = self.driver_at(t_ns);
+        self.settle_burst();
+        let n = self.driver.n;
+        self.burst = Some((n, full_steps as i64 * self.spec.microsteps as i64));
+    }
+
+    /// Books a fully consumed burst as lost.
+    fn settle_burst(&mut self) {
+        if let Some((from, len)) = self.burst {
+            if (self.driver.n - from).abs() >= len {
+                self.lost_n += (self.driver.n - from).signum() * len;
+                self.burst = None;
+            }
+        }
     }
 
     /// The latest commanded target [rad] (quantised).
@@ -523,9 +564,11 @@ impl ArrayDrive {
             Some((mv, t)) => {
                 let (p, v) = mv.profile.at(t);
                 let dir = mv.dir as f64;
-                RigidMotion { theta_rad: mv.n0 as f64 * self.d_m + dir * p, theta_dot_rad_s: dir * v, theta_ddot_rad_s2: dir * mv.profile.accel_at(t), moving: true }
+                let (miss, stalled) = (self.missed_n(self.driver.n) as f64 * self.d_m, self.stalled(self.driver.n));
+                let (v, a) = if stalled { (0.0, 0.0) } else { (dir * v, dir * mv.profile.accel_at(t)) };
+                RigidMotion { theta_rad: mv.n0 as f64 * self.d_m + dir * p - miss, theta_dot_rad_s: v, theta_ddot_rad_s2: a, moving: true }
             }
-            None => RigidMotion { theta_rad: self.field_angle_rad(), theta_dot_rad_s: 0.0, theta_ddot_rad_s2: 0.0, moving: false },
+            None => RigidMotion { theta_rad: self.motor_angle_rad(), theta_dot_rad_s: 0.0, theta_ddot_rad_s2: 0.0, moving: false },
         }
     }
 
@@ -534,14 +577,21 @@ impl ArrayDrive {
     /// smooth profile).
     fn field_at(&self, t_ns: i64, smooth: bool) -> (f64, f64) {
         let d = self.driver_at(t_ns);
+        let miss = self.missed_n(d.n) as f64 * self.d_m;
         match Self::move_at(&d, t_ns) {
             Some((mv, t)) => {
                 let (p, v) = mv.profile.at(t);
                 let dir = mv.dir as f64;
-                (if smooth { mv.n0 as f64 * self.d_m + dir * p } else { d.n as f64 * self.d_m }, dir * v)
+                let rate = if self.stalled(d.n) { 0.0 } else { dir * v };
+                (if smooth { mv.n0 as f64 * self.d_m + dir * p } else { d.n as f64 * self.d_m } - miss, rate)
             }
-            None => (d.n as f64 * self.d_m, 0.0),
+            None => (d.n as f64 * self.d_m - miss, 0.0),
         }
+    }
+
+    /// The field's actual angle now: the driver's count less the missed steps [rad].
+    fn motor_angle_rad(&self) -> f64 {
+        (self.driver.n - self.missed_n(self.driver.n)) as f64 * self.d_m
     }
 
     /// Lead of the joint over the rotor's stable equilibrium, less half the
@@ -624,6 +674,7 @@ impl ArrayDrive {
     /// one electrical cycle toward the joint, as often as needed.
     pub fn commit(&mut self, t_ns: i64, theta_rad: f64) {
         self.driver = self.driver_at(t_ns);
+        self.settle_burst();
         let kg = self.spec.gear_stiffness_nm_rad;
         if kg <= 0.0 || self.mode == DriveMode::Unpowered {
             return;
@@ -642,7 +693,7 @@ impl ArrayDrive {
     /// the joint itself sits in the well nearest it.
     pub fn slip_full_steps(&self, theta_rad: f64) -> i64 {
         if self.spec.gear_stiffness_nm_rad > 0.0 {
-            -4 * self.well
+            -4 * self.well + self.missed_n(self.driver.n) / self.spec.microsteps as i64
         } else {
             4 * ((self.field_angle_rad() - theta_rad) / (4.0 * self.d_f)).round() as i64
         }
@@ -652,8 +703,8 @@ impl ArrayDrive {
     /// joint torque for the coming interval, given the true joint angle and rate.
     pub fn torque(&mut self, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> StepperOutput {
         self.commit(t_ns, theta_rad);
-        let rate = Self::move_at(&self.driver, t_ns).map_or(0.0, |(mv, t)| mv.dir as f64 * mv.profile.at(t).1);
-        let theta_e = self.field_angle_rad();
+        let rate = if self.stalled(self.driver.n) { 0.0 } else { Self::move_at(&self.driver, t_ns).map_or(0.0, |(mv, t)| mv.dir as f64 * mv.profile.at(t).1) };
+        let theta_e = self.motor_angle_rad();
         StepperOutput {
             torque_nm: self.torque_given(theta_e, rate, theta_rad, theta_dot_rad_s),
             field_angle_rad: theta_e,

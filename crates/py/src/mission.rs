@@ -132,6 +132,17 @@ fn output_dict<'py>(py: Python<'py>, out: &MissionOutput) -> PyResult<Bound<'py,
     passes.set_item("start_s", out.passes.iter().map(|p| p.start_s).collect::<Vec<_>>().to_pyarray(py))?;
     passes.set_item("end_s", out.passes.iter().map(|p| p.end_s).collect::<Vec<_>>().to_pyarray(py))?;
     d.set_item("passes", passes)?;
+    let faults = pyo3::types::PyList::empty(py);
+    for f in &out.faults {
+        let r = PyDict::new(py);
+        r.set_item("kind", &f.kind)?;
+        r.set_item("target", &f.target)?;
+        r.set_item("injected_s", f.injected_s)?;
+        r.set_item("detected_s", f.detected_s)?;
+        r.set_item("response", &f.response)?;
+        faults.append(r)?;
+    }
+    d.set_item("faults", faults)?;
     Ok(d)
 }
 

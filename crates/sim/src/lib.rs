@@ -2,6 +2,7 @@
 //! and the flight software into one multi-rate run.
 
 pub mod arrays;
+pub mod faults;
 pub mod power;
 pub mod schedule;
 pub mod targets;

@@ -10,6 +10,7 @@
 //!   settings that the scenario sets itself);
 //! * the initial state: mass matrix positive definite at the initial joint
 //!   angles, wheel speeds within their limits;
+//! * each `[[fault]]`'s target among the units it can break, its times within the run;
 //! * numerical stiffness ([`crate::stiffness`]);
 //! * resources, before anything is allocated ([`check_duration`]).
 //!
@@ -31,7 +32,7 @@ use toml::Value;
 
 use crate::scenario::{ArraysCase, Draft, MissionSpec, OrbitSpec, Rates, Scenario};
 use crate::schedule::{period_ns, NS_PER_S};
-use crate::{mission, stiffness};
+use crate::{faults, mission, stiffness};
 
 /// Most dynamics steps one run may take (24 h at the 1 kHz limit is 8.6e7).
 pub const MAX_STEPS: f64 = 1e9;
@@ -66,6 +67,9 @@ pub fn check(d: &Draft<'_>, errs: &mut Problems) {
             wheel_cluster(sc, cfg, if d.fsw_spacecraft_given { "fsw_spacecraft.wheel" } else { "spacecraft.wheel" }, errs);
         }
     }
+    if let Some(sc) = d.spacecraft {
+        faults::check_targets(d.faults, sc, d.hw, errs);
+    }
     if let (Some(sc), Some(init)) = (d.spacecraft, d.initial) {
         mass_matrix_at_start(sc, d.hw, d.mission.map(|m| m.arrays), init, errs);
         wheel_speeds(sc, d.hw, init.wheel_speed_rad_s.as_deref(), errs);
@@ -98,6 +102,7 @@ pub fn check_duration(d: &Draft<'_>, duration_s: f64, path: &str, errs: &mut Pro
         errs.push(path, format!("at most {} h (one year), found {} h", hours(MAX_DURATION_S), hours(duration_s)));
         return;
     }
+    faults::check_times(d.faults, duration_s, path, errs);
     if let Some(r) = d.rates {
         let dt = r.dynamics_ns as f64 / NS_PER_S as f64;
         let steps = duration_s / dt;

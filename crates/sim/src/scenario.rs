@@ -12,6 +12,7 @@ use heliotrope_model::Spacecraft;
 use nalgebra::{Vector3, Vector4};
 use toml::Value;
 
+use crate::faults::{read_faults, FaultSpec};
 use crate::power::{ArraySpec, BatterySpec};
 use crate::preflight;
 use crate::schedule::period_ns;
@@ -99,6 +100,8 @@ pub struct Scenario {
     /// The `[fsw]` table, handed to the flight software's own reader.
     pub fsw: Value,
     pub initial: Initial,
+    /// The `[[fault]]` tables: what breaks, when ([`crate::faults`]).
+    pub faults: Vec<FaultSpec>,
     /// The document as read, for reports and reproduction.
     pub document: Value,
 }
@@ -148,6 +151,7 @@ impl Scenario {
         let fsw = top.raw("fsw").cloned().unwrap_or(Value::Table(Default::default()));
         let fsw_config = section(&mut top, "fsw", &mut errs, FswConfig::read);
         let initial = section(&mut top, "initial", &mut errs, |t, e| read_initial(t, spacecraft.as_ref(), e)).flatten();
+        let faults = read_faults(&mut top, &mut errs);
         top.finish(&mut errs);
         let mission = mission.flatten();
         preflight::check(
@@ -163,6 +167,7 @@ impl Scenario {
                 fsw: &fsw,
                 fsw_config: fsw_config.as_ref(),
                 initial: initial.as_ref(),
+                faults: &faults,
             },
             &mut errs,
         );
@@ -182,6 +187,7 @@ impl Scenario {
                 hw,
                 fsw,
                 initial,
+                faults,
                 document: doc,
             }),
             _ => Err(errs.into_result(|| ()).expect_err("problems were recorded")),
@@ -266,6 +272,7 @@ pub struct Draft<'a> {
     pub fsw: &'a Value,
     pub fsw_config: Option<&'a FswConfig>,
     pub initial: Option<&'a Initial>,
+    pub faults: &'a [FaultSpec],
 }
 
 impl<'a> Draft<'a> {
@@ -283,6 +290,7 @@ impl<'a> Draft<'a> {
             fsw: &s.fsw,
             fsw_config: None,
             initial: Some(&s.initial),
+            faults: &s.faults,
         }
     }
 }

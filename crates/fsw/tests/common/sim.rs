@@ -113,6 +113,8 @@ struct Servo {
 
 impl Servo {
     fn command(&mut self, t: f64, target: f64) {
+        // As the driver does: a move that ended hands over to its pending target first.
+        self.profile(t);
         match self.active {
             Some(m) if t < m.end_s() => self.pending = Some(target),
             _ => self.active = Some(MoveProfile::new(t, self.target, target, self.rate, self.accel)),

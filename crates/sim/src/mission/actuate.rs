@@ -4,6 +4,7 @@
 use heliotrope_fsw::flight::FswOutput;
 use nalgebra::Vector3;
 
+use crate::faults::Faults;
 use crate::truth::Truth;
 
 /// The commands held between flight-software cycles.
@@ -37,13 +38,16 @@ impl Commands {
     }
 }
 
-/// Sets the truth loads for the step from `t_ns`: wheel motor torques and
-/// the magnetorquer plus disturbance torque on the bus (`b_b_t` the field in
-/// B). The drives act on their joints inside the dynamics step.
-pub fn actuate(t_ns: i64, cmd: &Commands, b_b_t: &Vector3<f64>, truth: &mut Truth) {
+/// Sets the truth loads for the step from `t_ns`: wheel motor torques (a
+/// failed wheel's motor gives none) and the magnetorquer plus disturbance
+/// torque on the bus (`b_b_t` the field in B). The drives act on their
+/// joints inside the dynamics step; their `faults` strike here when due.
+pub fn actuate(t_ns: i64, cmd: &Commands, b_b_t: &Vector3<f64>, faults: &mut Faults, truth: &mut Truth) {
+    faults.strike_drives(t_ns, truth);
     let hw = &mut truth.hw;
     for (w, rw) in hw.reaction_wheels.iter_mut().enumerate() {
-        truth.loads.wheel_torque[w] = rw.update(t_ns, cmd.wheel_torque_nm[w], truth.state.wheel_speed[w]).total_nm;
+        let command = if faults.wheel_failed(w, t_ns) { 0.0 } else { cmd.wheel_torque_nm[w] };
+        truth.loads.wheel_torque[w] = rw.update(t_ns, command, truth.state.wheel_speed[w]).total_nm;
     }
     let mtq_torque = match hw.magnetorquers.as_mut() {
         Some(q) => {

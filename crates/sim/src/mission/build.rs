@@ -90,6 +90,14 @@ fn flight_software(s: &Scenario, passes: &[Pass], targets: &[Geodetic], tle: &Tl
     if s.fsw.get("guidance").and_then(|g| g.get("elevation_mask_deg")).is_none() {
         cfg.guidance.elevation_mask_rad = s.targets.mask_rad;
     }
+    // The power-safe logic knows the battery's and the arrays' design (not the battery's state: that it measures).
+    let b = &s.battery;
+    let f = &mut cfg.fdir;
+    (f.battery_capacity_wh, f.load_w, f.charge_efficiency, f.discharge_efficiency) = (b.capacity_wh, b.load_w, b.charge_efficiency, b.discharge_efficiency);
+    f.array_power_w = s.array_power.p_max_w();
+    if s.fsw.get("fdir").and_then(|f| f.get("dod_limit")).is_none() {
+        cfg.fdir.dod_limit = b.dod_limit;
+    }
     cfg.targets = passes
         .iter()
         .map(|p| {

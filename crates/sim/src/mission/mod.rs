@@ -21,6 +21,7 @@ use heliotrope_env::EnvError;
 use heliotrope_fsw::flight::Measurements;
 use heliotrope_model::config::{ConfigError, Problem};
 
+use crate::faults::{FaultKind, FaultRecord, Faults, UnitNames};
 use crate::power::Battery;
 use crate::preflight::check_run_duration;
 use crate::scenario::Scenario;
@@ -67,6 +68,19 @@ pub struct MissionOutput {
     pub passes: Vec<Pass>,
     /// The run was stopped before its end (Ctrl-C); telemetry holds what was recorded.
     pub interrupted: bool,
+    /// `summary.json`'s `faults`: each injected fault and its detection, then the other FDIR events.
+    pub faults: Vec<FaultRecord>,
+}
+
+/// The injected faults against the flight software's detections, units named as the scenario names them.
+fn fault_records(s: &Scenario, faults: &Faults, fsw: &heliotrope_fsw::Fsw, truth: &crate::truth::Truth, plan: &Plan, heads: &[String]) -> Vec<FaultRecord> {
+    let wheels: Vec<String> = s.spacecraft.wheels.iter().map(|w| w.name.clone()).collect();
+    let arrays: Vec<String> = plan.arrays.arrays.iter().map(|a| s.spacecraft.bodies[a.drive_joint + 1].name.clone()).collect();
+    let fsw_unit = |kind: FaultKind, u: usize| match kind {
+        FaultKind::DriveStuck | FaultKind::DriveMissedSteps => truth.hw.array_drives.get(u).and_then(|(j, _)| plan.arrays.fsw_joint_of[*j]),
+        _ => Some(u),
+    };
+    faults.records(&fsw.fdir().events, fsw_unit, &UnitNames { wheels: &wheels, arrays: &arrays, heads })
 }
 
 fn config_error(path: &str, message: impl Into<String>) -> MissionError {
@@ -100,6 +114,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
         std::f64::consts::TAU * (a * a * a / heliotrope_env::orbit::EARTH_MU_M3_S2).sqrt()
     };
     let heads: Vec<String> = s.hw.star_trackers.iter().map(|(name, _)| name.clone()).collect();
+    let mut faults = Faults::new(&s.faults, &s.spacecraft, &s.hw);
     let mut rec = Recorder::new(&s.spacecraft, &plan.arrays, &heads, duration_s, s.rates.telemetry_ns, s.array_power.p_max_w(), s.targets.mask_rad, s.hw.payload.axis_b(), battery.dod, first_orbit_s);
     let n_steps = (duration_s / dt_s).round() as i64;
     let mut pacer = Pacer::new((60.0 / dt_s).max(1.0) as i64);
@@ -117,13 +132,15 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
             truth.update_orbit(t_ns)?;
         }
         let geo = Geometry::of(&truth);
-        sensing.sample(t_ns, &mut truth, &geo, &plan.arrays.fsw_joint_of, &mut meas);
+        sensing.sample(t_ns, &mut truth, &geo, &plan.arrays.fsw_joint_of, &faults, &mut meas);
         if t_ns % s.rates.fsw_ns == 0 {
+            // The power system's telemetry: the battery's depth of discharge.
+            meas.battery_dod = Some(battery.dod);
             fsw.step(t_ns, &meas);
             meas.clear();
             cmd.latch(t_ns, fsw.output(), &plan.arrays.fsw_joint_of, &mut truth);
         }
-        actuate(t_ns, &cmd, &geo.b_b_t, &mut truth);
+        actuate(t_ns, &cmd, &geo.b_b_t, &mut faults, &mut truth);
         if let Err(d) = watch.check(t_ns, &truth, &fsw.output().telemetry) {
             diverged = Some(d);
             break;
@@ -142,7 +159,8 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
 
     let summary = rec.summary(&fsw, &truth, cmd.array_steps, sensing.st_samples, sensing.st_valid);
     let t_end_s = summary.iter().find(|(k, _)| *k == "sim_duration_s").map_or(0.0, |(_, t)| *t);
-    let output = MissionOutput { case: s.arrays.name(), telemetry: rec.telemetry, summary, targets: plan.targets, passes: plan.passes.into_iter().filter(|p| p.start_s < duration_s).collect(), interrupted };
+    let faults = fault_records(s, &faults, &fsw, &truth, &plan, &heads);
+    let output = MissionOutput { case: s.arrays.name(), telemetry: rec.telemetry, summary, targets: plan.targets, passes: plan.passes.into_iter().filter(|p| p.start_s < duration_s).collect(), interrupted, faults };
     match diverged.map_or_else(|| watch::check_summary(t_end_s, &output.summary), Err) {
         Ok(()) => Ok(output),
         Err(divergence) => Err(MissionError::Diverged(Box::new(DivergedRun { divergence, output }))),

@@ -24,24 +24,28 @@ use crate::truth::Truth;
 /// table (-1: none). `q_bi_*` is the true attitude (scalar last, inertial to
 /// body), `r_gcrf_*_m`, `v_gcrf_*_m_s` the true orbit, `sun_gcrf_*` the unit
 /// Sun direction from the spacecraft, `earth_rotation_angle_rad` the angle
-/// `a` of `C_ITRF,GCRF ~ R3(a)` (atan2 of its first row).
-const HEAD: [&str; 33] = [
+/// `a` of `C_ITRF,GCRF ~ R3(a)` (atan2 of its first row). `power_safe_est`
+/// is the flight software's power-safe mode (0/1), `fdir_events_est` the
+/// count of its fault detections and mode changes so far.
+const HEAD: [&str; 35] = [
     "t_s", "body_rate_deg_s", "pointing_error_deg", "payload_op", "slewing", "target_id", "mode", "knowledge_error_deg",
     "est_3sigma_ok", "power_coeff", "illumination", "power_w", "dod", "lat_deg", "lon_deg", "wheel_momentum_nms",
     "pointing_error_est_deg", "target_visible_est", "nav_mode", "q_bi_e1", "q_bi_e2", "q_bi_e3", "q_bi_eta",
     "r_gcrf_x_m", "r_gcrf_y_m", "r_gcrf_z_m", "v_gcrf_x_m_s", "v_gcrf_y_m_s", "v_gcrf_z_m_s", "sun_gcrf_x", "sun_gcrf_y",
-    "sun_gcrf_z", "earth_rotation_angle_rad",
+    "sun_gcrf_z", "earth_rotation_angle_rad", "power_safe_est", "fdir_events_est",
 ];
 /// Per array `j` (the flight software's appendage order): its drive joint's
 /// angle, the desired angle and the error, the Sun angle of its power face
 /// (NaN in eclipse), the deflection of its flexible hinges, and the drive's
 /// rate limit and acceleration as the flight software knows them (identified),
-/// and the flight software's estimate of its coupling error (`eps`, learnt).
-const PER_JOINT: [&str; 8] = ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg", "flex_deflection_deg", "drive_rate_fsw_deg_s", "drive_accel_fsw_deg_s2", "coupling_error_fsw"];
+/// and the flight software's estimate of its coupling error (`eps`, learnt),
+/// and whether its FDIR has marked the array failed (0/1).
+const PER_JOINT: [&str; 9] = ["theta_deg", "theta_des_deg", "artic_error_deg", "array_sun_angle_deg", "flex_deflection_deg", "drive_rate_fsw_deg_s", "drive_accel_fsw_deg_s2", "coupling_error_fsw", "array_failed_est"];
 
 /// Per reaction wheel (named as in `[[spacecraft.wheel]]`): its speed
-/// relative to the bus and the torque on its rotor (motor and friction).
-const PER_WHEEL: [&str; 2] = ["wheel_speed_rpm", "wheel_torque_nm"];
+/// relative to the bus, the torque on its rotor (motor and friction), and
+/// whether the flight software's FDIR has declared it failed (0/1).
+const PER_WHEEL: [&str; 3] = ["wheel_speed_rpm", "wheel_torque_nm", "wheel_failed_est"];
 
 /// Per star-tracker head (named as in `[hw.star_tracker]`): whether its latest output was valid (0/1).
 const PER_HEAD: &str = "star_tracker_valid";
@@ -245,6 +249,8 @@ impl Recorder {
             sun_gcrf.y,
             sun_gcrf.z,
             c[(0, 1)].atan2(c[(0, 0)]),
+            f64::from(u8::from(fsw_tm.power_safe)),
+            fsw_tm.fdir_events as f64,
         ];
         self.row[..HEAD.len()].copy_from_slice(&head);
         let out = fsw.output();
@@ -258,11 +264,14 @@ impl Recorder {
             self.row[c + 5] = drive.rate_rad_s.to_degrees();
             self.row[c + 6] = drive.accel_rad_s2.to_degrees();
             self.row[c + 7] = fsw.coupling_error()[j];
+            self.row[c + 8] = f64::from(u8::from(fsw.fdir().state.array_failed[j]));
         }
         let w0 = tm_joint0 + PER_JOINT.len() * nj;
         for (w, speed) in truth.state.wheel_speed.iter().enumerate() {
-            self.row[w0 + 2 * w] = speed * 60.0 / std::f64::consts::TAU;
-            self.row[w0 + 2 * w + 1] = truth.loads.wheel_torque[w];
+            let c = w0 + PER_WHEEL.len() * w;
+            self.row[c] = speed * 60.0 / std::f64::consts::TAU;
+            self.row[c + 1] = truth.loads.wheel_torque[w];
+            self.row[c + 2] = f64::from(u8::from(fsw.fdir().state.wheel_failed.get(w).copied().unwrap_or(false)));
         }
         let h0 = w0 + PER_WHEEL.len() * truth.state.wheel_speed.len();
         for (h, valid) in st_valid.iter().enumerate() {

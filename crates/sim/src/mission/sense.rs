@@ -8,6 +8,7 @@ use heliotrope_fsw::nav::GpsFix;
 use heliotrope_hw::{GpsMeasurement, StarTrackerMeasurement, StarTrackerTruth};
 use nalgebra::{Matrix3, Vector3};
 
+use crate::faults::Faults;
 use crate::truth::Truth;
 
 /// Truth geometry at one instant, in the bus frame B unless named otherwise.
@@ -55,16 +56,17 @@ impl Sensing {
         Sensing { pending_st: vec![None; star_trackers], pending_gps: vec![None; gps], st_head_valid: vec![false; star_trackers], ..Default::default() }
     }
 
-    /// Samples every unit of every sensor due at `t_ns` into `meas`.
+    /// Samples every unit of every sensor due at `t_ns` into `meas`, with
+    /// the sensor `faults` of the moment (outages, a gyro's bias step).
     /// `fsw_joint_of` maps each truth joint to the flight software's (encoders read truth joints).
-    pub fn sample(&mut self, t_ns: i64, truth: &mut Truth, geo: &Geometry, fsw_joint_of: &[Option<usize>], meas: &mut Measurements) {
+    pub fn sample(&mut self, t_ns: i64, truth: &mut Truth, geo: &Geometry, fsw_joint_of: &[Option<usize>], faults: &Faults, meas: &mut Measurements) {
         let (q_bi, omega_b, theta) = (truth.state.q_bi, truth.state.omega_b, &truth.state.theta);
         let illumination = truth.env.illumination;
         let hw = &mut truth.hw;
-        for (g, slot) in hw.gyros.iter_mut().zip(meas.gyros.iter_mut()) {
+        for (u, (g, slot)) in hw.gyros.iter_mut().zip(meas.gyros.iter_mut()).enumerate() {
             if t_ns % g.period_ns() == 0 {
                 let x = g.sample_attitude(t_ns, &q_bi, &omega_b);
-                *slot = Some(GyroSample { t_ns: x.t_ns, omega_b_rad_s: x.omega_b });
+                *slot = Some(GyroSample { t_ns: x.t_ns, omega_b_rad_s: x.omega_b + faults.gyro_bias_b_rad_s(u, t_ns) });
             }
         }
         let tr = StarTrackerTruth { q_bi, omega_b, sun_b: geo.sun_b, nadir_b: geo.nadir_b, earth_angular_radius_rad: geo.earth_radius_rad, moon_b: Some(geo.moon_b) };
@@ -72,7 +74,8 @@ impl Sensing {
             if t_ns % st.period_ns() == 0 {
                 self.pending_st[h] = Some(st.sample(t_ns, &tr));
             }
-            if let Some(x) = self.pending_st[h].filter(|x| x.available_ns <= t_ns) {
+            if let Some(mut x) = self.pending_st[h].filter(|x| x.available_ns <= t_ns) {
+                x.valid &= !faults.star_tracker_out(h, x.t_ns);
                 self.st_samples += 1;
                 self.st_valid += u64::from(x.valid);
                 self.st_head_valid[h] = x.valid;
@@ -103,10 +106,10 @@ impl Sensing {
             }
         }
         let mtq_b = hw.magnetorquers.as_ref().map_or(Vector3::zeros(), |q| q.dipole_b_am2());
-        for (mag, slot) in hw.magnetometers.iter_mut().zip(meas.magnetometers.iter_mut()) {
+        for (u, (mag, slot)) in hw.magnetometers.iter_mut().zip(meas.magnetometers.iter_mut()).enumerate() {
             if t_ns % mag.period_ns() == 0 {
                 let x = mag.sample(t_ns, &geo.b_b_t, &mtq_b);
-                *slot = x.valid.then_some(MagnetometerSample { t_ns: x.t_ns, b_b_t: x.b_b_t });
+                *slot = (x.valid && !faults.magnetometer_out(u, t_ns)).then_some(MagnetometerSample { t_ns: x.t_ns, b_b_t: x.b_b_t });
             }
         }
         // Every receiver; the flight software takes the first valid fix.
@@ -115,7 +118,7 @@ impl Sensing {
                 self.pending_gps[g] = Some(gps.sample(t_ns, &geo.r_itrf_m, &geo.v_itrf_m_s));
             }
             if let Some(x) = self.pending_gps[g].filter(|x| x.available_ns <= t_ns) {
-                if x.valid && meas.gps.is_none() {
+                if x.valid && !faults.gps_out(g, x.t_ns) && meas.gps.is_none() {
                     meas.gps = Some(GpsFix { t_ns: x.t_ns, r_ecef_m: x.r_m, v_ecef_m_s: x.v_m_s });
                 }
                 self.pending_gps[g] = None;

@@ -1,0 +1,508 @@
+//! Fault detection, isolation and recovery, from measurements only.
+//!
+//! * **Wheels**: each wheel's tachometer against its commanded torque. The
+//!   residual `J dw/dt - tau_cmd` (the torque the command does not explain:
+//!   friction, or all of it for a dead motor) is low-pass filtered over
+//!   `wheel_confirm_s`; a wheel whose filtered residual stays above
+//!   `wheel_residual_nm` for `wheel_confirm_s` is declared failed and the
+//!   allocation goes to the others (the flight software then re-derives its
+//!   slew limits and steps its arrays one at a time: two drives' reactions
+//!   at once may exceed what three wheels give about the drive axis). Wheels at their speed limit are not
+//!   judged (the motor cuts out by design there).
+//! * **Array drives**: each encoder against the drive model's predicted
+//!   angle (what the commands should have done). Off by more than
+//!   `drive_error_deg` for `drive_confirm_s` -- at rest, or during a move
+//!   by more than that plus a fifth of the distance moved so far (the
+//!   model's rate may be off by that before identification) --: the drive
+//!   is stuck or has slipped; its array is marked failed (no more steps,
+//!   no coupling feedforward).
+//! * **Star-tracker heads**: a head silent for `star_tracker_timeout_s`
+//!   while its boresight is predicted clear (estimated Sun more than
+//!   `star_tracker_sun_clear_deg` and the estimated Earth limb more than
+//!   `star_tracker_earth_clear_deg` away, body rate below
+//!   `star_tracker_rate_limit_deg_s`) is declared lost; it comes back with its next valid output.
+//! * **Magnetometer**: no valid sample for `magnetometer_timeout_s`.
+//! * **GPS**: no fix for the navigation's `gps_timeout_s` (the orbit estimate
+//!   goes over to the onboard TLE then).
+//! * **Gyro bias**: the filter's bias estimate moved by more than
+//!   `gyro_bias_jump_deg_h` within `gyro_bias_window_s`, judged once the
+//!   filter's own bias 3-sigma is below half that jump (not while it converges).
+//! * **Power-safe mode**: from the measured depth of discharge, the net
+//!   power of the sunlit arc (the arrays' estimated output -- cosine of each
+//!   power face's estimated Sun angle at its encoder angle -- less the load,
+//!   averaged over five minutes) and the next eclipse predicted from the
+//!   orbit estimate, the DoD at the end of the next eclipse (once five
+//!   minutes of sunlit estimates are in). Above `dod_limit` the
+//!   craft goes to power-safe mode (the working arrays' power faces to the
+//!   Sun, payload off); it leaves once the battery holds a whole eclipse
+//!   from where it stands, and the prediction too, with `dod_margin` to spare.
+//!
+//! Every detection and mode change is an [`Event`]; [`Fdir::state`] holds the
+//! current verdicts for telemetry.
+
+use nalgebra::Vector3;
+
+const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// `[fsw.fdir]`: thresholds and switches (defaults in [`FdirConfig::default`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FdirConfig {
+    pub enabled: bool,
+    pub wheel_residual_nm: f64,
+    pub wheel_confirm_s: f64,
+    pub drive_error_rad: f64,
+    pub drive_confirm_s: f64,
+    pub star_tracker_timeout_s: f64,
+    pub star_tracker_sun_clear_rad: f64,
+    pub star_tracker_earth_clear_rad: f64,
+    pub star_tracker_rate_limit_rad_s: f64,
+    pub magnetometer_timeout_s: f64,
+    pub gyro_bias_jump_rad_s: f64,
+    pub gyro_bias_window_s: f64,
+    pub power_safe: bool,
+    /// The battery's design: capacity [Wh], the bus load [W], charge and discharge efficiencies.
+    pub battery_capacity_wh: f64,
+    pub load_w: f64,
+    pub charge_efficiency: f64,
+    pub discharge_efficiency: f64,
+    /// One array's output at normal incidence, full Sun (design) [W].
+    pub array_power_w: f64,
+    pub dod_limit: f64,
+    pub dod_margin: f64,
+}
+
+impl Default for FdirConfig {
+    fn default() -> Self {
+        FdirConfig {
+            enabled: true,
+            // 4 x a microwheel's bearing friction (0.1-0.3 mN m), 2 % of a 50 mN m motor.
+            wheel_residual_nm: 1e-3,
+            wheel_confirm_s: 3.0,
+            // Above the drive model's lead error (a few tenths of a degree before identification).
+            drive_error_rad: 0.5 * DEG,
+            drive_confirm_s: 1.0,
+            star_tracker_timeout_s: 60.0,
+            // The heads' 40 deg Sun and 20 deg Earth-limb exclusions plus 10 deg for the estimates.
+            star_tracker_sun_clear_rad: 50.0 * DEG,
+            star_tracker_earth_clear_rad: 30.0 * DEG,
+            star_tracker_rate_limit_rad_s: 1.5 * DEG,
+            magnetometer_timeout_s: 10.0,
+            gyro_bias_jump_rad_s: 3.0 * DEG / 3600.0,
+            gyro_bias_window_s: 600.0,
+            power_safe: true,
+            battery_capacity_wh: 0.0,
+            load_w: 0.0,
+            charge_efficiency: 1.0,
+            discharge_efficiency: 1.0,
+            array_power_w: 0.0,
+            dod_limit: 1.0,
+            dod_margin: 0.01,
+        }
+    }
+}
+
+/// What was detected, or which mode changed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventKind {
+    WheelFailed,
+    DriveFailed,
+    StarTrackerLost,
+    MagnetometerLost,
+    GpsLost,
+    GyroBiasStep,
+    PowerSafeEntered,
+    PowerSafeLeft,
+}
+
+impl EventKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            EventKind::WheelFailed => "wheel_failed",
+            EventKind::DriveFailed => "drive_failed",
+            EventKind::StarTrackerLost => "star_tracker_lost",
+            EventKind::MagnetometerLost => "magnetometer_lost",
+            EventKind::GpsLost => "gps_lost",
+            EventKind::GyroBiasStep => "gyro_bias_step",
+            EventKind::PowerSafeEntered => "power_safe_entered",
+            EventKind::PowerSafeLeft => "power_safe_left",
+        }
+    }
+
+    /// What the flight software does about it.
+    pub fn response(self) -> &'static str {
+        match self {
+            EventKind::WheelFailed => "wheel isolated; torque allocated to the remaining wheels, slew limits re-derived, arrays stepped one at a time",
+            EventKind::DriveFailed => "array marked failed: no more steps, its coupling feedforward stopped",
+            EventKind::StarTrackerLost => "head isolated; attitude from the other heads or the Sun sensor + magnetometer fallback",
+            EventKind::MagnetometerLost => "fallback and detumble without the magnetometer; momentum dumping on the onboard field model",
+            EventKind::GpsLost => "orbit propagated from the last fix, then the onboard TLE",
+            EventKind::GyroBiasStep => "bias re-estimated by the attitude filter (its bias uncertainty re-opened to its initial value)",
+            EventKind::PowerSafeEntered => "power-safe mode: working arrays' power faces to the Sun, payload off",
+            EventKind::PowerSafeLeft => "battery recharged: back to the target schedule",
+        }
+    }
+}
+
+/// One detection or mode change at `t_ns`; `unit` indexes the unit of its kind (0 for the battery).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Event {
+    pub kind: EventKind,
+    pub unit: usize,
+    pub t_ns: i64,
+}
+
+/// The current verdicts.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FdirState {
+    pub wheel_failed: Vec<bool>,
+    pub array_failed: Vec<bool>,
+    pub star_tracker_lost: Vec<bool>,
+    pub magnetometer_lost: bool,
+    pub gps_lost: bool,
+    pub power_safe: bool,
+    /// The predicted DoD at the end of the next eclipse (NaN until known).
+    pub dod_predicted: f64,
+}
+
+/// One cycle's view of the hardware, as measured and commanded.
+pub struct FdirInput<'a> {
+    pub t_ns: i64,
+    /// Tachometer speeds [rad/s] and the rotor torques commanded last cycle [N m].
+    pub wheel_speed_rad_s: &'a [f64],
+    pub wheel_torque_cmd_nm: &'a [f64],
+    pub wheel_spin_inertia_kg_m2: &'a [f64],
+    pub wheel_max_speed_rad_s: f64,
+    /// Per array: encoder angle (None: no new sample) and the drive model's predicted angle [rad].
+    pub encoder_rad: &'a [Option<f64>],
+    pub drive_pred_rad: &'a [f64],
+    /// Per array: the drive model is moving.
+    pub drive_moving: &'a [bool],
+    /// Per star-tracker head: a valid output this cycle, and its boresight in B.
+    pub star_tracker_valid: &'a [bool],
+    pub star_tracker_boresight_b: &'a [Vector3<f64>],
+    /// Estimated Sun and Earth-centre directions in B (unit; None when unknown), Earth angular radius [rad].
+    pub sun_b: Option<Vector3<f64>>,
+    pub nadir_b: Option<Vector3<f64>>,
+    pub earth_radius_rad: f64,
+    pub omega_b_rad_s: Vector3<f64>,
+    pub magnetometer_valid: bool,
+    /// Age of the latest GPS fix [s] (None: none yet) and how old it may get.
+    pub gps_fix_age_s: Option<f64>,
+    pub gps_timeout_s: f64,
+    pub gyro_bias_b_rad_s: Option<Vector3<f64>>,
+    /// The filter's largest bias 3-sigma [rad/s].
+    pub gyro_bias_3sigma_rad_s: f64,
+    /// Measured depth of discharge, and the predicted eclipse: (time to its start, its length) [s]; (0, remaining) inside it.
+    pub dod: Option<f64>,
+    /// The arrays' estimated output as a multiple of one array at normal incidence (sum of power-face cosines).
+    pub array_cosines: f64,
+    pub eclipse_s: Option<(f64, f64)>,
+    pub sunlit: bool,
+}
+
+/// The monitors' memory.
+#[derive(Debug, Clone)]
+pub struct Fdir {
+    pub cfg: FdirConfig,
+    pub state: FdirState,
+    pub events: Vec<Event>,
+    last_t_ns: Option<i64>,
+    wheel_prev_rad_s: Vec<f64>,
+    wheel_residual_nm: Vec<f64>,
+    wheel_over_s: Vec<f64>,
+    drive_over_s: Vec<f64>,
+    /// Where each drive model's current move started [rad] (None at rest).
+    drive_from_rad: Vec<Option<f64>>,
+    st_silent_s: Vec<f64>,
+    mag_silent_s: f64,
+    /// Bias estimates every tenth of the window, oldest first (fixed ring).
+    bias_ring: [(i64, Vector3<f64>); 11],
+    bias_len: usize,
+    /// Net power over the sunlit arc, filtered [W], and the sunlit time it has seen [s].
+    net_w: f64,
+    net_s: f64,
+}
+
+impl Fdir {
+    pub fn new(cfg: FdirConfig, n_wheels: usize, n_arrays: usize, n_heads: usize) -> Self {
+        Fdir {
+            cfg,
+            state: FdirState { wheel_failed: vec![false; n_wheels], array_failed: vec![false; n_arrays], star_tracker_lost: vec![false; n_heads], dod_predicted: f64::NAN, ..Default::default() },
+            events: Vec::with_capacity(64),
+            last_t_ns: None,
+            wheel_prev_rad_s: vec![f64::NAN; n_wheels],
+            wheel_residual_nm: vec![0.0; n_wheels],
+            wheel_over_s: vec![0.0; n_wheels],
+            drive_over_s: vec![0.0; n_arrays],
+            drive_from_rad: vec![None; n_arrays],
+            st_silent_s: vec![0.0; n_heads],
+            mag_silent_s: 0.0,
+            bias_ring: [(0, Vector3::zeros()); 11],
+            bias_len: 0,
+            net_w: 0.0,
+            net_s: 0.0,
+        }
+    }
+
+    fn emit(&mut self, kind: EventKind, unit: usize, t_ns: i64) {
+        self.events.push(Event { kind, unit, t_ns });
+    }
+
+    /// One cycle; returns whether a verdict changed (the caller reconfigures).
+    pub fn update(&mut self, inp: &FdirInput) -> bool {
+        let dt = self.last_t_ns.map_or(0.0, |t| (inp.t_ns - t) as f64 * 1e-9);
+        self.last_t_ns = Some(inp.t_ns);
+        if !self.cfg.enabled || dt <= 0.0 {
+            self.wheel_prev_rad_s.copy_from_slice(inp.wheel_speed_rad_s);
+            return false;
+        }
+        let n_events = self.events.len();
+        self.wheels(inp, dt);
+        self.drives(inp, dt);
+        self.star_trackers(inp, dt);
+        self.magnetometer(inp, dt);
+        self.gps(inp);
+        self.gyro_bias(inp);
+        if self.cfg.power_safe {
+            self.power(inp, dt);
+        }
+        self.events.len() != n_events
+    }
+
+    fn wheels(&mut self, inp: &FdirInput, dt: f64) {
+        let c = self.cfg;
+        let a = dt / (c.wheel_confirm_s + dt);
+        for w in 0..self.wheel_prev_rad_s.len() {
+            let (speed, prev) = (inp.wheel_speed_rad_s[w], self.wheel_prev_rad_s[w]);
+            self.wheel_prev_rad_s[w] = speed;
+            if self.state.wheel_failed[w] || prev.is_nan() {
+                continue;
+            }
+            if speed.abs() >= inp.wheel_max_speed_rad_s * 0.99 {
+                self.wheel_over_s[w] = 0.0;
+                continue;
+            }
+            let r = inp.wheel_spin_inertia_kg_m2[w] * (speed - prev) / dt - inp.wheel_torque_cmd_nm[w];
+            self.wheel_residual_nm[w] += (r - self.wheel_residual_nm[w]) * a;
+            self.wheel_over_s[w] = if self.wheel_residual_nm[w].abs() > c.wheel_residual_nm { self.wheel_over_s[w] + dt } else { 0.0 };
+            if self.wheel_over_s[w] >= c.wheel_confirm_s {
+                self.state.wheel_failed[w] = true;
+                self.emit(EventKind::WheelFailed, w, inp.t_ns);
+            }
+        }
+    }
+
+    fn drives(&mut self, inp: &FdirInput, dt: f64) {
+        for j in 0..self.drive_over_s.len() {
+            if self.state.array_failed[j] {
+                continue;
+            }
+            let pred = inp.drive_pred_rad[j];
+            if !inp.drive_moving[j] {
+                self.drive_from_rad[j] = None;
+            } else if self.drive_from_rad[j].is_none() {
+                self.drive_from_rad[j] = Some(pred);
+            }
+            let Some(angle) = inp.encoder_rad[j] else { continue };
+            let allowance = self.drive_from_rad[j].map_or(0.0, |from| 0.2 * (pred - from).abs());
+            let off = (angle - pred).abs() > self.cfg.drive_error_rad + allowance;
+            self.drive_over_s[j] = if off { self.drive_over_s[j] + dt } else { 0.0 };
+            if self.drive_over_s[j] >= self.cfg.drive_confirm_s {
+                self.state.array_failed[j] = true;
+                self.emit(EventKind::DriveFailed, j, inp.t_ns);
+            }
+        }
+    }
+
+    fn star_trackers(&mut self, inp: &FdirInput, dt: f64) {
+        let c = self.cfg;
+        for h in 0..self.st_silent_s.len() {
+            if inp.star_tracker_valid[h] {
+                self.st_silent_s[h] = 0.0;
+                self.state.star_tracker_lost[h] = false;
+                continue;
+            }
+            let b = inp.star_tracker_boresight_b[h];
+            let sun_clear = inp.sun_b.is_some_and(|s| b.angle(&s) > c.star_tracker_sun_clear_rad);
+            let earth_clear = inp.nadir_b.is_some_and(|n| b.angle(&n) > inp.earth_radius_rad + c.star_tracker_earth_clear_rad);
+            if sun_clear && earth_clear && inp.omega_b_rad_s.norm() < c.star_tracker_rate_limit_rad_s {
+                self.st_silent_s[h] += dt;
+            }
+            if !self.state.star_tracker_lost[h] && self.st_silent_s[h] >= c.star_tracker_timeout_s {
+                self.state.star_tracker_lost[h] = true;
+                self.emit(EventKind::StarTrackerLost, h, inp.t_ns);
+            }
+        }
+    }
+
+    fn magnetometer(&mut self, inp: &FdirInput, dt: f64) {
+        self.mag_silent_s = if inp.magnetometer_valid { 0.0 } else { self.mag_silent_s + dt };
+        let lost = self.mag_silent_s >= self.cfg.magnetometer_timeout_s;
+        if lost && !self.state.magnetometer_lost {
+            self.emit(EventKind::MagnetometerLost, 0, inp.t_ns);
+        }
+        self.state.magnetometer_lost = lost;
+    }
+
+    fn gps(&mut self, inp: &FdirInput) {
+        let lost = inp.gps_fix_age_s.is_some_and(|a| a > inp.gps_timeout_s);
+        if lost && !self.state.gps_lost {
+            self.emit(EventKind::GpsLost, 0, inp.t_ns);
+        }
+        self.state.gps_lost = lost;
+    }
+
+    fn gyro_bias(&mut self, inp: &FdirInput) {
+        // Judged once the filter knows its bias to a sixth of the jump (3-sigma below half of it).
+        let Some(b) = inp.gyro_bias_b_rad_s.filter(|_| inp.gyro_bias_3sigma_rad_s < 0.5 * self.cfg.gyro_bias_jump_rad_s) else {
+            self.bias_len = 0;
+            return;
+        };
+        let slot_ns = (self.cfg.gyro_bias_window_s * 1e8) as i64;
+        let n = self.bias_ring.len();
+        if self.bias_len > 0 && inp.t_ns - self.bias_ring[self.bias_len - 1].0 < slot_ns {
+            // Between slots: compare with the oldest kept sample.
+            if self.bias_len == n && (b - self.bias_ring[0].1).norm() > self.cfg.gyro_bias_jump_rad_s {
+                self.emit(EventKind::GyroBiasStep, 0, inp.t_ns);
+                // One report per step: restart the window from here.
+                self.bias_len = 0;
+            }
+            return;
+        }
+        if self.bias_len == n {
+            self.bias_ring.rotate_left(1);
+            self.bias_len -= 1;
+        }
+        self.bias_ring[self.bias_len] = (inp.t_ns, b);
+        self.bias_len += 1;
+    }
+
+    fn power(&mut self, inp: &FdirInput, dt: f64) {
+        let c = self.cfg;
+        if c.battery_capacity_wh <= 0.0 {
+            return;
+        }
+        if inp.sunlit {
+            // Over about five minutes of the sunlit arc.
+            let net = inp.array_cosines * c.array_power_w - c.load_w;
+            self.net_w += (net - self.net_w) * dt / (300.0 + dt);
+            self.net_s += dt;
+        }
+        let (Some(dod), Some((to_eclipse_s, eclipse_s))) = (inp.dod, inp.eclipse_s) else { return };
+        if inp.sunlit && self.net_s < 300.0 {
+            return;
+        }
+        let per_wh = 1.0 / c.battery_capacity_wh;
+        let eclipse_dod = c.load_w * eclipse_s / 3600.0 / c.discharge_efficiency * per_wh;
+        // Charge (or drain) until the eclipse; a full battery takes no more.
+        let energy_wh = self.net_w * to_eclipse_s / 3600.0;
+        let stored_wh = if energy_wh > 0.0 { energy_wh * c.charge_efficiency } else { energy_wh / c.discharge_efficiency };
+        let before = if inp.sunlit { (dod - stored_wh * per_wh).max(0.0) } else { dod };
+        let predicted = before + eclipse_dod;
+        self.state.dod_predicted = predicted;
+        if !self.state.power_safe && predicted > c.dod_limit {
+            self.state.power_safe = true;
+            self.emit(EventKind::PowerSafeEntered, 0, inp.t_ns);
+        } else if self.state.power_safe && inp.sunlit && predicted.max(dod + eclipse_dod) <= c.dod_limit - c.dod_margin {
+            self.state.power_safe = false;
+            self.emit(EventKind::PowerSafeLeft, 0, inp.t_ns);
+        }
+    }
+}
+
+/// The next eclipse of a circular orbit through `r_m`, `v_m_s` (ECI) for
+/// the Sun along `sun_dir` (unit), cylindrical shadow: (time to its start,
+/// its length) [s], or (0, time left) inside it; None without one.
+pub fn next_eclipse_s(r_m: &Vector3<f64>, v_m_s: &Vector3<f64>, sun_dir: &Vector3<f64>) -> Option<(f64, f64)> {
+    let r = r_m.norm();
+    let h = r_m.cross(v_m_s);
+    let (u, w) = (r_m / r, h.cross(r_m).normalize());
+    let n_rad_s = v_m_s.norm() / r;
+    let shadow = |phi: f64| crate::earth::in_shadow(&((u * phi.cos() + w * phi.sin()) * r), sun_dir);
+    const STEPS: usize = 720;
+    let d = std::f64::consts::TAU / STEPS as f64;
+    let now = shadow(0.0);
+    let mut start = if now { Some(0.0) } else { None };
+    for k in 1..=STEPS {
+        let phi = k as f64 * d;
+        match (start, shadow(phi)) {
+            (None, true) => start = Some(phi),
+            (Some(s), false) => return Some((s / n_rad_s, (phi - s) / n_rad_s)),
+            _ => {}
+        }
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input<'a>(t_ns: i64, speed: &'a [f64], cmd: &'a [f64], j: &'a [f64]) -> FdirInput<'a> {
+        FdirInput {
+            t_ns,
+            wheel_speed_rad_s: speed,
+            wheel_torque_cmd_nm: cmd,
+            wheel_spin_inertia_kg_m2: j,
+            wheel_max_speed_rad_s: 1e4,
+            encoder_rad: &[],
+            drive_pred_rad: &[],
+            drive_moving: &[],
+            star_tracker_valid: &[],
+            star_tracker_boresight_b: &[],
+            sun_b: None,
+            nadir_b: None,
+            earth_radius_rad: 1.0,
+            omega_b_rad_s: Vector3::zeros(),
+            magnetometer_valid: true,
+            gps_fix_age_s: Some(0.0),
+            gps_timeout_s: 60.0,
+            gyro_bias_b_rad_s: None,
+            gyro_bias_3sigma_rad_s: 0.0,
+            dod: None,
+            array_cosines: 0.0,
+            eclipse_s: None,
+            sunlit: true,
+        }
+    }
+
+    /// A wheel that answers its command (less friction) is never declared
+    /// failed; a dead motor under the same command is, within a few
+    /// confirmation times.
+    #[test]
+    fn a_dead_wheel_is_found_from_its_speed_response() {
+        let j = [2e-4, 2e-4];
+        let mut f = Fdir::new(FdirConfig::default(), 2, 0, 0);
+        let mut w = [100.0, 100.0];
+        let dt = 0.1;
+        for k in 0..600 {
+            let cmd = [5e-3 * (k as f64 * 0.05).sin(), 5e-3 * (k as f64 * 0.05).sin()];
+            f.update(&input((k as f64 * dt * 1e9) as i64, &w, &cmd, &j));
+            w[0] += (cmd[0] - 2e-4) * dt / j[0];
+            // Wheel 1 dead: friction only.
+            w[1] += -2e-4 * dt / j[1];
+        }
+        assert!(!f.state.wheel_failed[0]);
+        assert!(f.state.wheel_failed[1]);
+        let e = f.events.iter().find(|e| e.kind == EventKind::WheelFailed).unwrap();
+        assert_eq!(e.unit, 1);
+    }
+
+    /// 525 km, Sun in the orbit plane: the eclipse is the arc behind the
+    /// Earth, 2 asin(R/r) of the orbit (35.7 min), and starts when the
+    /// position reaches it.
+    #[test]
+    fn eclipse_prediction_of_a_circular_orbit() {
+        let r = crate::earth::R_EARTH_M + 525e3;
+        let v = (3.986004418e14 / r).sqrt();
+        let (rv, vv, sun) = (Vector3::new(r, 0.0, 0.0), Vector3::new(0.0, v, 0.0), Vector3::new(1.0, 0.0, 0.0));
+        let (to, len) = next_eclipse_s(&rv, &vv, &sun).unwrap();
+        let period = std::f64::consts::TAU * r / v;
+        let half = (crate::earth::R_EARTH_M / r).asin();
+        let expect_len = 2.0 * half / std::f64::consts::TAU * period;
+        let expect_to = (std::f64::consts::PI - half) / std::f64::consts::TAU * period;
+        let step = period / 720.0;
+        assert!((len - expect_len).abs() < 2.0 * step, "{len} vs {expect_len}");
+        assert!((to - expect_to).abs() < 1.5 * step, "{to} vs {expect_to}");
+    }
+}

@@ -1,0 +1,177 @@
+"""Fault injection and FDIR: the `[[fault]]` tables are checked with the rest of the scenario, the
+fault scenarios follow the sample mission, Monte Carlo can disperse a fault, and the flight software
+notices each kind of fault from its measurements and recovers (short windows around each fault;
+the full 6 h table is validation/fsw/faults.py)."""
+
+import copy
+import importlib.util
+import math
+
+import pytest
+
+from conftest import ROOT
+
+from heliotrope import ConfigError, fault_metrics, mc, mission
+
+SPEC = importlib.util.spec_from_file_location("make_fault_scenarios", ROOT / "validation" / "fsw" / "make_fault_scenarios.py")
+make_fault_scenarios = importlib.util.module_from_spec(SPEC)
+SPEC.loader.exec_module(make_fault_scenarios)
+
+
+def _with(faults, duration_h=6.0) -> dict:
+    s = mission.default_scenario()
+    s["mission"]["duration_h"] = duration_h
+    s["fault"] = faults
+    return s
+
+
+def _problems(s) -> list:
+    with pytest.raises(ConfigError) as e:
+        mission.validate(s)
+    return e.value.problems
+
+
+def test_committed_fault_scenarios_are_the_generators():
+    expected = make_fault_scenarios.expected()
+    folder = ROOT / "examples" / "scenarios" / "faults"
+    assert sorted(p.name for p in folder.glob("*.toml")) == sorted(expected)
+    for name, text in expected.items():
+        assert (folder / name).read_text() == text, f"{name}: rerun validation/fsw/make_fault_scenarios.py"
+    kinds = {k for k, _, _ in make_fault_scenarios.FAULTS}
+    assert kinds == {"wheel_failure", "star_tracker_outage", "drive_stuck", "gyro_bias_step", "magnetometer_failure",
+                     "gps_outage", "drive_missed_steps"}
+    for name in expected:
+        mission.load_scenario(folder / name)
+
+
+def test_bad_faults_are_named_by_field_each_once():
+    s = _with([
+        {"kind": "wheel_melt", "target": "rw1", "start_s": 10.0},
+        {"kind": "wheel_failure", "target": "rw9", "start_s": 10.0},
+        {"kind": "star_tracker_outage", "target": "st_a", "start_s": 30000.0},
+        {"kind": "gps_outage", "target": "gps", "start_s": 100.0, "end_s": 50.0},
+        {"kind": "drive_stuck", "target": "array_py", "start_s": 100.0, "end_s": 200.0},
+        {"kind": "drive_missed_steps", "target": "array_my", "start_s": 100.0},
+        {"kind": "gyro_bias_step", "target": "gyro", "start_s": -1.0, "bias_deg_h": [1.0, 0.0, 0.0], "colour": 1},
+        {"kind": "magnetometer_failure", "target": "magnetometer", "start_s": 100.0, "end_s": 1e6},
+    ])
+    problems = _problems(s)
+    paths = [p for p, _ in problems]
+    assert len(paths) == len(set(paths)), problems           # each problem once
+    assert set(paths) == {"fault[0].kind", "fault[1].target", "fault[2].start_s", "fault[3].end_s", "fault[4].end_s",
+                          "fault[5].steps", "fault[6].start_s", "fault[6].colour", "fault[7].end_s"}, problems
+    msg = dict(problems)
+    assert "wheel_failure" in msg["fault[0].kind"] and "'rw1'" not in msg["fault[0].kind"]
+    assert '"rw1"' in msg["fault[1].target"]                  # the candidates are listed
+    # Other sections' problems come in the same pass.
+    s["orbit"]["alt_km"] = 10.0
+    assert "orbit.alt_km" in [p for p, _ in _problems(s)]
+
+
+def test_a_fault_after_a_shorter_run_is_named_against_the_hours():
+    s = _with([{"kind": "wheel_failure", "target": "rw2", "start_s": 3600.0}])
+    with pytest.raises(ConfigError) as e:
+        mission.run(s, hours=0.5, case="sun_track")
+    assert [p for p, _ in e.value.problems] == ["fault[0].start_s"]
+
+
+def test_monte_carlo_disperses_a_fault_time():
+    s = _with([{"kind": "wheel_failure", "target": "rw2", "start_s": 1800.0}])
+    s["dispersion"] = [{"path": "fault[0].start_s", "kind": "uniform", "low": 600.0, "high": 3000.0}]
+    disp = mc.parse_dispersions(s)
+    starts = {mc.apply_sample(s, mc.sample_run(disp, mc.run_seed(0, i)))["fault"][0]["start_s"] for i in range(8)}
+    assert len(starts) == 8 and all(600.0 <= x < 3000.0 for x in starts)
+    mission.validate(mc.apply_sample(s, mc.sample_run(disp, mc.run_seed(0, 0))))
+
+
+# --- The flight software against each fault (short windows; the 6 h table: validation/fsw/faults.py).
+
+HOURS = 1.5
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    s = mission.default_scenario()
+    return mission.run(s, hours=HOURS, case="sun_track")
+
+
+def _fly(faults, hours=HOURS):
+    s = _with(faults)
+    r = mission.run(s, hours=hours, case="sun_track")
+    return s, r
+
+
+def test_a_fault_free_run_raises_no_alarm(baseline):
+    assert baseline.faults == []
+    assert not baseline.telemetry.power_safe_est.any() and (baseline.telemetry.fdir_events_est == 0).all()
+
+
+def test_a_failed_wheel_is_found_and_flown_around(baseline):
+    s, r = _fly([{"kind": "wheel_failure", "target": "rw2", "start_s": 1500.0}])
+    row = fault_metrics.recovery(r, baseline, s).iloc[0]
+    assert row.detected_s is not None and row.latency_s <= 60.0, row
+    assert row.pointing_ratio <= 2.0, row                      # 3 wheels: within 2x the no-fault pointing
+    assert r.summary["max_body_rate_deg_s"] <= 1.6
+    tm = r.telemetry
+    assert tm.wheel_failed_est_rw2.iloc[-1] == 1 and tm.wheel_failed_est_rw1.iloc[-1] == 0
+    assert abs(tm.wheel_torque_nm_rw2[tm.t_s > row.detected_s]).max() < 1e-3    # friction only
+
+
+def test_a_stuck_drive_is_flagged_at_its_first_step_and_its_array_given_up(baseline):
+    s, r = _fly([{"kind": "drive_stuck", "target": "array_py", "start_s": 700.0}])
+    row = fault_metrics.recovery(r, baseline, s).iloc[0]
+    assert not math.isnan(row.first_move_s)
+    assert row.latency_from_move_s <= 60.0, row                # a drive at rest shows nothing until it is commanded
+    assert row.pointing_ratio <= 1.5, row
+    assert r.summary["dod_max"] <= s["power"]["battery"]["dod_limit"]
+    tm = r.telemetry
+    after = tm[tm.t_s > row.detected_s + 1.0]
+    assert (after.array_failed_est_0 == 1).all() and (after.array_failed_est_1 == 0).all()
+    assert after.theta_des_deg_0.nunique() == 1                # no more steps commanded
+    rec = r.faults[0]
+    assert rec["kind"] == "drive_stuck" and rec["target"] == "array_py" and "feedforward" in rec["response"]
+
+
+def test_two_hours_without_star_tracker_keep_an_honest_covariance():
+    s, r = _fly([{"kind": "star_tracker_outage", "target": "star_tracker", "start_s": 1800.0, "end_s": 9000.0}], hours=2.6)
+    tm = r.telemetry
+    outage = tm[(tm.t_s >= 1800.0) & (tm.t_s < 9000.0)]
+    assert (outage.star_tracker_valid_st_a == 0).all() and (outage.star_tracker_valid_st_b == 0).all()
+    assert (outage[outage.t_s > 1810.0].nav_mode == 2).mean() > 0.95      # the Sun + magnetometer fallback
+    assert r.summary["estimator_3sigma_containment"] >= 0.99
+    assert outage.est_3sigma_ok.mean() >= 0.99
+    assert r.faults[0]["detected_s"] is not None
+
+
+def test_sensor_faults_and_a_slipping_drive_are_each_detected(baseline):
+    faults = [
+        {"kind": "drive_missed_steps", "target": "array_my", "start_s": 600.0, "steps": 100},
+        {"kind": "magnetometer_failure", "target": "magnetometer", "start_s": 1200.0},
+        {"kind": "gps_outage", "target": "gps", "start_s": 1500.0, "end_s": 3000.0},
+        {"kind": "gyro_bias_step", "target": "gyro", "start_s": 1800.0, "bias_deg_h": [10.0, -5.0, 3.0]},
+    ]
+    s, r = _fly(faults, hours=1.0)
+    table = fault_metrics.recovery(r, baseline, s).set_index("kind")
+    assert list(table.index) == [f["kind"] for f in faults]
+    assert table.loc["drive_missed_steps", "latency_from_move_s"] <= 60.0
+    assert table.loc["magnetometer_failure", "latency_s"] <= 15.0          # magnetometer_timeout_s 10 s
+    assert table.loc["gps_outage", "latency_s"] <= 65.0                    # gps_timeout_s 60 s
+    assert table.loc["gyro_bias_step", "latency_s"] <= 600.0               # gyro_bias_window_s
+    assert r.summary["max_body_rate_deg_s"] <= 1.6
+    assert [f for f in r.faults if f["injected_s"] is None] == []         # no false alarm beside them
+
+
+def test_summary_json_lists_the_faults(tmp_path):
+    s, r = _fly([{"kind": "magnetometer_failure", "target": "magnetometer", "start_s": 60.0}], hours=0.05)
+    path = mission.write_summary(tmp_path, {"sun_track": r}, s)
+    import json
+
+    case = json.loads(path.read_text())["cases"]["sun_track"]
+    assert set(mission.SUMMARY_KEYS) - {"wall_time_s"} <= set(case)         # every existing key kept
+    (f,) = case["faults"]
+    assert set(f) == {"kind", "target", "injected_s", "detected_s", "response"}
+    assert f["kind"] == "magnetometer_failure" and f["injected_s"] == 60.0 and f["detected_s"] >= 70.0
+    undetected = copy.deepcopy(s)
+    undetected["fsw"]["fdir"] = {"enabled": False}
+    r2 = mission.run(undetected, hours=0.05, case="sun_track")
+    assert r2.faults[0]["detected_s"] is None and r2.faults[0]["response"] == "not detected"
