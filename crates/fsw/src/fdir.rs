@@ -488,6 +488,37 @@ mod tests {
         assert_eq!(e.unit, 1);
     }
 
+    /// 200 Wh, 50 W load, one 70 W array: drained before a 35 min eclipse
+    /// (net -50 W) from 10 % the DoD would end it at 10 + 2 + 15.4 %, above a
+    /// 20 % limit: power-safe mode; charged (two arrays on the Sun, +90 W) it
+    /// leaves once a whole eclipse fits from where the battery stands.
+    #[test]
+    fn power_safe_mode_enters_on_the_predicted_dod_and_leaves_recharged() {
+        let cfg = FdirConfig { battery_capacity_wh: 200.0, load_w: 50.0, charge_efficiency: 0.95, discharge_efficiency: 0.95, array_power_w: 70.0, dod_limit: 0.2, ..FdirConfig::default() };
+        let mut f = Fdir::new(cfg, 0, 0, 0);
+        let (mut dod, dt) = (0.10, 1.0);
+        let mut t = 0.0;
+        let mut step = |f: &mut Fdir, dod: f64, cosines: f64, t: f64| {
+            let mut inp = input((t * 1e9) as i64, &[], &[], &[]);
+            (inp.dod, inp.array_cosines, inp.eclipse_s) = (Some(dod), cosines, Some((600.0, 2100.0)));
+            f.update(&inp);
+        };
+        while t < 400.0 {
+            step(&mut f, dod, 0.0, t);
+            t += dt;
+        }
+        assert!(f.state.power_safe, "predicted {}", f.state.dod_predicted);
+        assert!(!f.events.is_empty() && f.events[0].kind == EventKind::PowerSafeEntered);
+        while t < 4000.0 && f.state.power_safe {
+            dod = (dod - 90.0 * 0.95 * dt / 3600.0 / 200.0).max(0.0);
+            step(&mut f, dod, 2.0, t);
+            t += dt;
+        }
+        assert!(!f.state.power_safe);
+        let left = f.events.iter().find(|e| e.kind == EventKind::PowerSafeLeft).unwrap();
+        assert!(dod + 50.0 * 2100.0 / 3600.0 / 0.95 / 200.0 <= 0.19 + 1e-9, "left at DoD {dod} ({} s)", left.t_ns as f64 * 1e-9);
+    }
+
     /// 525 km, Sun in the orbit plane: the eclipse is the arc behind the
     /// Earth, 2 asin(R/r) of the orbit (35.7 min), and starts when the
     /// position reaches it.

@@ -58,6 +58,10 @@ fn step_does_not_allocate() {
         for j in 0..2 {
             m.encoder_rad[j] = Some(fsw.output().array[j].theta_pred_rad);
         }
+        // The wheels answer their commands (else FDIR rightly finds them dead and reconfigures).
+        for (w, (speed, tau)) in m.wheel_speed_rad_s.iter_mut().zip(&fsw.output().wheel_torque_nm).enumerate() {
+            *speed += tau * 0.1 / fsw.allocator().spin_inertia_kg_m2()[w];
+        }
         let out = fsw.step(t_ns, &m);
         q = out.telemetry.reference.q_ri;
         slews = out.telemetry.slew_count;
