@@ -164,7 +164,9 @@ def test_aem_quaternion_reproduces_the_payload_axis_and_the_pointing_error(run, 
     assert np.degrees(np.arccos(axis_b[2])) == pytest.approx(np.degrees(np.linalg.norm(mis)), rel=1e-6)
     # A2B quaternion = frame rotation ICRF -> body, so the body axis in ICRF is its active rotation.
     payload_i = Rotation.from_quat(q).apply(axis_b)
-    assert np.max(_angle_deg(payload_i, _payload_i_from_telemetry(df, axis_b))) < 1e-8
+    # The AEM prints each component to 1e-10 (%.10f): |dq| <= 2 x 0.5e-10 over four components, a
+    # rotation of at most 2 |dq| = 2e-10 rad = 1.15e-8 deg (1e-8 held only for some trajectories).
+    assert np.max(_angle_deg(payload_i, _payload_i_from_telemetry(df, axis_b))) < 1.2e-8
 
     ops = np.flatnonzero(df["payload_op"].to_numpy())
     assert ops.size > 300                                          # ~15 min of payload operations
