@@ -13,6 +13,7 @@
 //! Units are SI inside; configuration uses the habitual units named in each key.
 
 pub mod allan;
+pub mod chain;
 pub mod encoder;
 pub mod gps;
 pub mod gyro;

@@ -30,7 +30,7 @@
 //!   The rotor's inertia is reflected into the joint (below), so the rotor
 //!   angle is quasi-static: for the joint's lead `d` over the field (less
 //!   half the backlash) the chain carries the torque `T` with
-//!   `T_h sin((pi/2) d_m / d_f) = k_g (d - d_m)`, solved by Newton on the
+//!   `T_h sin((pi/2) d_m / d_f) = k_g (d - d_m)`, solved (Newton, tabulated once per drive: [`crate::chain`]) on the
 //!   stable branch `|d_m| <= d_f`; the small-angle stiffness is
 //!   `k k_g / (k + k_g)`. When the gear demands more than `T_h` the rotor
 //!   slips one electrical cycle (4 full steps) toward the joint: the drive
@@ -56,6 +56,8 @@
 //! natural frequency ([`ArrayDrive::recommended_dt_s`] gives `0.1 / omega_n`).
 
 use heliotrope_model::config::{Fields, Problems};
+
+use crate::chain::GearChain;
 use heliotrope_model::Spacecraft;
 
 use crate::spec::{self, Range, DEG};
@@ -372,6 +374,8 @@ pub struct ArrayDrive {
     /// Electrical cycles the rotor sits ahead of the field (quasi-static
     /// rotor behind a compliant gear; always 0 with a rigid gear).
     well: i64,
+    /// The magnet-gear chain's torque-lead curve.
+    chain: GearChain,
 }
 
 impl ArrayDrive {
@@ -380,7 +384,8 @@ impl ArrayDrive {
         let d_f = spec.full_step_rad();
         let d_m = spec.step_rad();
         let n = (theta0_rad / d_m).round() as i64;
-        ArrayDrive { mode: spec.mode, d_f, d_m, driver: Driver { n, active: None, pending: None, idle_since_ns: None }, target_n: n, well: 0, spec }
+        let chain = GearChain::new(spec.holding_torque_nm, d_f, spec.gear_stiffness_nm_rad);
+        ArrayDrive { mode: spec.mode, d_f, d_m, driver: Driver { n, active: None, pending: None, idle_since_ns: None }, target_n: n, well: 0, chain, spec }
     }
 
     pub fn spec(&self) -> &ArrayDriveSpec {
@@ -552,26 +557,10 @@ impl ArrayDrive {
         d.signum() * (d.abs() - half).max(0.0)
     }
 
-    /// Torque of the magnet-gear chain on the joint for a lead `d` [N m].
+    /// Torque of the magnet-gear chain on the joint for a lead `d` [N m]
+    /// (quasi-static rotor: [`crate::chain`]).
     fn chain_torque(&self, d: f64) -> f64 {
-        let (th, kg) = (self.spec.holding_torque_nm, self.spec.gear_stiffness_nm_rad);
-        let c = std::f64::consts::FRAC_PI_2 / self.d_f;
-        if kg <= 0.0 {
-            return -th * (c * d).sin();
-        }
-        // Quasi-static rotor: T_h sin(c d_m) = k_g (d - d_m) on |d_m| <= d_f.
-        let km = th * c;
-        let mut dm = (d * kg / (km + kg)).clamp(-self.d_f, self.d_f);
-        if (c * dm).abs() < 1e-2 {
-            // Linear to 2e-5 relative (sin x = x (1 - x^2 / 6)).
-            return -d * km * kg / (km + kg);
-        }
-        for _ in 0..4 {
-            let (s, co) = (c * dm).sin_cos();
-            let r = th * s - kg * (d - dm);
-            dm = (dm - r / (th * c * co + kg)).clamp(-self.d_f, self.d_f);
-        }
-        -th * (c * dm).sin()
+        self.chain.torque_nm(d)
     }
 
     /// Friction and harness torque on the joint [N m].
