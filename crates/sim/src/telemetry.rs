@@ -1,5 +1,6 @@
-//! Columnar telemetry: one `Vec<f64>` per named channel, preallocated for
-//! the whole run so recording never allocates.
+//! Columnar telemetry: one `Vec<f64>` per named channel, preallocated (for
+//! the whole run, or for one chunk when the run streams its telemetry) so
+//! recording never allocates.
 
 /// Recorded channels, SI units unless the name says otherwise.
 #[derive(Debug, Clone, Default)]
@@ -20,6 +21,11 @@ impl Telemetry {
         for (c, x) in self.columns.iter_mut().zip(row) {
             c.push(*x);
         }
+    }
+
+    /// Drops every sample, keeping the channels and the room.
+    pub fn clear(&mut self) {
+        self.columns.iter_mut().for_each(Vec::clear);
     }
 
     pub fn len(&self) -> usize {
@@ -67,5 +73,7 @@ mod tests {
         t.record(&[1.0, 2.0]);
         assert_eq!(t.column("x"), Some(&[1.0, 2.0][..]));
         assert_eq!(t.len(), 2);
+        t.clear();
+        assert!(t.is_empty() && t.columns[0].capacity() >= 4);
     }
 }

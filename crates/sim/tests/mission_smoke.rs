@@ -69,3 +69,35 @@ fn drive_chain_cost() {
         println!("{k:40} {v:.5}");
     }
 }
+
+/// A streamed run hands over, chunk by chunk, exactly the telemetry a plain
+/// run holds, and computes the same summary; a sink returning false stops it.
+#[test]
+fn streamed_telemetry_is_the_whole_telemetry_in_chunks() {
+    use heliotrope_sim::mission::{run_streamed, TelemetryStream};
+    let s = Scenario::from_toml_str(SAMPLE_MISSION_TOML).unwrap();
+    let whole = run(&s, Some(600.0), &mut |_| true).unwrap();
+    let mut chunks: Vec<Vec<Vec<f64>>> = Vec::new();
+    let mut sink = |t: &heliotrope_sim::telemetry::Telemetry| {
+        assert_eq!(t.names, whole.telemetry.names);
+        chunks.push(t.columns.clone());
+        true
+    };
+    let streamed = run_streamed(&s, Some(600.0), &mut |_| true, Some(TelemetryStream { chunk_rows: 250, sink: &mut sink })).unwrap();
+    assert_eq!(chunks.iter().map(|c| c[0].len()).collect::<Vec<_>>(), [250, 250, 101]);
+    for (i, col) in whole.telemetry.columns.iter().enumerate() {
+        let joined: Vec<f64> = chunks.iter().flat_map(|c| c[i].iter().copied()).collect();
+        assert!(joined.iter().zip(col).all(|(a, b)| a.to_bits() == b.to_bits()), "channel {}", whole.telemetry.names[i]);
+    }
+    assert!(streamed.telemetry.is_empty() && streamed.telemetry.names == whole.telemetry.names);
+    let bits = |o: &heliotrope_sim::mission::MissionOutput| o.summary.iter().map(|(k, v)| (*k, v.to_bits())).collect::<Vec<_>>();
+    assert_eq!(bits(&streamed), bits(&whole));
+    let mut calls = 0;
+    let mut stop = |_: &heliotrope_sim::telemetry::Telemetry| {
+        calls += 1;
+        false
+    };
+    let stopped = run_streamed(&s, Some(600.0), &mut |_| true, Some(TelemetryStream { chunk_rows: 100, sink: &mut stop })).unwrap();
+    assert!(stopped.interrupted);
+    assert_eq!(calls, 1);
+}

@@ -73,12 +73,28 @@ fn config_error(path: &str, message: impl Into<String>) -> MissionError {
     MissionError::Config(ConfigError { problems: vec![Problem { path: path.into(), message: message.into() }] })
 }
 
+/// Where a streamed run's telemetry goes, `chunk_rows` samples at a time.
+pub struct TelemetryStream<'a> {
+    pub chunk_rows: usize,
+    /// Takes each full chunk, then the last (partial) one; returning false
+    /// stops the run as interrupted.
+    pub sink: &'a mut dyn FnMut(&Telemetry) -> bool,
+}
+
 /// Runs `scenario` for `duration_s` (its own duration if `None`; an
 /// override is checked as `hours`). `progress(fraction)` is called about
 /// every simulated minute, and at least every 0.2 s of wall time; returning
 /// false stops the run cleanly. A state leaving its physical bounds stops
-/// the run with [`MissionError::Diverged`].
+/// the run with [`MissionError::Diverged`]. The output holds the whole
+/// telemetry.
 pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMut(f64) -> bool) -> Result<MissionOutput, MissionError> {
+    run_streamed(scenario, duration_s, progress, None)
+}
+
+/// As [`run`], handing the telemetry to `stream` as it is recorded (memory
+/// flat in the duration); the output's telemetry then has its channels and
+/// no samples.
+pub fn run_streamed(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMut(f64) -> bool, mut stream: Option<TelemetryStream<'_>>) -> Result<MissionOutput, MissionError> {
     let s = scenario;
     if let Some(d) = duration_s {
         check_run_duration(s, d, "hours")?;
@@ -100,7 +116,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
         std::f64::consts::TAU * (a * a * a / heliotrope_env::orbit::EARTH_MU_M3_S2).sqrt()
     };
     let heads: Vec<String> = s.hw.star_trackers.iter().map(|(name, _)| name.clone()).collect();
-    let mut rec = Recorder::new(&s.spacecraft, &plan.arrays, &heads, duration_s, s.rates.telemetry_ns, s.array_power.p_max_w(), s.targets.mask_rad, s.hw.payload.axis_b(), battery.dod, first_orbit_s);
+    let mut rec = Recorder::new(&s.spacecraft, &plan.arrays, &heads, duration_s, s.rates.telemetry_ns, stream.as_ref().map(|st| st.chunk_rows.max(1)), s.array_power.p_max_w(), s.targets.mask_rad, s.hw.payload.axis_b(), battery.dod, first_orbit_s);
     let n_steps = (duration_s / dt_s).round() as i64;
     let mut pacer = Pacer::new((60.0 / dt_s).max(1.0) as i64);
     let mut interrupted = false;
@@ -129,6 +145,14 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
             break;
         }
         let gen_w = rec.observe(t_ns, &truth, &geo, &fsw, &plan, battery.dod, &sensing.st_head_valid);
+        if let Some(st) = stream.as_mut().filter(|st| rec.telemetry.len() >= st.chunk_rows.max(1)) {
+            let more = (st.sink)(&rec.telemetry);
+            rec.telemetry.clear();
+            if !more {
+                interrupted = true;
+                break;
+            }
+        }
         if step == n_steps {
             break;
         }
@@ -140,6 +164,10 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
         rec.power_step(t_ns + dt_ns, gen_w, dt_s, dod);
     }
 
+    if let Some(st) = stream.as_mut().filter(|_| !rec.telemetry.is_empty()) {
+        (st.sink)(&rec.telemetry);
+        rec.telemetry.clear();
+    }
     let summary = rec.summary(&fsw, &truth, cmd.array_steps, sensing.st_samples, sensing.st_valid);
     let t_end_s = summary.iter().find(|(k, _)| *k == "sim_duration_s").map_or(0.0, |(_, t)| *t);
     let output = MissionOutput { case: s.arrays.name(), telemetry: rec.telemetry, summary, targets: plan.targets, passes: plan.passes.into_iter().filter(|p| p.start_s < duration_s).collect(), interrupted };

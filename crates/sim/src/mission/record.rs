@@ -106,17 +106,21 @@ pub struct Recorder {
     metrics: Metrics,
     pub telemetry: Telemetry,
     row: Vec<f64>,
+    /// Time of the last telemetry sample [s] (NaN before the first).
+    last_sample_s: f64,
 }
 
 impl Recorder {
-    /// For `sc` flown for `duration_s`, telemetry every `telemetry_ns`; `p_max_w`
+    /// For `sc` flown for `duration_s`, telemetry every `telemetry_ns` (room
+    /// for `chunk_rows` samples, or the whole run if `None`); `p_max_w`
     /// is one array's power at normal incidence, `mask_rad` the payload's
     /// elevation mask, `payload_axis_b` its true line of sight.
     #[allow(clippy::too_many_arguments)]
-    pub fn new(sc: &Spacecraft, arrays: &Arrays, heads: &[String], duration_s: f64, telemetry_ns: i64, p_max_w: f64, mask_rad: f64, payload_axis_b: Vector3<f64>, initial_dod: f64, first_orbit_s: f64) -> Self {
+    pub fn new(sc: &Spacecraft, arrays: &Arrays, heads: &[String], duration_s: f64, telemetry_ns: i64, chunk_rows: Option<usize>, p_max_w: f64, mask_rad: f64, payload_axis_b: Vector3<f64>, initial_dod: f64, first_orbit_s: f64) -> Self {
         let wheels: Vec<String> = sc.wheels.iter().map(|w| w.name.clone()).collect();
         let names = channel_names(arrays.len(), &wheels, heads);
-        let capacity = (duration_s / (telemetry_ns as f64 * 1e-9)) as usize + 2;
+        let whole_run = (duration_s / (telemetry_ns as f64 * 1e-9)) as usize + 2;
+        let capacity = chunk_rows.map_or(whole_run, |c| c.min(whole_run));
         Recorder {
             poses: Poses::new(sc),
             sc: sc.clone(),
@@ -129,6 +133,7 @@ impl Recorder {
             metrics: Metrics { dod_min: initial_dod, dod_max: initial_dod, ..Default::default() },
             row: vec![0.0; names.len()],
             telemetry: Telemetry::new(&names, capacity),
+            last_sample_s: f64::NAN,
         }
     }
 
@@ -269,6 +274,7 @@ impl Recorder {
             self.row[h0 + h] = f64::from(u8::from(*valid));
         }
         self.telemetry.record(&self.row);
+        self.last_sample_s = self.row[0];
         gen_w
     }
 
@@ -306,20 +312,15 @@ impl Recorder {
             ("array_steps", array_steps as f64),
             ("wheel_momentum_max_nms", m.h_wheel_max),
             ("star_tracker_valid_fraction", st_valid as f64 / st_samples.max(1) as f64),
-            ("sim_duration_s", self.telemetry.column("t_s").and_then(|t| t.last().copied()).unwrap_or(0.0)),
+            ("sim_duration_s", if self.last_sample_s.is_nan() { 0.0 } else { self.last_sample_s }),
             ("joint_substeps_mean", truth.joints.substeps_total as f64 / truth.joints.steps_total.max(1) as f64),
             ("pointing_knowledge_error_2sigma_deg", p2(&m.pointing_knowledge_deg)),
             ("pointing_control_error_2sigma_deg", p2(&m.pointing_control_deg)),
             ("pointing_error_2sigma_sunlit_deg", p2(&m.pointing_sunlit_deg)),
             ("pointing_error_2sigma_eclipse_deg", p2(&m.pointing_eclipse_deg)),
-            ("dod_max_after_first_orbit", if truth_ran_past(&self.telemetry, self.first_orbit_ns) { m.dod_max_after_first_orbit } else { f64::NAN }),
+            ("dod_max_after_first_orbit", if self.last_sample_s * 1e9 > self.first_orbit_ns as f64 { m.dod_max_after_first_orbit } else { f64::NAN }),
             ("drive_missed_steps", truth.drive_missed_steps as f64),
             ("drive_torque_max_nm", m.drive_torque_max_nm),
         ]
     }
-}
-
-/// Whether the recording reaches past `t_ns`.
-fn truth_ran_past(telemetry: &Telemetry, t_ns: i64) -> bool {
-    telemetry.column("t_s").and_then(|t| t.last()).is_some_and(|&t| t * 1e9 > t_ns as f64)
 }
