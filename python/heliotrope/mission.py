@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from heliotrope._native import ConfigError, DivergenceError
+from heliotrope import telemetry_file
 from heliotrope._native import mission as _mission
 
 CASES = ("fixed", "sun_track")
@@ -51,6 +52,9 @@ class MissionResult:
     passes: pd.DataFrame
     interrupted: bool
     divergence: str | None = None
+    #: The Parquet file the telemetry was streamed to (``run(telemetry_path=...)``); ``telemetry``
+    #: then holds only the channels kept in memory.
+    telemetry_path: pathlib.Path | None = None
 
     @property
     def status(self) -> str:
@@ -107,7 +111,9 @@ def _config_error(path: str, message: str) -> ConfigError:
 
 
 def run(scenario: dict | None = None, *, hours: float | None = None, case: str | None = None,
-        seed: int | None = None, progress: Callable[[float], object] | None = None) -> MissionResult:
+        seed: int | None = None, progress: Callable[[float], object] | None = None,
+        telemetry_path: str | pathlib.Path | None = None,
+        keep_channels: Callable[[str], bool] | None = None) -> MissionResult:
     """Runs one case of ``scenario`` (default: the sample mission as configured).
 
     ``case`` overrides ``mission.arrays``; ``hours`` the duration; ``seed`` the
@@ -119,19 +125,28 @@ def run(scenario: dict | None = None, *, hours: float | None = None, case: str |
     argument; a diverged run raises :class:`heliotrope.DivergenceError` with
     ``t_s``, ``state``, ``value``, ``cause`` and ``result`` (the
     :class:`MissionResult` up to the divergence, ``status == "diverged"``).
+    With ``telemetry_path`` the telemetry is written there as Parquet while the run goes (memory
+    flat in the duration but for the kept channels; :mod:`heliotrope.telemetry_file`), and
+    ``result.telemetry`` holds only the channels for which ``keep_channels(name)`` is true (by
+    default none: the channels, no samples).
     """
     scenario = default_scenario() if scenario is None else scenario
     hours = _hours_arg(hours)
     seed = _seed_arg(seed)
     if case is not None and not isinstance(case, str):
         raise _config_error("case", f"expected \"fixed\" or \"sun_track\", found {case!r}")
+    stream = None if telemetry_path is None else telemetry_file.ParquetStream(telemetry_path, keep_channels)
     t0 = time.perf_counter()
     try:
-        out = _mission.run_case(scenario, hours=hours, case=case, seed=seed, progress=progress)
+        out = _mission.run_case(scenario, hours=hours, case=case, seed=seed, progress=progress, telemetry_sink=stream)
     except DivergenceError as e:
-        e.result = _result(e.output, time.perf_counter() - t0, divergence=str(e))
+        e.result = _result(e.output, time.perf_counter() - t0, divergence=str(e), stream=stream)
         raise
-    return _result(out, time.perf_counter() - t0)
+    except BaseException:
+        if stream is not None:
+            stream.close()
+        raise
+    return _result(out, time.perf_counter() - t0, stream=stream)
 
 
 def _hours_arg(hours) -> float | None:
@@ -150,20 +165,29 @@ def _seed_arg(seed) -> int | None:
     return int(seed)
 
 
-def _result(out: dict, wall_s: float, divergence: str | None = None) -> MissionResult:
+def _result(out: dict, wall_s: float, divergence: str | None = None,
+            stream: telemetry_file.ParquetStream | None = None) -> MissionResult:
     summary = {k: _plain(v) for k, v in out["summary"].items()}
     summary["wall_time_s"] = wall_s
-    telemetry = pd.DataFrame(out["telemetry"])
-    for col in ("payload_op", "slewing", "est_3sigma_ok", "target_visible_est"):
-        telemetry[col] = telemetry[col].astype(bool)
-    telemetry["target_id"] = telemetry["target_id"].astype(int)
+    telemetry = telemetry_file.frame(out["telemetry"])
+    if stream is not None:
+        stream.close(telemetry.columns)
+        kept = stream.kept()
+        telemetry = telemetry if kept is None else kept
     return MissionResult(out["case"], summary, telemetry, pd.DataFrame(out["targets"]), pd.DataFrame(out["passes"]),
-                         bool(out["interrupted"]), divergence)
+                         bool(out["interrupted"]), divergence, None if stream is None else stream.path)
+
+
+def _discard(chunk: dict) -> None:
+    """A telemetry sink that keeps nothing (runs wanted for their summary only)."""
 
 
 def run_summary(scenario: dict, *, hours: float | None = None, seed: int | None = None) -> dict:
-    """The ``summary.json`` metrics of one run (the Monte Carlo worker's job)."""
-    return run(scenario, hours=hours, seed=seed).summary
+    """The ``summary.json`` metrics of one run (the Monte Carlo worker's job); the telemetry is
+    dropped as it is recorded."""
+    t0 = time.perf_counter()
+    out = _mission.run_case(scenario, hours=_hours_arg(hours), seed=_seed_arg(seed), telemetry_sink=_discard)
+    return _result(out, time.perf_counter() - t0).summary
 
 
 def _plain(v: float) -> float | None:
@@ -175,7 +199,9 @@ def _plain(v: float) -> float | None:
 def write_case(result: MissionResult, out_dir: pathlib.Path) -> None:
     """Telemetry, targets and passes of one case as Parquet in ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    result.telemetry.to_parquet(out_dir / f"telemetry_{result.case}.parquet", index=False)
+    path = out_dir / f"telemetry_{result.case}.parquet"
+    if result.telemetry_path is None or pathlib.Path(result.telemetry_path).resolve() != path.resolve():
+        result.telemetry.to_parquet(path, index=False)
     result.targets.to_parquet(out_dir / "targets.parquet", index=False)
     result.passes.to_parquet(out_dir / f"passes_{result.case}.parquet", index=False)
 

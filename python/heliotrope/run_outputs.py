@@ -6,6 +6,10 @@ Figures are rendered only when asked, and their fixed cost is overlapped with ot
 than added to it: ``warm_up_figures`` imports matplotlib (and warms its font cache) in a thread
 while the simulation runs (the native loop releases the GIL), and ``write`` writes the Parquet
 files in a thread (pyarrow releases the GIL) while this thread renders the figures.
+
+Without figures, ``heliotrope run`` and ``compare`` stream each case's telemetry to its Parquet file
+as the case runs (``mission.run(telemetry_path=...)``), keeping in memory only the channels of
+:func:`output_channel`.
 """
 
 from __future__ import annotations
@@ -80,6 +84,16 @@ def _write_tables(out: Path, results: dict[str, Any], scenario: dict, errors: li
         errors.append(e)
 
 
+def output_channel(name: str) -> bool:
+    """Whether the replay or the OEM/AEM/CZML read the telemetry channel ``name`` (the channels a
+    run streamed without figures keeps in memory)."""
+    from heliotrope import interchange
+    from heliotrope.replay import data
+
+    return name in interchange.ORBIT_CHANNELS or name in interchange.ATTITUDE_CHANNELS or \
+        name == "earth_rotation_angle_rad" or bool(data.channels_used([name]))
+
+
 def write(out: Path, results: dict[str, Any], scenario: dict, figures: bool,
           notes: tuple[str, ...] = ()) -> Path:
     """Writes every output of ``results`` (``MissionResult`` or ``FailedCase`` by case name) into
@@ -114,4 +128,4 @@ def write(out: Path, results: dict[str, Any], scenario: dict, figures: bool,
     return report.write_report(out, summaries(results), paths, scenario, notes=notes, figures_note=note)
 
 
-__all__ = ["FailedCase", "failed_case", "status", "summaries", "warm_up_figures", "write"]
+__all__ = ["FailedCase", "failed_case", "output_channel", "status", "summaries", "warm_up_figures", "write"]

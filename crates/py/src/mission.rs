@@ -1,6 +1,7 @@
 //! `heliotrope._native.mission`: one mission run of a scenario.
 
-use heliotrope_sim::mission::{run, MissionError, MissionOutput};
+use heliotrope_sim::mission::{run_streamed, MissionError, MissionOutput, TelemetryStream};
+use heliotrope_sim::telemetry::Telemetry;
 use heliotrope_sim::scenario::{ArraysCase, Scenario, SAMPLE_MISSION_TOML};
 use numpy::ToPyArray;
 use pyo3::prelude::*;
@@ -44,10 +45,15 @@ fn validate(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<()> {
 /// `interrupted = True`; an exception raised by `progress` stops the run and
 /// propagates. A diverged run raises `DivergenceError` carrying `t_s`,
 /// `state`, `value`, `cause` and `output` (this function's dict of the run
-/// up to the divergence).
+/// up to the divergence). With `telemetry_sink`, the telemetry is handed to
+/// `telemetry_sink(chunk)` as it is recorded, `chunk_rows` samples at a time
+/// (`chunk` a dict of numpy arrays by channel, the last one shorter), and
+/// the returned telemetry has no samples; an exception it raises stops the
+/// run and propagates.
 #[pyfunction]
-#[pyo3(signature = (scenario, *, hours=None, case=None, seed=None, progress=None))]
-fn run_case<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, hours: Option<f64>, case: Option<&str>, seed: Option<u64>, progress: Option<Bound<'py, PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+#[pyo3(signature = (scenario, *, hours=None, case=None, seed=None, progress=None, telemetry_sink=None, chunk_rows=3600))]
+#[allow(clippy::too_many_arguments)]
+fn run_case<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, hours: Option<f64>, case: Option<&str>, seed: Option<u64>, progress: Option<Bound<'py, PyAny>>, telemetry_sink: Option<Bound<'py, PyAny>>, chunk_rows: usize) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
         let mut s = scenario_from(py, scenario)?;
         match case {
@@ -66,8 +72,13 @@ fn run_case<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, hours: Option<f6
             s.seed = seed;
         }
         let duration = hours.map(|h| h * 3600.0);
+        if chunk_rows == 0 {
+            return Err(problems_error(py, vec![("chunk_rows".into(), "must be at least 1".into())]));
+        }
         let progress = progress.map(Bound::unbind);
+        let telemetry_sink = telemetry_sink.map(Bound::unbind);
         let mut callback_error: Option<PyErr> = None;
+        let mut sink_error: Option<PyErr> = None;
         let out = py.detach(|| {
             let mut cb = |f: f64| -> bool {
                 Python::attach(|py| {
@@ -83,9 +94,23 @@ fn run_case<'py>(py: Python<'py>, scenario: &Bound<'py, PyAny>, hours: Option<f6
                     }
                 })
             };
-            run(&s, duration, &mut cb)
+            let mut sink = |t: &Telemetry| -> bool {
+                Python::attach(|py| {
+                    match telemetry_dict(py, t).and_then(|chunk| telemetry_sink.as_ref().map_or(Ok(()), |f| f.call1(py, (chunk,)).map(drop))) {
+                        Ok(()) => true,
+                        // Ctrl-C while the sink ran: an interruption like any other (what was written stays).
+                        Err(e) if e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(py) => false,
+                        Err(e) => {
+                            sink_error = Some(e);
+                            false
+                        }
+                    }
+                })
+            };
+            let stream = telemetry_sink.is_some().then_some(TelemetryStream { chunk_rows, sink: &mut sink });
+            run_streamed(&s, duration, &mut cb, stream)
         });
-        if let Some(e) = callback_error {
+        if let Some(e) = callback_error.or(sink_error) {
             return Err(e);
         }
         match out {
@@ -116,11 +141,7 @@ fn output_dict<'py>(py: Python<'py>, out: &MissionOutput) -> PyResult<Bound<'py,
         summary.set_item(*k, *v)?;
     }
     d.set_item("summary", summary)?;
-    let telem = PyDict::new(py);
-    for (name, col) in out.telemetry.names.iter().zip(&out.telemetry.columns) {
-        telem.set_item(name, col.to_pyarray(py))?;
-    }
-    d.set_item("telemetry", telem)?;
+    d.set_item("telemetry", telemetry_dict(py, &out.telemetry)?)?;
     let targets = PyDict::new(py);
     targets.set_item("target_id", (0..out.targets.len() as i64).collect::<Vec<_>>().to_pyarray(py))?;
     targets.set_item("lat_deg", out.targets.iter().map(|g| g.lat_rad.to_degrees()).collect::<Vec<_>>().to_pyarray(py))?;
@@ -133,6 +154,15 @@ fn output_dict<'py>(py: Python<'py>, out: &MissionOutput) -> PyResult<Bound<'py,
     passes.set_item("end_s", out.passes.iter().map(|p| p.end_s).collect::<Vec<_>>().to_pyarray(py))?;
     d.set_item("passes", passes)?;
     Ok(d)
+}
+
+/// Telemetry columns as a dict of numpy arrays by channel.
+fn telemetry_dict<'py>(py: Python<'py>, t: &Telemetry) -> PyResult<Bound<'py, PyDict>> {
+    let telem = PyDict::new(py);
+    for (name, col) in t.names.iter().zip(&t.columns) {
+        telem.set_item(name, col.to_pyarray(py))?;
+    }
+    Ok(telem)
 }
 
 /// The fixed case's joint angle when the scenario flies Sun tracking: its

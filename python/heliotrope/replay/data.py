@@ -25,7 +25,7 @@ import pandas as pd
 from heliotrope import env
 from heliotrope.interchange import check_channels
 
-__all__ = ["CHART_CHANNELS", "REQUIRED_CHANNELS", "pack_case"]
+__all__ = ["CHART_CHANNELS", "REQUIRED_CHANNELS", "channels_used", "pack_case"]
 
 #: Channels the replay cannot do without.
 REQUIRED_CHANNELS = (
@@ -41,6 +41,11 @@ _OPTIONAL = re.compile(r"^(theta_deg_\d+|flex_deflection_deg_\d+|knowledge_error
 #: Orbit channels are sent in km and km/s, under names that say so.
 _KM = {f"r_gcrf_{a}_m": f"r_gcrf_{a}_km" for a in "xyz"} | {f"v_gcrf_{a}_m_s": f"v_gcrf_{a}_km_s" for a in "xyz"}
 _MOON_STEP_S = 600.0
+
+
+def channels_used(names) -> list[str]:
+    """The channels of ``names`` that :func:`pack_case` reads."""
+    return [c for c in names if c in REQUIRED_CHANNELS or _OPTIONAL.match(c)]
 
 
 def _b64(x: np.ndarray) -> str:
@@ -84,7 +89,7 @@ def pack_case(df: pd.DataFrame, case: str, epoch0: str, *, max_samples: int = 20
     n = len(df)
     stride = max(1, math.ceil(n / max_samples))
     idx = np.unique(np.append(np.arange(0, n, stride), n - 1))
-    columns = list(REQUIRED_CHANNELS) + sorted(c for c in df.columns if _OPTIONAL.match(c))
+    columns = list(REQUIRED_CHANNELS) + sorted(c for c in channels_used(df.columns) if c not in REQUIRED_CHANNELS)
     state = {}
     for c in columns:
         x = df[c].to_numpy(dtype=float, na_value=np.nan)[idx]
