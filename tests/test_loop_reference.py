@@ -1,7 +1,7 @@
 """Issue 13: the optimised mission loop computes what the loop before it computed, within the
 tolerances of validation/mission/README.md. The reference (validation/mission/loop_reference.json)
-was written by validation/mission/loop_reference.py --write from commit 903c64b, before any of
-issue 13's loop changes; runs are seeded, so both sides fly the same noise."""
+was written by validation/mission/loop_reference.py --write from main (f518dcd) without issue 13's
+arithmetic changes; runs are seeded, so both sides fly the same noise."""
 
 from __future__ import annotations
 

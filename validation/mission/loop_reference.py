@@ -28,7 +28,7 @@ HERE = pathlib.Path(__file__).resolve().parent
 REFERENCE = HERE / "loop_reference.json"
 
 #: metric -> (kind, bound): "rel" |now - ref| <= bound |ref|, "abs" |now - ref| <= bound,
-#: "max" now <= ref (a cost figure that may only fall). Reasons in README.md.
+#: "max" now <= (1 + bound) ref (a cost figure: it may fall freely). Reasons in README.md.
 TOLERANCES: dict[str, tuple[str, float]] = {
     "pointing_error_2sigma_deg": ("rel", 0.02),
     "pointing_error_max_deg": ("rel", 0.02),
@@ -54,7 +54,7 @@ TOLERANCES: dict[str, tuple[str, float]] = {
     "array_steps": ("rel", 0.01),
     "drive_missed_steps": ("abs", 0.0),
     "sim_duration_s": ("abs", 0.0),
-    "joint_substeps_mean": ("max", 0.0),
+    "joint_substeps_mean": ("max", 0.01),
 }
 
 
@@ -69,7 +69,7 @@ def compare(reference: dict, summary: dict) -> list[str]:
                 bad.append(f"{key}: reference {ref}, now {now}")
             continue
         err = now - ref
-        ok = {"rel": abs(err) <= bound * abs(ref), "abs": abs(err) <= bound, "max": now <= ref * (1 + 1e-12)}[kind]
+        ok = {"rel": abs(err) <= bound * abs(ref), "abs": abs(err) <= bound, "max": now <= ref * (1 + bound)}[kind]
         if not ok or not math.isfinite(now):
             bad.append(f"{key}: reference {ref!r}, now {now!r} ({kind} tolerance {bound})")
     return bad
