@@ -10,12 +10,14 @@
 //!   at once may exceed what three wheels give about the drive axis). Wheels at their speed limit are not
 //!   judged (the motor cuts out by design there).
 //! * **Array drives**: each encoder against the drive model's predicted
-//!   angle (what the commands should have done). Off by more than
-//!   `drive_error_deg` for `drive_confirm_s` -- at rest, or during a move
-//!   by more than that plus a fifth of the distance moved so far (the
-//!   model's rate may be off by that before identification) --: the drive
-//!   is stuck or has slipped; its array is marked failed (no more steps,
-//!   no coupling feedforward).
+//!   angle (what the commands should have done). At rest, off by more than
+//!   `drive_error_deg` for `drive_confirm_s`; through a burst of moves
+//!   (queued ones included, until the encoder arrives), *behind* the model
+//!   by more than that plus a fifth of the distance the model moved (its
+//!   rate may be off by that before identification; ahead is healthy: a
+//!   faster drive, or one already on its queued move): the drive is stuck
+//!   or has slipped; its array is marked failed (no more steps, no
+//!   coupling feedforward).
 //! * **Star-tracker heads**: a head silent for `star_tracker_timeout_s`
 //!   while its boresight is predicted clear (estimated Sun more than
 //!   `star_tracker_sun_clear_deg` and the estimated Earth limb more than
@@ -298,14 +300,25 @@ impl Fdir {
                 continue;
             }
             let pred = inp.drive_pred_rad[j];
-            if !inp.drive_moving[j] {
-                self.drive_from_rad[j] = None;
-            } else if self.drive_from_rad[j].is_none() {
+            if inp.drive_moving[j] && self.drive_from_rad[j].is_none() {
                 self.drive_from_rad[j] = Some(pred);
             }
             let Some(angle) = inp.encoder_rad[j] else { continue };
-            let allowance = self.drive_from_rad[j].map_or(0.0, |from| 0.2 * (pred - from).abs());
-            let off = (angle - pred).abs() > self.cfg.drive_error_rad + allowance;
+            let off = match self.drive_from_rad[j] {
+                // A burst of moves (queued ones included) from `from`: the true
+                // drive may run ahead of the model (faster, or already on a
+                // queued move) and lag it by the model's rate error (a fifth of
+                // the distance); a stuck or slipping one falls behind further.
+                Some(from) => {
+                    let dir = (pred - from).signum();
+                    let behind = dir * (pred - angle);
+                    if !inp.drive_moving[j] && (angle - pred).abs() <= self.cfg.drive_error_rad {
+                        self.drive_from_rad[j] = None; // arrived: the burst is over
+                    }
+                    behind > self.cfg.drive_error_rad + 0.2 * (pred - from).abs()
+                }
+                None => (angle - pred).abs() > self.cfg.drive_error_rad,
+            };
             self.drive_over_s[j] = if off { self.drive_over_s[j] + dt } else { 0.0 };
             if self.drive_over_s[j] >= self.cfg.drive_confirm_s {
                 self.state.array_failed[j] = true;
