@@ -10,14 +10,13 @@
 //!   at once may exceed what three wheels give about the drive axis). Wheels at their speed limit are not
 //!   judged (the motor cuts out by design there).
 //! * **Array drives**: each encoder against the drive model's predicted
-//!   angle (what the commands should have done). At rest, off by more than
-//!   `drive_error_deg` for `drive_confirm_s`; through a burst of moves
-//!   (queued ones included, until the encoder arrives), *behind* the model
-//!   by more than that plus a fifth of the distance the model moved (its
-//!   rate may be off by that before identification; ahead is healthy: a
-//!   faster drive, or one already on its queued move): the drive is stuck
-//!   or has slipped; its array is marked failed (no more steps, no
-//!   coupling feedforward).
+//!   angle, judged on what no healthy drive does whatever its true rate and
+//!   timing: through a burst of moves (queued ones included) the encoder has
+//!   not left the burst's start while the model moved twice `drive_error_deg`
+//!   (stuck), or at rest it is off the model by more than `drive_error_deg`
+//!   once a healthy drive would have arrived (`ARRIVAL_S` after the burst;
+//!   slipped), for `drive_confirm_s`: its array is marked failed (no more
+//!   steps, no coupling feedforward).
 //! * **Star-tracker heads**: a head silent for `star_tracker_timeout_s`
 //!   while its boresight is predicted clear (estimated Sun more than
 //!   `star_tracker_sun_clear_deg` and the estimated Earth limb more than
@@ -47,6 +46,10 @@ use nalgebra::Vector3;
 const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// `[fsw.fdir]`: thresholds and switches (defaults in [`FdirConfig::default`]).
+/// After a burst of moves a healthy drive is at the model's angle within this long [s]
+/// (a drive 30 % slower than the model on a 100 s unwinding move).
+const ARRIVAL_S: f64 = 30.0;
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FdirConfig {
     pub enabled: bool,
@@ -215,6 +218,8 @@ pub struct Fdir {
     drive_over_s: Vec<f64>,
     /// Where each drive model's current move started [rad] (None at rest).
     drive_from_rad: Vec<Option<f64>>,
+    /// How long each drive model has been at rest since its burst [s].
+    drive_rest_s: Vec<f64>,
     st_silent_s: Vec<f64>,
     mag_silent_s: f64,
     /// Bias estimates every tenth of the window, oldest first (fixed ring).
@@ -237,6 +242,7 @@ impl Fdir {
             wheel_over_s: vec![0.0; n_wheels],
             drive_over_s: vec![0.0; n_arrays],
             drive_from_rad: vec![None; n_arrays],
+            drive_rest_s: vec![0.0; n_arrays],
             st_silent_s: vec![0.0; n_heads],
             mag_silent_s: 0.0,
             bias_ring: [(0, Vector3::zeros()); 11],
@@ -304,18 +310,21 @@ impl Fdir {
                 self.drive_from_rad[j] = Some(pred);
             }
             let Some(angle) = inp.encoder_rad[j] else { continue };
+            // Judged on what no healthy drive does, whatever its true rate and timing: not
+            // moving at all while the model has moved (stuck), or at rest off the model's
+            // angle once a healthy drive would long have arrived (slipped).
             let off = match self.drive_from_rad[j] {
-                // A burst of moves (queued ones included) from `from`: the true
-                // drive may run ahead of the model (faster, or already on a
-                // queued move) and lag it by the model's rate error (a fifth of
-                // the distance); a stuck or slipping one falls behind further.
                 Some(from) => {
-                    let dir = (pred - from).signum();
-                    let behind = dir * (pred - angle);
-                    if !inp.drive_moving[j] && (angle - pred).abs() <= self.cfg.drive_error_rad {
-                        self.drive_from_rad[j] = None; // arrived: the burst is over
+                    let stuck = (pred - from).abs() > 2.0 * self.cfg.drive_error_rad && (angle - from).abs() < 0.5 * self.cfg.drive_error_rad;
+                    if !inp.drive_moving[j] {
+                        self.drive_rest_s[j] += dt;
+                        if (angle - pred).abs() <= self.cfg.drive_error_rad || self.drive_rest_s[j] >= ARRIVAL_S {
+                            self.drive_from_rad[j] = None; // arrived, or a healthy drive would have
+                        }
+                    } else {
+                        self.drive_rest_s[j] = 0.0;
                     }
-                    behind > self.cfg.drive_error_rad + 0.2 * (pred - from).abs()
+                    stuck
                 }
                 None => (angle - pred).abs() > self.cfg.drive_error_rad,
             };
