@@ -1,7 +1,8 @@
 //! Electrical power: articulated solar arrays with the Kelly cosine and a battery.
 //!
 //! Generation per array `P = gamma(beta) * P_max * illumination` (paper Eq. 27),
-//! with `gamma` the Kelly cosine tabulated and linearly interpolated.
+//! with `gamma` the Kelly cosine: the cosine law times the tabulated Kelly
+//! correction, interpolated linearly.
 
 use heliotrope_model::config::{count, num, Fields, Problems, Range};
 
@@ -12,12 +13,21 @@ const KELLY_DEG: [(f64, f64); 7] = [(0.0, 1.000), (30.0, 0.866), (50.0, 0.635), 
 
 /// Relative power generated at Sun incidence angle `beta_rad` (angle between
 /// the power-face normal and the Sun direction), in [0, 1].
+///
+/// The table is the cosine law up to 30 deg (cos 30 deg = 0.866) and falls
+/// below it further out (cover-glass reflection). Interpolating the table
+/// itself would put a 0.45 %/deg slope at normal incidence, where the true
+/// curve is flat (cos 1 deg = 0.99985); so the correction `gamma / cos` is
+/// interpolated and multiplied by `cos beta`: exact at every table point,
+/// the cosine law below 30 deg.
 pub fn kelly_cosine(beta_rad: f64) -> f64 {
     let deg = beta_rad.abs().to_degrees().min(180.0);
+    let ratio = |(a, g): (f64, f64)| if g > 0.0 { g / a.to_radians().cos() } else { 0.0 };
     for w in KELLY_DEG.windows(2) {
-        let ((a0, g0), (a1, g1)) = (w[0], w[1]);
+        let (a0, a1) = (w[0].0, w[1].0);
         if deg <= a1 {
-            return g0 + (g1 - g0) * (deg - a0) / (a1 - a0);
+            let (k0, k1) = (ratio(w[0]), ratio(w[1]));
+            return deg.to_radians().cos() * (k0 + (k1 - k0) * (deg - a0) / (a1 - a0));
         }
     }
     0.0
@@ -147,8 +157,28 @@ mod tests {
         for (deg, g) in [(0.0, 1.0), (30.0, 0.866), (50.0, 0.635), (60.0, 0.45), (80.0, 0.1), (85.0, 0.0), (120.0, 0.0)] {
             assert!((kelly_cosine(f64::to_radians(deg)) - g).abs() < 1e-12, "{deg}");
         }
-        assert!((kelly_cosine(f64::to_radians(15.0)) - 0.933).abs() < 1e-12);
         assert!((kelly_cosine(f64::to_radians(-30.0)) - 0.866).abs() < 1e-12);
+        // Between the knots: the cosine times the interpolated correction.
+        let k = |a: f64, g: f64| g / a.to_radians().cos();
+        let k55 = 0.5 * (k(50.0, 0.635) + k(60.0, 0.45));
+        assert!((kelly_cosine(f64::to_radians(55.0)) - 55f64.to_radians().cos() * k55).abs() < 1e-12);
+    }
+
+    #[test]
+    fn kelly_cosine_is_the_cosine_law_near_normal_and_never_rises() {
+        // The table's first segment is the cosine law (0.866 = cos 30 deg to 3 digits).
+        for i in 0..=300 {
+            let b = f64::to_radians(i as f64 * 0.1);
+            assert!((kelly_cosine(b) - b.cos() * (1.0 + (0.866 / 30f64.to_radians().cos() - 1.0) * i as f64 / 300.0)).abs() < 1e-12);
+            // Within the table's 3-digit rounding of cos 30 deg (2.9e-5 relative).
+            assert!((kelly_cosine(b) - b.cos()).abs() < 3e-5, "{i}");
+        }
+        let mut prev = 1.0;
+        for i in 0..=1800 {
+            let g = kelly_cosine(f64::to_radians(i as f64 * 0.1));
+            assert!(g <= prev + 1e-15 && (0.0..=1.0).contains(&g), "{i}");
+            prev = g;
+        }
     }
 
     #[test]

@@ -101,3 +101,27 @@ fn streamed_telemetry_is_the_whole_telemetry_in_chunks() {
     assert!(stopped.interrupted);
     assert_eq!(calls, 1);
 }
+
+/// The arrays start in the turn an eclipse's unwinding would have left them
+/// in, with room for the sunlit arc ahead: the sample mission starts in
+/// sunlight, and its first arc winds the arrays about 300 deg (the orbit's
+/// turn plus the roll switches of its passes). Started at the Sun-facing
+/// angle nearest zero (-112 deg) against the +-360 deg travel limit, the
+/// arrays had to unwind a full turn in sunlight 32 min in (a jump of the
+/// command by 348 deg, arrays off the Sun for a minute).
+#[test]
+fn the_first_sunlit_arc_needs_no_unwinding() {
+    let s = Scenario::from_toml_str(SAMPLE_MISSION_TOML).unwrap();
+    let out = run(&s, Some(3600.0), &mut |_| true).unwrap();
+    let t = &out.telemetry;
+    let cfg = heliotrope_fsw::FswConfig::from_value(&s.fsw, "fsw").unwrap();
+    let sun = t.column("illumination").unwrap();
+    for j in 0..2 {
+        let limit_deg = cfg.articulation.travel_limit_of(j).to_degrees();
+        let des = t.column(&format!("theta_des_deg_{j}")).unwrap();
+        // In full Sun (the unwinding at eclipse entry is in the dark, by design).
+        let jump = (1..t.len()).filter(|&i| sun[i - 1] == 1.0 && sun[i] == 1.0).map(|i| (des[i] - des[i - 1]).abs()).fold(0.0, f64::max);
+        assert!(jump < 90.0, "array {j}: the command jumped {jump:.1} deg in sunlight");
+        assert!(des.iter().all(|d| d.abs() <= limit_deg + 1e-9), "array {j} beyond its travel limit");
+    }
+}

@@ -9,6 +9,7 @@ use heliotrope_env::orbit::tle::Tle;
 use heliotrope_env::targets::Target as EnvTarget;
 use heliotrope_env::time::EarthOrientation;
 use heliotrope_env::EnvError;
+use heliotrope_fsw::articulation::unwound_target;
 use heliotrope_fsw::{align_constrain, sun_tracking_angle_axis};
 use heliotrope_model::attitude::dcm_from_quat;
 use heliotrope_fsw::config::FswConfig;
@@ -74,7 +75,8 @@ pub fn build(s: &Scenario, duration_s: f64) -> Result<(Plan, Fsw, Truth), Missio
     let pass_sites_itrf_m = passes.iter().map(|p| env_targets[p.target].site.to_itrf_m()).collect();
     let fsw = flight_software(s, &passes, &targets, &tle)?;
     let arrays = Arrays::new(&s.spacecraft, &s.fsw_spacecraft).map_err(|e| config_error("fsw_spacecraft", e))?;
-    let truth = truth_on_first_target(s, tle, earth, &arrays, env_targets[passes[0].target].site.to_itrf_m())?;
+    let travel_limits_rad: Vec<f64> = (0..arrays.arrays.len()).map(|j| fsw.cfg.articulation.travel_limit_of(j)).collect();
+    let truth = truth_on_first_target(s, tle, earth, &arrays, env_targets[passes[0].target].site.to_itrf_m(), &travel_limits_rad)?;
     Ok((Plan { targets, passes, pass_sites_itrf_m, arrays }, fsw, truth))
 }
 
@@ -121,8 +123,10 @@ fn flight_software(s: &Scenario, passes: &[Pass], targets: &[Geodetic], tle: &Tl
 /// `initial.theta_deg` when the scenario gives them; else the flexible
 /// hinges at rest and the drives at the case's angle: the fixed angle, or
 /// for Sun tracking the angle facing the Sun (a mission starts in its
-/// nominal state, not with a half-turn of the arrays to make).
-fn truth_on_first_target(s: &Scenario, tle: Tle, earth: EarthRotationTable, arrays: &Arrays, first_site_itrf_m: Vector3<f64>) -> Result<Truth, MissionError> {
+/// nominal state, not with a half-turn of the arrays to make), in the turn
+/// with room to wind through the sunlit arc ahead ([`winding_direction`]), as
+/// an eclipse's unwinding would have left it.
+fn truth_on_first_target(s: &Scenario, tle: Tle, earth: EarthRotationTable, arrays: &Arrays, first_site_itrf_m: Vector3<f64>, travel_limits_rad: &[f64]) -> Result<Truth, MissionError> {
     let mut theta0: Vec<f64> = match &s.initial.theta_rad {
         Some(t) => t.clone(),
         None => (1..=s.spacecraft.n_joints()).map(|k| s.spacecraft.joint(k).rest_angle_rad).collect(),
@@ -162,14 +166,36 @@ fn truth_on_first_target(s: &Scenario, tle: Tle, earth: EarthRotationTable, arra
     if let (None, ArraysCase::SunTrack) = (&s.initial.theta_rad, s.arrays) {
         let sun_b = dcm_from_quat(&q0) * sun;
         let poses = heliotrope_model::Poses::at(&truth.sc, &truth.state.theta);
-        for a in &arrays.arrays {
+        for (a, &limit) in arrays.arrays.iter().zip(travel_limits_rad) {
             let (k, pose) = (a.drive_joint + 1, &poses.bodies[a.drive_joint + 1]);
+            let axis_b = nalgebra::Unit::new_normalize(pose.axis_b);
             let normal0_b = poses.bodies[truth.sc.joint(k).parent].c_bk * Vector3::z();
-            if let Some(angle) = sun_tracking_angle_axis(&nalgebra::Unit::new_normalize(pose.axis_b), &normal0_b, &sun_b, 0.0) {
-                theta0[a.drive_joint] = angle;
+            if let Some(angle) = sun_tracking_angle_axis(&axis_b, &normal0_b, &sun_b, 0.0) {
+                let w = if limit.is_finite() { std::f64::consts::TAU * winding_direction(&truth, &axis_b, &normal0_b, angle) } else { 0.0 };
+                theta0[a.drive_joint] = if w == 0.0 { angle } else { unwound_target(angle, angle, limit, w.max(0.0), (-w).max(0.0)) };
             }
         }
         truth.set_joint_angles(&theta0);
     }
     Ok(truth)
+}
+
+/// The direction (+1, -1; 0 when unknown) a Sun-tracking drive winds at the
+/// start: the sign of its rate in the nominal attitude (payload on nadir, +Y
+/// toward the Sun) over the next minute. The arcs' roll switches add to the
+/// orbit's turn (up to 300 deg in a sunlit arc of the sample mission), so the
+/// start leaves a full turn of room that way.
+fn winding_direction(truth: &Truth, axis_b: &nalgebra::Unit<Vector3<f64>>, normal0_b: &Vector3<f64>, angle_rad: f64) -> f64 {
+    const DT_S: f64 = 60.0;
+    let (r, v, sun) = (truth.r_gcrf_m, truth.v_gcrf_m_s, truth.env.sun_gcrf_m);
+    let n = nalgebra::Unit::new_normalize(r.cross(&v));
+    let r1 = nalgebra::Rotation3::from_axis_angle(&n, v.norm() / r.norm() * DT_S) * r;
+    let angle_at = |r: &Vector3<f64>| {
+        let q = align_constrain(&Vector3::z(), &-r, &Vector3::y(), &(sun - r)).ok()?;
+        sun_tracking_angle_axis(axis_b, normal0_b, &(dcm_from_quat(&q) * (sun - r)), angle_rad)
+    };
+    match (angle_at(&r), angle_at(&r1)) {
+        (Some(a0), Some(a1)) => (a1 - a0).signum(),
+        _ => 0.0,
+    }
 }

@@ -162,9 +162,10 @@ impl Recorder {
         for j in 0..nj {
             let normal_b = self.poses.bodies[self.arrays.arrays[j].panel_body].c_bk * Vector3::z();
             let beta = normal_b.angle(&geo.sun_b);
-            let g = kelly_cosine(beta) * truth.env.illumination;
+            // gamma(beta) is the arrays' pointing (paper Eq. 27); the penumbra scales the power, not gamma.
+            let g = kelly_cosine(beta);
             coeff_sum += g;
-            gen_w += g * self.p_max_w;
+            gen_w += g * self.p_max_w * truth.env.illumination;
             let angle = if sunlit { beta.to_degrees() } else { f64::NAN };
             if sunlit {
                 m.sun_angle_sum_deg += angle;
@@ -172,7 +173,8 @@ impl Recorder {
             }
             self.row[tm_joint0 + PER_JOINT.len() * j + 3] = angle;
         }
-        let power_coeff = if nj > 0 { coeff_sum / nj as f64 } else { 0.0 };
+        // Zero in the Earth's shadow, where no pointing yields power.
+        let power_coeff = if nj > 0 && sunlit { coeff_sum / nj as f64 } else { 0.0 };
         if sunlit {
             m.power_coeff_sum += power_coeff;
             m.sunlit_n += 1;
