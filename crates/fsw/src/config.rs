@@ -12,10 +12,12 @@
 //! star_tracker_cross_arcsec = 6.0  # 1 sigma across the boresight
 //! star_tracker_about_arcsec = 40.0 # 1 sigma about the boresight
 //! star_tracker_boresight_b = [0.0, 0.0, -1.0]
+//! star_tracker_alignment_arcsec = 0.0 # 1 sigma per axis: how well the head's mounting is known (considered, not estimated)
 //! [[fsw.nav.star_tracker]]          # one table per head, in [hw] order (several heads);
 //! boresight_b = [0.0, 0.0, -1.0]    #   absent keys take the star_tracker_* values above
 //! cross_arcsec = 6.0
 //! about_arcsec = 40.0
+//! alignment_arcsec = 0.0
 //! sun_sensor_sigma_deg = 0.5       # fine Sun sensor direction noise
 //! css_sigma_deg = 5.0              # coarse Sun sensor solution noise
 //! css_normals_b = [[1,0,0], ...]   # coarse Sun sensor normals (optional)
@@ -148,6 +150,8 @@ pub struct StarTrackerHead {
     pub boresight_b: Vector3<f64>,
     pub cross_rad: f64,
     pub about_rad: f64,
+    /// Uncertainty of its mounting, 1 sigma per body axis [rad].
+    pub alignment_rad: f64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -396,6 +400,7 @@ impl FswConfig {
                 st_cross_rad: num(&mut n, "star_tracker_cross_arcsec", dm.st_cross_rad, ARCSEC, Check::Positive, errs),
                 st_about_rad: num(&mut n, "star_tracker_about_arcsec", dm.st_about_rad, ARCSEC, Check::Positive, errs),
                 st_boresight_b: axis(&mut n, "star_tracker_boresight_b", dm.st_boresight_b, errs),
+                st_alignment_rad: num(&mut n, "star_tracker_alignment_arcsec", dm.st_alignment_rad, ARCSEC, Check::NonNegative, errs),
                 sun_sigma_rad: num(&mut n, "sun_sensor_sigma_deg", dm.sun_sigma_rad, DEG, Check::Positive, errs),
                 mag_sigma_rad: num(&mut n, "magnetometer_sigma_deg", dm.mag_sigma_rad, DEG, Check::Positive, errs),
                 init_att_sigma_rad: num(&mut n, "initial_attitude_sigma_deg", dm.init_att_sigma_rad, DEG, Check::Positive, errs),
@@ -411,6 +416,7 @@ impl FswConfig {
                         boresight_b: axis(&mut h, "boresight_b", m.st_boresight_b, errs),
                         cross_rad: num(&mut h, "cross_arcsec", m.st_cross_rad, ARCSEC, Check::Positive, errs),
                         about_rad: num(&mut h, "about_arcsec", m.st_about_rad, ARCSEC, Check::Positive, errs),
+                        alignment_rad: num(&mut h, "alignment_arcsec", m.st_alignment_rad, ARCSEC, Check::NonNegative, errs),
                     };
                     h.finish(errs);
                     head

@@ -15,7 +15,7 @@ use crate::earth;
 use crate::fdir::{next_eclipse_s, EventKind, Fdir, FdirInput};
 use crate::guidance::{Guidance, GuidanceInput, Mode, References, Rva, Sky};
 use crate::models::{OnboardEphemeris, OnboardOrbitModel};
-use crate::nav::{css_sun_vector_b, star_tracker_covariance_b, triad, GpsFix, JointEstimator, Mekf, OrbitEstimator, OrbitSource};
+use crate::nav::{css_sun_vector_b, triad, GpsFix, HeadModel, JointEstimator, Mekf, OrbitEstimator, OrbitSource};
 use crate::nominal::Nominal;
 use crate::sunrise::sunrise_in_s;
 use heliotrope_model::attitude as quat;
@@ -215,8 +215,6 @@ pub struct Fsw {
     coupling_phi: Vec<Vector3<f64>>,
     ephem: Box<dyn OnboardEphemeris>,
     tle: Option<Box<dyn OnboardOrbitModel>>,
-    /// Each star-tracker head's noise covariance in B.
-    st_heads: Vec<Matrix3<f64>>,
     theta: Vec<f64>,
     theta_dot: Vec<f64>,
     theta_ddot: Vec<f64>,
@@ -292,19 +290,18 @@ impl Fsw {
             ctrl.rate_cap_rad_s = cfg.guidance.slew_rate_max_rad_s.min(RATE_CAP_FRACTION * cfg.nav.star_tracker_max_rate_rad_s);
             ctrl.accel_limit_rad_s2 = alloc.torque_envelope_nm / nominal.i_sys_b_kg_m2().symmetric_eigenvalues().max();
         }
-        let st_heads: Vec<Matrix3<f64>> = if cfg.nav.star_trackers.is_empty() {
-            vec![star_tracker_covariance_b(&m.st_boresight_b, m.st_cross_rad, m.st_about_rad)]
+        let mekf = if cfg.nav.star_trackers.is_empty() {
+            Mekf::new(cfg.nav.mekf)
         } else {
-            cfg.nav.star_trackers.iter().map(|h| star_tracker_covariance_b(&h.boresight_b, h.cross_rad, h.about_rad)).collect()
+            Mekf::with_heads(cfg.nav.mekf, cfg.nav.star_trackers.iter().map(|h| HeadModel::new(&h.boresight_b, h.cross_rad, h.about_rad, h.alignment_rad)).collect())
         };
         let st_boresights_b: Vec<Vector3<f64>> = if cfg.nav.star_trackers.is_empty() { vec![m.st_boresight_b] } else { cfg.nav.star_trackers.iter().map(|h| h.boresight_b).collect() };
-        let fdir = Fdir::new(cfg.fdir, nw, n, st_heads.len());
+        let fdir = Fdir::new(cfg.fdir, nw, n, st_boresights_b.len());
         Ok(Fsw {
-            st_heads,
             coupling_id: CouplingEstimator::new(n, rate_sigma),
             coupling_gain: vec![1.0; n],
             coupling_phi: vec![Vector3::zeros(); n],
-            mekf: Mekf::new(cfg.nav.mekf),
+            mekf,
             orbit: OrbitEstimator::new(cfg.nav.gps_timeout_s),
             joints: vec![JointEstimator::new(cfg.nav.encoder_alpha, cfg.nav.encoder_beta, cfg.nav.encoder_gamma); n],
             guidance,
@@ -380,7 +377,7 @@ impl Fsw {
 
     /// The star-tracker heads the flight software knows (at least one).
     pub fn star_tracker_heads(&self) -> usize {
-        self.st_heads.len()
+        self.st_boresights_b.len()
     }
 
     pub fn cycle_ns(&self) -> i64 {
@@ -516,9 +513,9 @@ impl Fsw {
         let sun_eci = self.ephem.sun_dir_eci(t_ns);
         let field_eci = self.field_eci(t_ns);
         let mut nav_mode = if self.mekf.is_initialised() { NavMode::Propagating } else { NavMode::Uninitialised };
-        for (st, r_b) in m.star_trackers.iter().zip(&self.st_heads) {
+        for (head, st) in m.star_trackers.iter().enumerate().take(self.st_boresights_b.len()) {
             if let Some(st) = st {
-                if self.mekf.update_star_tracker_head(st.t_ns.min(t_ns), &st.q_bi, r_b) {
+                if self.mekf.update_star_tracker_head(st.t_ns.min(t_ns), &st.q_bi, head) {
                     self.last_st_ns = Some(t_ns);
                     nav_mode = NavMode::StarTracker;
                 }

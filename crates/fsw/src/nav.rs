@@ -1,5 +1,9 @@
 //! Navigation: a multiplicative EKF for attitude error and gyro bias (star
-//! tracker + gyro; Sun sensors + magnetometer fallback), orbit knowledge
+//! tracker + gyro; Sun sensors + magnetometer fallback) that considers the
+//! star-tracker heads' unknown mounting errors (a Schmidt-Kalman filter: the
+//! alignments are not estimated, their uncertainty and its correlation with the
+//! state are carried, so the reported covariance stays honest about a bias the
+//! filter cannot observe), orbit knowledge
 //! from GPS with an onboard propagator and the TLE fallback, joint angles
 //! and rates from the encoders, and the coarse-Sun-sensor solution.
 
@@ -22,6 +26,9 @@ pub struct MekfSettings {
     pub st_about_rad: f64,
     /// Star-tracker boresight in B (sensor +Z).
     pub st_boresight_b: Vector3<f64>,
+    /// Uncertainty of the head's mounting (1 sigma per body axis, a constant
+    /// rotation the filter considers but does not estimate) [rad].
+    pub st_alignment_rad: f64,
     /// Direction noise of a Sun-sensor vector and of the magnetometer
     /// direction against the onboard field model (1 sigma) [rad].
     pub sun_sigma_rad: f64,
@@ -46,6 +53,7 @@ impl Default for MekfSettings {
             st_cross_rad: (6.0_f64 / 3600.0).to_radians(),
             st_about_rad: (40.0_f64 / 3600.0).to_radians(),
             st_boresight_b: Vector3::new(0.0, 0.0, -1.0),
+            st_alignment_rad: 0.0,
             sun_sigma_rad: 0.5_f64.to_radians(),
             mag_sigma_rad: 2.0_f64.to_radians(),
             init_att_sigma_rad: 2.0_f64.to_radians(),
@@ -58,7 +66,24 @@ impl Default for MekfSettings {
 
 const HISTORY: usize = 64;
 
-/// MEKF state: `q_bi`, gyro bias, covariance of `[dtheta (B), dbias]`.
+/// A star-tracker head as the filter models it, both covariances in B: the
+/// white noise of its attitude and its unknown constant mounting error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeadModel {
+    pub noise_b: Matrix3<f64>,
+    pub alignment_b: Matrix3<f64>,
+}
+
+impl HeadModel {
+    /// A head with `boresight_b`: noise `cross_rad` / `about_rad` (1 sigma)
+    /// across and about the boresight, mounting known to `alignment_rad` (1 sigma per axis).
+    pub fn new(boresight_b: &Vector3<f64>, cross_rad: f64, about_rad: f64, alignment_rad: f64) -> Self {
+        HeadModel { noise_b: star_tracker_covariance_b(boresight_b, cross_rad, about_rad), alignment_b: Matrix3::identity() * alignment_rad.powi(2) }
+    }
+}
+
+/// MEKF state: `q_bi`, gyro bias, covariance of `[dtheta (B), dbias]`, and
+/// per head the cross-covariance of that state with the head's mounting error.
 #[derive(Debug, Clone)]
 pub struct Mekf {
     pub settings: MekfSettings,
@@ -68,7 +93,9 @@ pub struct Mekf {
     omega_b: Vector3<f64>,
     t_ns: i64,
     initialised: bool,
-    r_st_b: Matrix3<f64>,
+    heads: Vec<HeadModel>,
+    /// `E[x a_h^T]` of the state error `x` and head `h`'s mounting error `a_h`.
+    p_xa: Vec<SMatrix<f64, 6, 3>>,
     hist: [(i64, Vector4<f64>, Vector3<f64>); HISTORY],
     hist_len: usize,
     hist_head: usize,
@@ -82,8 +109,15 @@ pub struct Mekf {
 }
 
 impl Mekf {
+    /// A filter with the one head of `settings`.
     pub fn new(settings: MekfSettings) -> Self {
-        let r_st_b = star_tracker_covariance_b(&settings.st_boresight_b, settings.st_cross_rad, settings.st_about_rad);
+        let head = HeadModel::new(&settings.st_boresight_b, settings.st_cross_rad, settings.st_about_rad, settings.st_alignment_rad);
+        Self::with_heads(settings, vec![head])
+    }
+
+    /// A filter with these star-tracker heads (indexed as in [`Self::update_star_tracker_head`]).
+    pub fn with_heads(settings: MekfSettings, heads: Vec<HeadModel>) -> Self {
+        let p_xa = vec![SMatrix::zeros(); heads.len()];
         let mut m = Mekf {
             settings,
             q_bi: Vector4::new(0.0, 0.0, 0.0, 1.0),
@@ -92,7 +126,8 @@ impl Mekf {
             omega_b: Vector3::zeros(),
             t_ns: 0,
             initialised: false,
-            r_st_b,
+            heads,
+            p_xa,
             hist: [(0, Vector4::new(0.0, 0.0, 0.0, 1.0), Vector3::zeros()); HISTORY],
             hist_len: 0,
             hist_head: 0,
@@ -108,6 +143,7 @@ impl Mekf {
     fn reset_covariance(&mut self) {
         let (a, b) = (self.settings.init_att_sigma_rad.powi(2), self.settings.init_bias_sigma_rad_s.powi(2));
         self.p = Matrix6::from_diagonal(&Vector6::new(a, a, a, b, b, b));
+        self.p_xa.iter_mut().for_each(|c| c.fill(0.0));
     }
 
     /// Starts the filter at `q_bi` (keeps the bias estimate, resets the
@@ -128,6 +164,10 @@ impl Mekf {
         self.p = Matrix6::zeros();
         self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * a));
         self.p.fixed_view_mut::<3, 3>(3, 3).copy_from(&pb);
+        // The new attitude's error is dominated by `a`; its correlation with the mountings is dropped with the old attitude's.
+        for c in &mut self.p_xa {
+            c.fixed_view_mut::<3, 3>(0, 0).fill(0.0);
+        }
         self.hist_len = 0;
         self.push_history();
     }
@@ -153,7 +193,7 @@ impl Mekf {
         &self.p
     }
 
-    /// 3-sigma attitude bounds per body axis [rad].
+    /// 3-sigma attitude bounds per body axis [rad] (the heads' mounting uncertainty included).
     pub fn attitude_3sigma_rad(&self) -> Vector3<f64> {
         Vector3::new(self.p[(0, 0)].sqrt(), self.p[(1, 1)].sqrt(), self.p[(2, 2)].sqrt()) * 3.0
     }
@@ -170,6 +210,9 @@ impl Mekf {
                 }
             }
             self.p[(i, i)] = self.p[(i, i)].max(sigma_rad_s * sigma_rad_s);
+            for c in &mut self.p_xa {
+                c.row_mut(i).fill(0.0);
+            }
         }
     }
 
@@ -257,18 +300,30 @@ impl Mekf {
             q[(i + 3, i + 3)] = q22;
         }
         self.p = phi * self.p * phi.transpose() + q;
+        for c in &mut self.p_xa {
+            *c = phi * *c;
+        }
         self.q_bi = quat::propagate(&self.q_bi, w, dt);
         self.t_ns = t_ns;
         self.push_history();
     }
 
-    /// A 3-component update `y = H x + v` with `H = [h_att, 0]` (or the full
-    /// `[h_att, h_bias]`), noise covariance `r`. Returns false if gated out.
-    fn update3(&mut self, y: &Vector3<f64>, h_att: &Matrix3<f64>, r: &Matrix3<f64>) -> bool {
+    /// A 3-component update `y = H x + a_h + v` with `H = [h_att, 0]`, noise
+    /// covariance `r` and, for a star-tracker head `h`, its mounting error
+    /// `a_h` considered (Schmidt-Kalman: the gain and every covariance account
+    /// for it, the alignment itself is not updated). Returns false if gated out.
+    fn update3(&mut self, y: &Vector3<f64>, h_att: &Matrix3<f64>, r: &Matrix3<f64>, head: Option<usize>) -> bool {
         let mut h = SMatrix::<f64, 3, 6>::zeros();
         h.fixed_view_mut::<3, 3>(0, 0).copy_from(h_att);
-        let ph = self.p * h.transpose();
-        let s = h * ph + r;
+        let p_ya = head.map(|i| (self.p_xa[i], self.heads[i].alignment_b));
+        // Cross-covariance of the state with the measurement error, and the innovation covariance.
+        let mut ph = self.p * h.transpose();
+        let mut s = h * ph + r;
+        if let Some((c, a)) = &p_ya {
+            let hc = h * c;
+            ph += c;
+            s += hc + hc.transpose() + a;
+        }
         let Some(s_inv) = s.try_inverse() else {
             self.rejected += 1;
             return false;
@@ -279,9 +334,20 @@ impl Mekf {
         }
         let k = ph * s_inv;
         let dx = k * y;
+        // Joseph form with the considered error: x+ = (I - K H) x - K (a_h + v).
         let ikh = Matrix6::identity() - k * h;
-        self.p = ikh * self.p * ikh.transpose() + k * r * k.transpose();
-        self.p = (self.p + self.p.transpose()) * 0.5;
+        let mut p = ikh * self.p * ikh.transpose() + k * r * k.transpose();
+        if let Some((c, a)) = &p_ya {
+            let cross = ikh * c * k.transpose();
+            p += k * a * k.transpose() - cross - cross.transpose();
+        }
+        self.p = (p + p.transpose()) * 0.5;
+        for (j, c) in self.p_xa.iter_mut().enumerate() {
+            *c = ikh * *c;
+            if head == Some(j) {
+                *c -= k * self.heads[j].alignment_b;
+            }
+        }
         self.q_bi = quat::mul(&quat::from_rotation_vector(&Vector3::new(dx[0], dx[1], dx[2])), &self.q_bi);
         self.q_bi /= self.q_bi.norm();
         self.bias_b += Vector3::new(dx[3], dx[4], dx[5]);
@@ -291,15 +357,13 @@ impl Mekf {
 
     /// Star-tracker update with the measured `q_bi` taken at `t_meas_ns`
     /// (at or before the filter time; latency handled through the history),
-    /// with the settings' head ([`MekfSettings::st_boresight_b`]).
+    /// from the first head (for [`Mekf::new`], the settings' head).
     pub fn update_star_tracker(&mut self, t_meas_ns: i64, q_meas_bi: &Vector4<f64>) -> bool {
-        let r = self.r_st_b;
-        self.update_star_tracker_head(t_meas_ns, q_meas_bi, &r)
+        self.update_star_tracker_head(t_meas_ns, q_meas_bi, 0)
     }
 
-    /// As [`Self::update_star_tracker`] for a head whose noise covariance in
-    /// B is `r_b` ([`star_tracker_covariance_b`]).
-    pub fn update_star_tracker_head(&mut self, t_meas_ns: i64, q_meas_bi: &Vector4<f64>, r_b: &Matrix3<f64>) -> bool {
+    /// As [`Self::update_star_tracker`] from head `head` of [`Self::with_heads`].
+    pub fn update_star_tracker_head(&mut self, t_meas_ns: i64, q_meas_bi: &Vector4<f64>, head: usize) -> bool {
         if !self.initialised {
             self.initialise(t_meas_ns.max(self.t_ns), q_meas_bi);
             return true;
@@ -312,7 +376,8 @@ impl Mekf {
         // Express the residual in today's body axes.
         let c_now_then = dcm_from_quat(&self.q_bi) * dcm_from_quat(&q_then).transpose();
         let y = c_now_then * y_then;
-        if self.update3(&y, &Matrix3::identity(), r_b) {
+        let r_b = self.heads[head].noise_b;
+        if self.update3(&y, &Matrix3::identity(), &r_b, Some(head)) {
             self.st_rejected_in_row = 0;
             return true;
         }
@@ -338,7 +403,7 @@ impl Mekf {
         let pred = dcm_from_quat(&self.q_bi) * r;
         let y = m - pred;
         let rcov = Matrix3::identity() * (sigma_rad * sigma_rad);
-        self.update3(&y, &skew(&pred), &rcov)
+        self.update3(&y, &skew(&pred), &rcov, None)
     }
 }
 
