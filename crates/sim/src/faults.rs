@@ -259,7 +259,9 @@ impl Faults {
     /// The drive faults due at `t_ns`, once each: a stuck drive is held
     /// where it is (commands refused), a burst starts losing steps.
     pub fn strike_drives(&mut self, t_ns: i64, truth: &mut Truth) {
-        for a in self.list.iter_mut().filter(|a| !a.fired && t_ns >= a.start_ns) {
+        let drive_fault = |k: FaultKind| matches!(k, FaultKind::DriveStuck | FaultKind::DriveMissedSteps);
+        for a in self.list.iter_mut().filter(|a| !a.fired && t_ns >= a.start_ns && drive_fault(a.spec.kind)) {
+            // `units` index the drives only for a drive fault (a wheel's index is not a drive's).
             for &d in &a.units {
                 let drive = &mut truth.hw.array_drives[d].1;
                 match a.spec.kind {

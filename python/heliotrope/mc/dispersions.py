@@ -17,6 +17,12 @@ A datetime (``mission.epoch``, a TOML datetime or an ISO 8601 string) takes
 from the scenario (its parent table must exist) may be dispersed when the
 table gives its ``nominal`` value.
 
+A path inside an earlier ``choice`` dispersion's value disperses a part of
+whichever value the run drew (every value must hold it, with one shape): e.g.
+``path = "fault"`` picks one fault list per run and a later
+``path = "fault[0].start_s"`` disperses its start time; its ``nominal`` is the
+drawn value's.
+
 Run ``i``'s seed is ``run_seed`` ``(campaign_seed, i)``; each dispersion
 draws from its own stream of that seed, keyed by its path, so adding a
 dispersion does not change the others' draws.
@@ -88,26 +94,31 @@ class Dispersion:
     params: Mapping[str, Any]
     elementwise: bool = True
     symmetric: bool = False
+    #: For a path inside an earlier ``choice``: that dispersion's path, and the keys from there.
+    within: str | None = None
+    sub_keys: tuple = ()
 
     @property
     def stream(self) -> int:
         """The key of this dispersion's random stream within a run's seed."""
         return zlib.crc32(self.path.encode())
 
-    def sample(self, seed: int) -> Any:
-        """The dispersed value for a run with this seed (a plain Python value like the nominal)."""
+    def sample(self, seed: int, nominal: Any = None) -> Any:
+        """The dispersed value for a run with this seed (a plain Python value like the nominal);
+        ``nominal`` replaces the table's (the value drawn for a ``within`` dispersion)."""
         rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(self.stream,))))
         p = self.params
+        nominal = self.nominal if nominal is None else nominal
         if self.kind == "choice":
             values = p["values"]
             return copy.deepcopy(values[int(rng.choice(len(values), p=p.get("weights")))])
         if self.kind == "integer":
             return int(rng.integers(p["low"], p["high"], endpoint=True))
-        nominal_dt = _as_datetime(self.nominal) if not is_number(self.nominal) else None
+        nominal_dt = _as_datetime(nominal) if not is_number(nominal) else None
         if nominal_dt is not None:
             x0, shape = 0.0, ()
         else:
-            x0 = np.asarray(self.nominal, dtype=float)
+            x0 = np.asarray(nominal, dtype=float)
             shape = x0.shape
         draw_shape = shape if self.elementwise else ()
         if self.kind in ("normal", "offset_normal", "scale_normal"):
@@ -129,9 +140,9 @@ class Dispersion:
             x = x0 + p["low"] + (p["high"] - p["low"]) * u
         if nominal_dt is not None:
             t = nominal_dt + _dt.timedelta(seconds=float(x))
-            if isinstance(self.nominal, str):
+            if isinstance(nominal, str):
                 s = t.isoformat()
-                return s[:-6] + "Z" if self.nominal.endswith("Z") and s.endswith("+00:00") else s
+                return s[:-6] + "Z" if nominal.endswith("Z") and s.endswith("+00:00") else s
             return t
         return np.asarray(x, float).tolist()
 
@@ -183,6 +194,23 @@ def _check_date_offsets(nominal: _dt.datetime, kind: str, params: Mapping[str, A
                                           f"{nominal.isoformat()} leave the calendar (years 1 to 9999)"))
 
 
+def _resolve_in_values(parent: Dispersion, sub_keys: tuple) -> tuple[Any, str | None]:
+    """The value at ``sub_keys`` in the first of ``parent``'s choice values, once every value holds
+    one of the same kind and shape (else an error message)."""
+    found = []
+    for n, v in enumerate(parent.params["values"]):
+        value, err = resolve(v, sub_keys)
+        if err or value is MISSING:
+            return None, (f"value {n} of dispersion[{parent.index}] ('{parent.path}') has no "
+                          f"'{format_keys(sub_keys)}'" + (f": {err}" if err else "") + " (every value must hold it)")
+        found.append(value)
+    shapes = {_numeric_shape(v) if _as_datetime(v) is None else "date" for v in found}
+    if len(shapes) > 1:
+        return None, (f"the values of dispersion[{parent.index}] ('{parent.path}') differ in the kind or "
+                      f"shape of '{format_keys(sub_keys)}'")
+    return found[0], None
+
+
 def parse_dispersions(scenario: Mapping[str, Any]) -> list[Dispersion]:
     """The scenario's ``[[dispersion]]`` tables, checked; raises ``ConfigError`` listing every problem."""
     raw = scenario.get("dispersion", [])
@@ -210,8 +238,12 @@ def parse_dispersions(scenario: Mapping[str, Any]) -> list[Dispersion]:
                 keys = parse_path(path)
             except ValueError as e:
                 problems.append((f"{at}.path", str(e)))
+        parent: Dispersion | None = None
         if keys is not None:
-            value, err = resolve(scenario, keys)
+            parent = next((d for d in out if d.kind == "choice" and d.within is None and len(d.keys) < len(keys)
+                           and keys[:len(d.keys)] == d.keys), None)
+            value, err = (_resolve_in_values(parent, keys[len(parent.keys):]) if parent is not None
+                          else resolve(scenario, keys))
             if keys[0] == "dispersion":
                 problems.append((f"{at}.path", "cannot disperse the dispersions"))
                 keys = None
@@ -229,6 +261,8 @@ def parse_dispersions(scenario: Mapping[str, Any]) -> list[Dispersion]:
                 nominal = value
             if keys is not None:
                 for other, j in seen.items():
+                    if parent is not None and other == parent.keys:
+                        continue
                     n = min(len(other), len(keys))
                     if other[:n] == keys[:n]:
                         problems.append((f"{at}.path", f"'{path}' overlaps dispersion[{j}].path "
@@ -311,7 +345,9 @@ def parse_dispersions(scenario: Mapping[str, Any]) -> list[Dispersion]:
                     _check_date_offsets(dt, kind, params, at, problems)
         if len(problems) == n_before:
             out.append(Dispersion(index=i, path=path, keys=keys, kind=kind, nominal=copy.deepcopy(nominal),
-                                  params=params, elementwise=flags["elementwise"], symmetric=flags["symmetric"]))
+                                  params=params, elementwise=flags["elementwise"], symmetric=flags["symmetric"],
+                                  within=None if parent is None else parent.path,
+                                  sub_keys=() if parent is None else keys[len(parent.keys):]))
     if problems:
         raise config_error(problems)
     return out
@@ -326,8 +362,13 @@ def run_seed(campaign_seed: int, run_id: int) -> int:
 
 
 def sample_run(dispersions: Iterable[Dispersion], seed: int) -> dict[str, Any]:
-    """Every dispersed value ``{path: value}`` of the run with this seed."""
-    return {d.path: d.sample(seed) for d in dispersions}
+    """Every dispersed value ``{path: value}`` of the run with this seed, in the tables' order (a
+    ``within`` dispersion after the choice it disperses a part of, with that value's nominal)."""
+    out: dict[str, Any] = {}
+    for d in dispersions:
+        nominal = None if d.within is None else resolve(out[d.within], d.sub_keys)[0]
+        out[d.path] = d.sample(seed, nominal)
+    return out
 
 
 def apply_sample(scenario: Mapping[str, Any], sample: Mapping[str, Any]) -> dict[str, Any]:
