@@ -4,16 +4,15 @@ Monte Carlo dispersions): every dispersed case is valid, and 1 and 2 workers agr
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import monte_carlo_within
 
 from heliotrope import mc
 
 from heliotrope import mission  # noqa: F401  (the runner under test)
-SCENARIOS = ROOT / "examples" / "scenarios"
 
 
 def _scenario() -> dict:
-    return mc.load_scenario(SCENARIOS / "monte_carlo.toml")
+    return monte_carlo_within(0.05)
 
 
 def test_dispersed_sample_mission_is_deterministic_on_the_real_runner():

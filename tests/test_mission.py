@@ -137,7 +137,9 @@ def test_monte_carlo_scenario_is_the_sample_mission_plus_dispersions():
 def test_a_monte_carlo_run_replays_with_run_mc_run(tmp_path):
     from heliotrope import mc
 
-    scenario = mc.load_scenario(ROOT / "examples" / "scenarios" / "monte_carlo.toml")
+    from conftest import monte_carlo_within
+
+    scenario = monte_carlo_within(0.05)
     df = mc.run_campaign(scenario, 2, hours=0.05, executor=mc.LocalExecutor(1), out=tmp_path / "mc")
     res = cli("run", "--mc-run", str(tmp_path / "mc"), "1", "--out", str(tmp_path / "replay"))
     assert res.returncode == 0, res.stdout + res.stderr

@@ -72,7 +72,8 @@ def test_examples_compare_and_a_campaign_run_from_the_wheel(installed):
     assert set(doc["cases"]) == {"fixed", "sun_track"}
     assert (work / "demo" / "report.html").stat().st_size > 100_000     # figures embedded
 
-    res = _heliotrope(installed, "mc", "ex/scenarios/monte_carlo.toml", "--runs", "2", "--hours", "0.05",
+    # 1 h: the scenario's fault starts inside its first hour.
+    res = _heliotrope(installed, "mc", "ex/scenarios/monte_carlo.toml", "--runs", "2", "--hours", "1",
                       "--out", "mc")
     assert res.returncode == 0, res.stderr
     assert "2 runs recorded" in res.stdout and "(2 ok, 0 failed" in res.stdout
