@@ -1,5 +1,5 @@
 """The dispersed campaign of issue 11: N runs of examples/scenarios/monte_carlo.toml
-(initial attitude errors of several degrees among its dispersions), checked against
+(initial attitude errors of several degrees and one fault per run among its dispersions), checked against
 the limits the flight software must never break, with the worst runs and their seeds.
 
     .venv/bin/python validation/fsw/campaign.py --runs 200 --hours 1 --workers 2
@@ -49,6 +49,15 @@ def attitude_error_deg(row) -> float | None:
     return float(sum(float(x) ** 2 for x in values) ** 0.5)
 
 
+def fault_of(row) -> str:
+    """The run's injected fault as `kind target @ start_s` ('-' when the campaign disperses none)."""
+    raw = row.get("fault")
+    if not isinstance(raw, str):
+        return "-"
+    faults = json.loads(raw)
+    return ", ".join(f"{f['kind']} {f['target']} @ {float(f['start_s']):.0f} s" for f in faults) or "-"
+
+
 def checks(dod_limit: float) -> list[tuple[str, str, float, bool]]:
     """(metric, label, bound, higher_is_worse)."""
     return [
@@ -66,6 +75,9 @@ def report(out: Path) -> tuple[str, bool]:
     ok_runs = df[df["status"] == "ok"]
     failed = df[df["status"] != "ok"]
     lines = [f"{len(df)} runs, {len(ok_runs)} completed, {len(failed)} failed"]
+    if "fault" in df:
+        kinds = df["fault"].map(lambda raw: ",".join(f["kind"] for f in json.loads(raw)) if isinstance(raw, str) else "-")
+        lines.append("faults: " + ", ".join(f"{k} {n}" for k, n in kinds.value_counts().sort_index().items()))
     summary = {"runs": int(len(df)), "completed": int(len(ok_runs)), "failed": failed["run_id"].tolist(), "checks": {}}
     passed = len(failed) == 0 and len(df) > 0
     for key, label, bound, higher_worse in checks(dod_limit):
@@ -76,15 +88,15 @@ def report(out: Path) -> tuple[str, bool]:
         lines.append("")
         lines.append(f"### {label}: {len(bad)} of {len(ok_runs)} runs outside; worst {v.max() if higher_worse else v.min():.4g}")
         lines.append("")
-        lines.append(f"| run | seed | {key} | initial attitude error [deg] | max_slew_rate_deg_s |")
-        lines.append("|---|---|---|---|---|")
+        lines.append(f"| run | seed | {key} | initial attitude error [deg] | max_slew_rate_deg_s | fault |")
+        lines.append("|---|---|---|---|---|---|")
         for _, r in worst.iterrows():
             a = attitude_error_deg(r)
             lines.append(f"| {int(r['run_id'])} | {int(r['seed'])} | {float(r[key]):.4g} | "
-                         f"{'-' if a is None else f'{a:.2f}'} | {float(r['max_slew_rate_deg_s']):.3f} |")
+                         f"{'-' if a is None else f'{a:.2f}'} | {float(r['max_slew_rate_deg_s']):.3f} | {fault_of(r)} |")
         summary["checks"][key] = {"bound": bound, "outside": bad["run_id"].tolist(),
-                                  "worst": [{"run_id": int(r["run_id"]), "seed": int(r["seed"]), "value": float(r[key])}
-                                            for _, r in worst.iterrows()]}
+                                  "worst": [{"run_id": int(r["run_id"]), "seed": int(r["seed"]), "value": float(r[key]),
+                                             "fault": fault_of(r)} for _, r in worst.iterrows()]}
     for _, r in failed.iterrows():
         lines.append(f"\nrun {int(r['run_id'])} (seed {int(r['seed'])}) did not complete: {r['error']}")
     (out / "limits.json").write_text(json.dumps(summary, indent=2))

@@ -240,6 +240,13 @@ pub struct Fsw {
 
 /// The commanded body rate is capped at this fraction of the star trackers' tracking limit.
 const RATE_CAP_FRACTION: f64 = 0.9;
+
+/// The feedback's angular-acceleration authority [rad/s^2]: the wheels'
+/// worst-direction torque over the largest nominal inertia.
+fn feedback_authority_rad_s2(alloc: &WheelAllocator, nominal: &Nominal) -> f64 {
+    alloc.torque_envelope_nm / nominal.i_sys_b_kg_m2().symmetric_eigenvalues().max()
+}
+
 /// How far ahead the sunrise is searched [s] (longer than any eclipse in low orbit).
 const SUNRISE_HORIZON_S: f64 = 7200.0;
 /// The sunrise prediction is refreshed this often in eclipse (the orbit estimate moves) [s].
@@ -288,7 +295,7 @@ impl Fsw {
         if c.limit_feedback {
             ctrl.rate_limit_rad_s = cfg.guidance.slew_rate_max_rad_s;
             ctrl.rate_cap_rad_s = cfg.guidance.slew_rate_max_rad_s.min(RATE_CAP_FRACTION * cfg.nav.star_tracker_max_rate_rad_s);
-            ctrl.accel_limit_rad_s2 = alloc.torque_envelope_nm / nominal.i_sys_b_kg_m2().symmetric_eigenvalues().max();
+            ctrl.accel_limit_rad_s2 = feedback_authority_rad_s2(&alloc, &nominal);
         }
         let mekf = if cfg.nav.star_trackers.is_empty() {
             Mekf::new(cfg.nav.mekf)
@@ -793,6 +800,11 @@ impl Fsw {
                     if self.alloc.disable_wheel(e.unit).is_ok() {
                         let g = &mut self.guidance.refs.settings;
                         (g.torque_limit_nm, g.momentum_limit_nms) = (self.alloc.torque_envelope_nm, self.alloc.momentum_envelope_nms);
+                        // The feedback's authority shrinks with the wheels: its rate command must
+                        // decelerate with what the remaining three can give.
+                        if self.ctrl.accel_limit_rad_s2.is_finite() {
+                            self.ctrl.accel_limit_rad_s2 = feedback_authority_rad_s2(&self.alloc, &self.nominal);
+                        }
                     }
                     self.out.wheel_torque_nm[e.unit] = 0.0;
                 }

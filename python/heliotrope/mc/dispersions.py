@@ -366,8 +366,12 @@ def sample_run(dispersions: Iterable[Dispersion], seed: int) -> dict[str, Any]:
     ``within`` dispersion after the choice it disperses a part of, with that value's nominal)."""
     out: dict[str, Any] = {}
     for d in dispersions:
-        nominal = None if d.within is None else resolve(out[d.within], d.sub_keys)[0]
-        out[d.path] = d.sample(seed, nominal)
+        if d.within is None:
+            out[d.path] = d.sample(seed)
+        else:
+            # The drawn choice shows its dispersed part too (as recorded with the run).
+            out[d.path] = d.sample(seed, resolve(out[d.within], d.sub_keys)[0])
+            set_value(out[d.within], d.sub_keys, copy.deepcopy(out[d.path]))
     return out
 
 
