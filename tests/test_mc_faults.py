@@ -28,7 +28,9 @@ def test_each_run_draws_one_fault_of_any_kind_inside_the_first_hour():
     assert choice.kind == "choice" and start.within == "fault" and start.sub_keys == (0, "start_s")
     kinds, starts = collections.Counter(), []
     for i in range(400):
-        case = mc.apply_sample(s, mc.sample_run(disp, mc.run_seed(3, i)))
+        sample = mc.sample_run(disp, mc.run_seed(3, i))
+        assert sample["fault"][0]["start_s"] == sample["fault[0].start_s"]      # the record shows the drawn start
+        case = mc.apply_sample(s, sample)
         (f,) = case["fault"]
         kinds[f["kind"]] += 1
         starts.append(f["start_s"])
