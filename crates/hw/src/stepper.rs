@@ -640,6 +640,20 @@ impl ArrayDrive {
         self.torque_given(theta_e, rate, theta_rad, theta_dot_rad_s)
     }
 
+    /// The field angle held from `t_ns` until the next command, if no move
+    /// is in progress at `t_ns` (a move starts only by a command, so the
+    /// field then stays put) [rad]; `None` while moving.
+    pub fn held_field_rad(&self, t_ns: i64) -> Option<f64> {
+        let d = self.driver_at(t_ns);
+        d.active.is_none().then(|| d.n as f64 * self.d_m - self.missed_n(d.n) as f64 * self.d_m)
+    }
+
+    /// [`Self::torque_at_smooth`] while the field is held at `theta_e_rad`
+    /// ([`Self::held_field_rad`]): the same torque, the field not re-derived.
+    pub fn torque_held(&self, theta_e_rad: f64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
+        self.torque_given(theta_e_rad, 0.0, theta_rad, theta_dot_rad_s)
+    }
+
     fn torque_given(&self, theta_e: f64, rate: f64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
         let s = &self.spec;
         let drive = match self.mode {

@@ -60,6 +60,8 @@ pub struct Joints {
     theta_dot0: Vec<f64>,
     motions: Vec<JointMotion>,
     pub profile: Vec<Option<(f64, f64)>>,
+    /// Each drive's field through the step when held ([`ArrayDrive::held_field_rad`]).
+    held_field: Vec<Option<f64>>,
     /// Largest |drive torque| over the sub-steps of the last step, per drive [N m].
     pub drive_torque_peak_nm: Vec<f64>,
     /// Base steps and sub-steps since the start.
@@ -89,6 +91,7 @@ impl Joints {
             theta_dot0: Vec::with_capacity(n),
             motions: vec![JointMotion::default(); n],
             profile: vec![None; n],
+            held_field: vec![None; drive_joints.len()],
             drive_torque_peak_nm: vec![0.0; drive_joints.len()],
             steps_total: 0,
             substeps_total: 0,
@@ -162,13 +165,19 @@ impl Joints {
         for p in self.drive_torque_peak_nm.iter_mut() {
             *p = 0.0;
         }
-        let (fast_idx, drive_of, peaks) = (&self.fast_idx, &self.drive_of, &mut self.drive_torque_peak_nm);
+        for (held, (_, drive)) in self.held_field.iter_mut().zip(drives) {
+            *held = drive.held_field_rad(t_ns);
+        }
+        let (fast_idx, drive_of, held_field, peaks) = (&self.fast_idx, &self.drive_of, &self.held_field, &mut self.drive_torque_peak_nm);
         let mut torque = |t: f64, th: &[f64], thd: &[f64], out: &mut [f64]| {
-            let t_at = t_ns + (t * 1e9).round() as i64;
             for (a, &j) in fast_idx.iter().enumerate() {
                 let mut tau = sc.joint(j + 1).spring_torque_nm(th[a], thd[a]);
                 if let Some(d) = drive_of[j] {
-                    let td = drives[d].1.torque_at_smooth(t_at, th[a], thd[a]);
+                    let drive = &drives[d].1;
+                    let td = match held_field[d] {
+                        Some(theta_e) => drive.torque_held(theta_e, th[a], thd[a]),
+                        None => drive.torque_at_smooth(t_ns + (t * 1e9).round() as i64, th[a], thd[a]),
+                    };
                     peaks[d] = peaks[d].max(td.abs());
                     tau += td;
                 }
