@@ -94,8 +94,20 @@ impl JointCoupling {
     }
 }
 
+/// Which rows of the reduced system [`Multibody::assemble`] fills.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Rows {
+    /// Every row, the joints' own spring-dampers in the joint rows or not.
+    All { springs: bool },
+    /// The bus rows and the bus-joint coupling columns only: all that the
+    /// bus needs when every joint acceleration is prescribed.
+    Bus,
+}
+
 /// A spacecraft plus preallocated scratch for repeated evaluations.
-/// Nothing is cached between calls: every result is returned explicitly.
+/// Results are returned explicitly; the one thing kept between calls is the
+/// bus rows of the last [`Multibody::joint_coupling`], which
+/// [`Multibody::prescribed_dynamics_into`] may reuse when asked.
 #[derive(Debug, Clone)]
 pub struct Multibody {
     sc: Spacecraft,
@@ -123,6 +135,9 @@ pub struct Multibody {
     rhs_free: Vec<f64>,
     free_rows: Vec<usize>,
     x_full: Vec<f64>,
+    /// `k`, `rhs` (bus rows) and the kinematics hold the assembly of the last
+    /// [`Self::joint_coupling`], untouched since.
+    coupling_assembled: bool,
 }
 
 impl Multibody {
@@ -150,6 +165,7 @@ impl Multibody {
             rhs_free: Vec::with_capacity(n),
             free_rows: Vec::with_capacity(n),
             x_full: vec![0.0; n],
+            coupling_assembled: false,
             sc,
         }
     }
@@ -165,6 +181,7 @@ impl Multibody {
 
     /// Refreshes poses and body angular velocities (in B) for `state`.
     fn kinematics(&mut self, state: &State) {
+        self.coupling_assembled = false;
         self.poses.update(&self.sc, &state.theta);
         self.omega[0] = state.omega_b;
         for k in 1..self.sc.bodies.len() {
@@ -282,7 +299,7 @@ impl Multibody {
 
     /// As [`Self::forward_dynamics`], writing into `out` (no allocation).
     pub fn forward_dynamics_into(&mut self, state: &State, loads: &Loads, out: &mut Accelerations) -> Result<(), DynamicsError> {
-        self.assemble(state, loads, true);
+        self.assemble(state, loads, Rows::All { springs: true });
         let nj = self.sc.n_joints();
         for j in 0..nj {
             out.joint_torque[j] = loads.joint_torque[j];
@@ -294,7 +311,58 @@ impl Multibody {
         } else {
             self.solve_with_prescribed(loads, out)?;
         }
+        self.finish(state, loads, out);
+        Ok(())
+    }
 
+    /// As [`Self::forward_dynamics_into`] when every joint's acceleration is
+    /// prescribed (`loads.prescribed_theta_ddot` all `Some`; otherwise it is
+    /// that call): only the bus rows are assembled and solved, and
+    /// `out.joint_torque` is left at the applied torques (the drive torques
+    /// the prescription takes are not computed). With `after_coupling` the
+    /// caller states that `state` and `loads` (up to the prescription) are
+    /// those of the last [`Self::joint_coupling`], with no other evaluation
+    /// since: its assembly is then reused (springs and the prescription do
+    /// not enter the bus rows), the same numbers without assembling again.
+    pub fn prescribed_dynamics_into(&mut self, state: &State, loads: &Loads, out: &mut Accelerations, after_coupling: bool) -> Result<(), DynamicsError> {
+        let nj = self.sc.n_joints();
+        if nj == 0 || loads.prescribed_theta_ddot.len() != nj || loads.prescribed_theta_ddot.iter().any(Option::is_none) {
+            return self.forward_dynamics_into(state, loads, out);
+        }
+        if !(after_coupling && self.coupling_assembled) {
+            self.assemble(state, loads, Rows::Bus);
+        }
+        self.coupling_assembled = false;
+        out.joint_torque.copy_from_slice(&loads.joint_torque);
+        // K_ww x_w = rhs_w - K_wj theta_ddot, in the order of solve_with_prescribed.
+        let n = self.rhs.len();
+        let kd = self.k.as_slice();
+        let mut k_ww = [0.0; 9];
+        let mut b = [0.0; 3];
+        for r in 0..3 {
+            let mut v = self.rhs[r];
+            for c in 3..n {
+                v -= kd[r * n + c] * loads.prescribed_theta_ddot[c - 3].unwrap_or_default();
+            }
+            b[r] = v;
+            for c in 0..3 {
+                k_ww[c * 3 + r] = if r >= c { kd[c * n + r] } else { kd[r * n + c] };
+            }
+        }
+        if !spd_solve_in_place(&mut k_ww, &mut b) {
+            return Err(DynamicsError::SingularMassMatrix);
+        }
+        self.rhs.fixed_rows_mut::<3>(0).copy_from_slice(&b);
+        for c in 3..n {
+            self.rhs[c] = loads.prescribed_theta_ddot[c - 3].unwrap_or_default();
+        }
+        self.finish(state, loads, out);
+        Ok(())
+    }
+
+    /// The accelerations from the solution `x = [omega_dot_b; theta_ddot]` in `self.rhs`.
+    fn finish(&self, state: &State, loads: &Loads, out: &mut Accelerations) {
+        let nj = self.sc.n_joints();
         let (m, s) = (self.sub_m[0], self.sub_s[0]);
         let inv_m = 1.0 / m;
         let wdot = Vector3::new(self.rhs[0], self.rhs[1], self.rhs[2]);
@@ -310,13 +378,11 @@ impl Multibody {
         for (iw, wheel) in self.sc.wheels.iter().enumerate() {
             out.wheel_accel[iw] = loads.wheel_torque[iw] / wheel.spin_inertia_kg_m2 - wheel.axis_b.dot(&wdot);
         }
-        Ok(())
     }
 
     /// Assembles the reduced system `K x = rhs`, `x = [omega_dot_b; theta_ddot]`
-    /// (bus translation and wheel spins eliminated; lower triangle of K),
-    /// with the joints' own spring-dampers in the joint rows unless `with_springs` is false.
-    fn assemble(&mut self, state: &State, loads: &Loads, with_springs: bool) {
+    /// (bus translation and wheel spins eliminated; lower triangle of K), the rows `rows`.
+    fn assemble(&mut self, state: &State, loads: &Loads, rows: Rows) {
         let nb = self.sc.bodies.len();
         let nj = nb - 1;
         self.kinematics(state);
@@ -353,10 +419,11 @@ impl Multibody {
             for c in 0..3 {
                 kd[c * n + 2 + j] = col[c];
             }
+            let Rows::All { springs } = rows else { continue };
             // e_j . (moment about the joint point) = e.n_O - e.(p x f) = e.n_O + (p x e).f
             let pose_e = self.poses.bodies[j].axis_b;
             let gen = pose_e.dot(&self.sub_n[j]) + self.s_lin[j].dot(&self.sub_f[j]);
-            let spring = if with_springs { self.sc.joint(j).spring_torque_nm(state.theta[j - 1], state.theta_dot[j - 1]) } else { 0.0 };
+            let spring = if springs { self.sc.joint(j).spring_torque_nm(state.theta[j - 1], state.theta_dot[j - 1]) } else { 0.0 };
             self.rhs[2 + j] = loads.joint_torque[j - 1] + spring - gen - self.w[j].dot(&rhs_v) * inv_m;
             // Translation coupling for every pair, then S_i^T IC_sub(j) S_j
             // for i ancestor-or-self of j (other pairs have no H^B entry).
@@ -380,7 +447,7 @@ impl Multibody {
     /// the wheel torques with the bus free. Frozen over a step, it lets the
     /// fast joint states be sub-stepped alone ([`crate::substep`]).
     pub fn joint_coupling(&mut self, state: &State, loads: &Loads, out: &mut JointCoupling) -> Result<(), DynamicsError> {
-        self.assemble(state, loads, false);
+        self.assemble(state, loads, Rows::All { springs: false });
         let nj = self.sc.n_joints();
         let n = 3 + nj;
         let kd = self.k.as_slice();
@@ -402,6 +469,7 @@ impl Multibody {
             }
         }
         out.bus_free_omega_dot_b = y;
+        self.coupling_assembled = true;
         Ok(())
     }
 
@@ -456,6 +524,7 @@ impl Multibody {
 
     /// The mass matrix H in nu order (`v_i` inertial), dense.
     pub fn mass_matrix(&mut self, q_bi: &nalgebra::Vector4<f64>, theta: &[f64]) -> DMatrix<f64> {
+        self.coupling_assembled = false;
         self.poses.update(&self.sc, theta);
         self.composite_inertias();
         let (nb, nw) = (self.sc.bodies.len(), self.sc.n_wheels());

@@ -271,7 +271,7 @@ impl Truth {
         self.joints.plan(t_ns, dt_ns, &mut self.hw.array_drives);
         self.mb.joint_coupling(&self.state, &self.loads, &mut self.joints.coupling)?;
         self.joints.integrate(t_ns, dt_s, &self.sc, &self.hw.array_drives, &self.state.theta, &self.state.theta_dot)?;
-        self.rk.step_profiled(&mut self.mb, &self.loads, &self.joints.profile, &mut self.y, dt_s)?;
+        self.rk.step_profiled_after_coupling(&mut self.mb, &self.loads, &self.joints.profile, &mut self.y, dt_s)?;
         self.state.unpack_from(&self.y);
         for j in 0..self.sc.n_joints() {
             let (theta, theta_dot) = self.joints.end_state(j);
