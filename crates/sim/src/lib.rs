@@ -11,6 +11,7 @@ pub mod joints;
 pub mod preflight;
 pub mod stiffness;
 pub mod watch;
+pub mod orbit_track;
 pub mod truth;
 pub mod telemetry;
 pub mod onboard;

@@ -1,7 +1,8 @@
 //! The truth side of a mission run: orbit (SGP4), environment, disturbance
 //! loads, actuators and the multibody attitude/joint dynamics.
 //!
-//! The orbit is SGP4 truth; the NOC multibody carries attitude, joint and
+//! The orbit is SGP4 truth (on a 1 s grid, interpolated between:
+//! [`crate::orbit_track`]); the NOC multibody carries attitude, joint and
 //! wheel motion (its own translation is not used). Environment quantities
 //! (Sun, Moon, field, density, frame rotations, disturbance wrenches) are
 //! refreshed at the environment rate and held in between. The joints (drive
@@ -25,6 +26,7 @@ use heliotrope_model::attitude::dcm_from_quat;
 use heliotrope_model::{Poses, Spacecraft};
 
 use crate::joints::Joints;
+use crate::orbit_track::OrbitTrack;
 use nalgebra::{Matrix3, Vector3};
 
 /// Environment at one refresh, GCRF unless named otherwise.
@@ -98,6 +100,7 @@ pub struct Truth {
     pub accel: Accelerations,
     plates: Vec<Vec<Plate>>,
     tle: Tle,
+    orbit: OrbitTrack,
     earth: EarthRotationTable,
     pub epoch0: Epoch,
     igrf: IgrfField,
@@ -162,6 +165,7 @@ impl Truth {
             y,
             state,
             tle,
+            orbit: OrbitTrack::default(),
             earth,
             epoch0,
             igrf,
@@ -176,10 +180,11 @@ impl Truth {
         add_seconds(self.epoch0, t_ns as f64 * 1e-9)
     }
 
-    /// Spacecraft position and velocity at `t_ns` from SGP4, with the held TEME->GCRF rotation.
+    /// Spacecraft position and velocity at `t_ns` from SGP4 ([`OrbitTrack`]), with the held TEME->GCRF rotation.
     pub fn update_orbit(&mut self, t_ns: i64) -> Result<(), EnvError> {
-        let minutes = ((self.epoch(t_ns) - self.tle.epoch()).to_seconds()) / 60.0;
-        let (r, v) = self.tle.state_teme_m(minutes)?;
+        let (epoch0, tle_epoch) = (self.epoch0, self.tle.epoch());
+        let minutes = |t_ns: i64| (add_seconds(epoch0, t_ns as f64 * 1e-9) - tle_epoch).to_seconds() / 60.0;
+        let (r, v) = self.orbit.state_teme_m(&self.tle, t_ns, minutes)?;
         self.r_gcrf_m = self.env.c_gcrf_teme * r;
         self.v_gcrf_m_s = self.env.c_gcrf_teme * v;
         Ok(())
