@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 /// Applied (non-constraint) loads. Joint torque `tau_j > 0` acts on appendage
 /// j about +e_j with the reaction on its parent; wheel torque acts on the rotor
 /// about its spin axis with the reaction on the bus.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct Loads {
     /// External torque on the bus about the bus CoM, in B [N m].
     pub torque_b: Vector3<f64>,
@@ -27,6 +27,31 @@ pub struct Loads {
     /// free. A prescribed joint's `joint_torque` is ignored: the drive torque
     /// it takes is returned in [`crate::Accelerations::joint_torque`].
     pub prescribed_theta_ddot: Vec<Option<f64>>,
+}
+
+impl Clone for Loads {
+    fn clone(&self) -> Self {
+        Loads {
+            torque_b: self.torque_b,
+            force_b: self.force_b,
+            joint_torque: self.joint_torque.clone(),
+            wheel_torque: self.wheel_torque.clone(),
+            body_torque_b: self.body_torque_b.clone(),
+            body_force_b: self.body_force_b.clone(),
+            prescribed_theta_ddot: self.prescribed_theta_ddot.clone(),
+        }
+    }
+
+    /// Reuses `self`'s vectors (the integrator copies the loads every step).
+    fn clone_from(&mut self, source: &Self) {
+        self.torque_b = source.torque_b;
+        self.force_b = source.force_b;
+        self.joint_torque.clone_from(&source.joint_torque);
+        self.wheel_torque.clone_from(&source.wheel_torque);
+        self.body_torque_b.clone_from(&source.body_torque_b);
+        self.body_force_b.clone_from(&source.body_force_b);
+        self.prescribed_theta_ddot.clone_from(&source.prescribed_theta_ddot);
+    }
 }
 
 impl Loads {
