@@ -92,3 +92,34 @@ fn prescribed_joints_reproduce_the_free_solution() {
         }
     }
 }
+
+#[test]
+fn bus_only_solve_with_every_joint_prescribed_matches_the_general_one() {
+    // The RK4's path: every joint prescribed, only the bus rows assembled
+    // (or reused from the joint coupling at the same state); the same
+    // arithmetic as the general solve, so the same numbers to the bit.
+    for name in ["reference", "deep_tree"] {
+        let sc = load(name);
+        let (mut general, mut bus) = (Multibody::new(sc.clone()), Multibody::new(sc.clone()));
+        let mut coupling = heliotrope_dynamics::JointCoupling::default();
+        let mut rng = Rng(23);
+        for k in 0..10 {
+            let state = random_state(&sc, &mut rng);
+            let mut loads = random_loads(&sc, &mut rng);
+            loads.prescribed_theta_ddot = rng.vec(sc.n_joints(), 0.3).into_iter().map(Some).collect();
+            let want = general.forward_dynamics(&state, &loads).unwrap();
+            let mut got = heliotrope_dynamics::Accelerations::zeros(&sc);
+            let reuse = k % 2 == 0;
+            if reuse {
+                bus.joint_coupling(&state, &loads, &mut coupling).unwrap();
+            } else {
+                // Another evaluation in between: nothing stale may be reused.
+                bus.joint_coupling(&random_state(&sc, &mut rng), &loads, &mut coupling).unwrap();
+                bus.bias_forces(&random_state(&sc, &mut rng));
+            }
+            bus.prescribed_dynamics_into(&state, &loads, &mut got, true).unwrap();
+            assert_eq!((got.omega_dot_b, got.a_i, &got.theta_ddot, &got.wheel_accel), (want.omega_dot_b, want.a_i, &want.theta_ddot, &want.wheel_accel), "{name}, reuse {reuse}");
+            assert_eq!(got.joint_torque, loads.joint_torque, "the applied torques, untouched");
+        }
+    }
+}
