@@ -203,3 +203,27 @@ fn rigid_motion_follows_the_profile_the_compliant_drive_tracks() {
     assert!((prev.theta_rad - drive.target_rad()).abs() < 1e-12);
     assert!((prev.theta_rad - 4f64.to_radians()).abs() <= spec.step_rad());
 }
+
+#[test]
+fn a_held_field_gives_the_smooth_torque_until_the_next_command() {
+    // Compliant gear, friction, harness, missed steps: the torque against
+    // the held field is the smooth torque to the bit while no move is in
+    // progress, and there is no held field while one is.
+    let spec = ArrayDriveSpec { gear_stiffness_nm_rad: 3700.0, microsteps: 16, friction_coulomb_nm: 0.05, friction_viscous_nm_s_rad: 0.1, harness_stiffness_nm_rad: 0.02, ..ArrayDriveSpec::default() };
+    let mut drive = ArrayDrive::new(spec.clone(), 0.1);
+    drive.miss_steps(0, 2);
+    assert!(drive.command_angle(0, 0.1 + 4.0 * DEG));
+    let end_ns = s_to_ns(spec.move_duration_s(4.0 * DEG));
+    for t_ns in [0, end_ns / 3, end_ns - 1] {
+        assert_eq!(drive.held_field_rad(t_ns), None, "moving at {t_ns} ns");
+    }
+    for mode in [DriveMode::Stepping, DriveMode::Locked, DriveMode::Unpowered] {
+        drive.set_mode(mode);
+        let t0_ns = end_ns + 50_000_000; // past the end of the quantised move
+        let held = drive.held_field_rad(t0_ns).expect("at rest");
+        for (k, (theta, rate)) in [(0.1 + 3.9 * DEG, 0.0), (0.1 + 4.2 * DEG, 0.01), (0.09, -0.2)].into_iter().enumerate() {
+            let t_ns = t0_ns + k as i64 * 37_000_000;
+            assert_eq!(drive.torque_held(held, theta, rate), drive.torque_at_smooth(t_ns, theta, rate), "{mode:?} at {theta} rad, {rate} rad/s");
+        }
+    }
+}
