@@ -23,33 +23,36 @@ pub struct EnvEphemeris {
     epoch0: Epoch,
     eop: EarthOrientation,
     igrf: IgrfField,
-    cache: Cell<Option<(i64, Vector3<f64>, Matrix3<f64>)>>,
+    /// The last hold point's Sun direction and ECEF<-ECI, each with its hold
+    /// start [ns]: held apart, so that a Sun-only scan ahead (the sunrise
+    /// search) neither evaluates nor evicts the Earth orientation.
+    sun: Cell<Option<(i64, Vector3<f64>)>>,
+    earth: Cell<Option<(i64, Matrix3<f64>)>>,
 }
 
 impl EnvEphemeris {
     pub fn new(epoch0: Epoch) -> Result<Self, EnvError> {
-        Ok(EnvEphemeris { epoch0, eop: EarthOrientation::default(), igrf: Igrf::igrf14().at(epoch0)?, cache: Cell::new(None) })
+        Ok(EnvEphemeris { epoch0, eop: EarthOrientation::default(), igrf: Igrf::igrf14().at(epoch0)?, sun: Cell::new(None), earth: Cell::new(None) })
     }
 
-    /// Sun direction and ECEF<-ECI at the last hold point at or before `t_ns`, then the time since it [s].
-    fn held(&self, t_ns: i64) -> (Vector3<f64>, Matrix3<f64>, f64) {
-        let entry = match self.cache.get() {
+    /// `eval(epoch)` at the last hold point at or before `t_ns`, from `cache`
+    /// or evaluated into it, and the hold point [ns].
+    fn held<T: Copy>(&self, cache: &Cell<Option<(i64, T)>>, t_ns: i64, eval: impl Fn(Epoch) -> T) -> (i64, T) {
+        match cache.get() {
             Some(c) if t_ns >= c.0 && t_ns - c.0 < HOLD_NS => c,
             _ => {
                 let t0 = t_ns - t_ns.rem_euclid(HOLD_NS);
-                let e = add_seconds(self.epoch0, t0 as f64 * 1e-9);
-                let c = (t0, sun_position_gcrf_m(e).normalize(), c_itrf_gcrf(e, &self.eop));
-                self.cache.set(Some(c));
+                let c = (t0, eval(add_seconds(self.epoch0, t0 as f64 * 1e-9)));
+                cache.set(Some(c));
                 c
             }
-        };
-        (entry.1, entry.2, (t_ns - entry.0) as f64 * 1e-9)
+        }
     }
 }
 
 impl OnboardEphemeris for EnvEphemeris {
     fn sun_dir_eci(&self, t_ns: i64) -> Vector3<f64> {
-        self.held(t_ns).0
+        self.held(&self.sun, t_ns, |e| sun_position_gcrf_m(e).normalize()).1
     }
 
     fn b_field_eci_t(&self, t_ns: i64, r_eci_m: &Vector3<f64>) -> Vector3<f64> {
@@ -58,8 +61,8 @@ impl OnboardEphemeris for EnvEphemeris {
     }
 
     fn c_ecef_eci(&self, t_ns: i64) -> Matrix3<f64> {
-        let (_, c0, dt) = self.held(t_ns);
-        heliotrope_env::frames::rot3(heliotrope_fsw::earth::OMEGA_EARTH_RAD_S * dt) * c0
+        let (t0, c0) = self.held(&self.earth, t_ns, |e| c_itrf_gcrf(e, &self.eop));
+        heliotrope_env::frames::rot3(heliotrope_fsw::earth::OMEGA_EARTH_RAD_S * (t_ns - t0) as f64 * 1e-9) * c0
     }
 }
 
