@@ -1,9 +1,12 @@
 //! `Fsw::step` allocates nothing: a counting global allocator over a
 //! thousand cycles that include a slew plan, tracking and array commands.
+//! Only the test's own thread is counted: the harness's threads allocate too
+//! (its "running for over 60 seconds" notice on a loaded machine).
 
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use common::sim::{reference_orbit, targets_along_track};
@@ -17,9 +20,16 @@ use nalgebra::Vector3;
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Set on the thread under test (const-initialised: reading it never allocates).
+    static COUNTED: Cell<bool> = const { Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        if COUNTED.with(Cell::get) {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -40,6 +50,7 @@ fn step_does_not_allocate() {
     let mut m = Measurements::new(&fsw);
     let mut q = nalgebra::Vector4::new(0.0, 0.0, 0.0, 1.0);
     let before = ALLOCS.load(Ordering::Relaxed);
+    COUNTED.with(|c| c.set(true));
     let mut slews = 0;
     for k in 0..8000i64 {
         let t_ns = k * 100_000_000;
@@ -66,6 +77,7 @@ fn step_does_not_allocate() {
         q = out.telemetry.reference.q_ri;
         slews = out.telemetry.slew_count;
     }
+    COUNTED.with(|c| c.set(false));
     let n = ALLOCS.load(Ordering::Relaxed) - before;
     println!("8000 FSW cycles ({slews} slews planned): {n} allocations");
     assert!(slews >= 2);
