@@ -1,7 +1,7 @@
 """Writes examples/scenarios/faults/<kind>.toml: the sample mission cut to 6 h with one fault.
 
-Each file is examples/scenarios/sample_mission.toml verbatim except ``duration_h = 6.0`` and a
-``[[fault]]`` table appended, so they follow the sample mission (tests/test_faults.py checks the
+Each file is examples/scenarios/sample_mission.toml verbatim except ``duration_h = 6.0`` and its
+``[[fault]]`` tables appended, so they follow the sample mission (tests/test_faults.py checks the
 committed files equal this script's output). Run from the repository root:
 
     .venv/bin/python validation/fsw/make_fault_scenarios.py
@@ -33,6 +33,18 @@ FAULTS = (
      {"target": "array_my", "start_s": 3600.0, "steps": 100}),
 )
 
+#: Scenarios of several faults: (file name, what happens, the [[fault]] tables).
+COMBINED = (
+    # Power-safe mode: with both drives stuck the arrays stay where they stopped while the bus
+    # points its payload at the targets; their faces see the Sun at whatever angle the attitude
+    # gives (sunlit power coefficient about 0.56 with power-safe off): the battery no longer
+    # recharges over an orbit (DoD 0.34 in 6 h with power_safe = false, limit 0.20).
+    ("power_safe", "both arrays' drives stop where they are at 1 h (a common-cause fault of the drive electronics): "
+     "the flight software must turn the stuck arrays' faces to the Sun to keep the battery within its limit",
+     [{"kind": "drive_stuck", "target": "array_py", "start_s": 3600.0},
+      {"kind": "drive_stuck", "target": "array_my", "start_s": 3600.0}]),
+)
+
 DURATION = "duration_h = 24.0\n"
 
 
@@ -44,21 +56,29 @@ def _toml_value(v) -> str:
     return repr(v)
 
 
-def scenario_text(kind: str, what: str, fields: dict) -> str:
-    """The sample mission, 6 h, with the one ``[[fault]]``."""
+def _fault_table(fault: dict) -> str:
+    return "\n[[fault]]\n" + "".join(f"{k} = {_toml_value(v)}\n" for k, v in fault.items())
+
+
+def scenario_text(name: str, what: str, faults: list[dict]) -> str:
+    """The sample mission, 6 h, with its ``[[fault]]`` tables."""
     text = SAMPLE.read_text()
     if text.count(DURATION) != 1:
         raise SystemExit(f"{SAMPLE}: expected one line {DURATION.strip()!r} to edit")
-    head = (f"# Fault scenario {kind!r} (written by validation/fsw/make_fault_scenarios.py; do not edit):\n"
+    head = (f"# Fault scenario {name!r} (written by validation/fsw/make_fault_scenarios.py; do not edit):\n"
             f"# the sample mission for 6 h, and {what}.\n\n")
     body = text.replace(DURATION, "duration_h = 6.0\n")
-    fault = "\n[[fault]]\n" + f'kind = "{kind}"\n' + "".join(f"{k} = {_toml_value(v)}\n" for k, v in fields.items())
-    return head + body + fault
+    return head + body + "".join(_fault_table(f) for f in faults)
+
+
+def scenarios() -> list[tuple[str, str, list[dict]]]:
+    """(name, what, faults) of every fault scenario: one per kind, then the combined ones."""
+    return [(kind, what, [{"kind": kind, **fields}]) for kind, what, fields in FAULTS] + [tuple(c) for c in COMBINED]
 
 
 def expected() -> dict[str, str]:
     """File name -> text of every fault scenario."""
-    return {f"{kind}.toml": scenario_text(kind, what, fields) for kind, what, fields in FAULTS}
+    return {f"{name}.toml": scenario_text(name, what, faults) for name, what, faults in scenarios()}
 
 
 def main() -> None:

@@ -15,6 +15,21 @@
 //! pre-positions for sunrise: once the predicted time to sunrise is down to
 //! the drive's remaining and next move plus `preposition_margin_s`, it
 //! tracks the (dark) Sun direction again, so the arrays face the Sun when it rises.
+//!
+//! # Drive health check
+//! A drive that is not commanded cannot show that it is stuck. A Sun-tracking
+//! drive whose model has rested for `check_interval_s` gets a test move:
+//! `check_rad` out (towards the Sun-facing angle, or the travel limit's centre
+//! when the Sun is unknown) and back, queued as two commands like any move
+//! and flown with its coupling feedforward; the fault monitor judges it
+//! against the encoder as any move (fdir.rs). In sunlight the tracking steps
+//! keep the drive busy and a test move comes only where they pause; in
+//! eclipse, where the arrays hold, it costs no power.
+//!
+//! # Staggering
+//! [`Hold`] says which moves from rest wait this cycle; the flight software
+//! sets it from the other arrays' drives (flight.rs, one rule). A move queued
+//! behind a running one and the return leg of a test move never wait.
 
 use heliotrope_model::attitude::frame_rotation;
 use nalgebra::{Unit, Vector3};
@@ -185,6 +200,18 @@ struct Arc {
     max_rad: f64,
 }
 
+/// Which moves from rest wait this cycle (set by the flight software's staggering rule).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Hold {
+    #[default]
+    Free,
+    /// Steady Sun-tracking steps and test moves wait; a catch-up (an error past
+    /// twice the threshold), unwinding and a fixed-angle command go at once.
+    SteadySteps,
+    /// Every move from rest waits.
+    AllMoves,
+}
+
 /// Articulation mode of one array.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ArrayMode {
@@ -248,10 +275,20 @@ pub struct ArrayChannel {
     pub step_lead_fraction: f64,
     /// Desired angle when the last Sun-tracking step was issued.
     desired_at_step: Option<f64>,
-    /// A Sun-tracking step from rest waits while set (the flight software
-    /// staggers the arrays' starts, so their reaction torques do not add on
-    /// the wheels); a step queued behind a move is issued as usual.
-    pub hold_steps: bool,
+    /// Which moves from rest wait (the flight software staggers the arrays'
+    /// starts, so their reaction torques do not add on the wheels); a command
+    /// queued behind a move is issued as usual.
+    pub hold: Hold,
+    /// Drive health check: a test move once the drive model has rested this long [s] (infinite: none).
+    pub check_interval_s: f64,
+    /// ... out by this much and back [rad].
+    pub check_rad: f64,
+    /// Test moves commanded (each is two of `steps_commanded`).
+    pub checks_commanded: u64,
+    /// Since when the drive model rests [s] (None while it moves).
+    rest_since_s: Option<f64>,
+    /// A test move's return leg, issued on the cycle after its outward leg.
+    check_return_rad: Option<f64>,
     /// Cable-wrap limit: commands stay within `|theta| <= travel_limit_rad` [rad] (infinite: none).
     pub travel_limit_rad: f64,
     /// Pre-positioning for sunrise ends this long before it [s].
@@ -282,7 +319,12 @@ impl ArrayChannel {
             ff_interval_s: 0.0,
             step_lead_fraction: 0.0,
             desired_at_step: None,
-            hold_steps: false,
+            hold: Hold::Free,
+            check_interval_s: f64::INFINITY,
+            check_rad: 0.0,
+            checks_commanded: 0,
+            rest_since_s: None,
+            check_return_rad: None,
             travel_limit_rad: f64::INFINITY,
             preposition_margin_s: 30.0,
             prepositioning: false,
@@ -306,6 +348,33 @@ impl ArrayChannel {
     /// Whether the drive model moves at `t_s` (a move not yet ended, or one queued).
     pub fn is_moving_at(&self, t_s: f64) -> bool {
         self.pending.is_some() || self.active.is_some_and(|m| t_s < m.end_s())
+    }
+
+    /// Whether a move may be commanded at `t_s`: always behind a running one,
+    /// from rest as [`Hold`] allows (`catch_up`: a catch-up, unwinding or fixed-angle command).
+    fn may_command(&self, t_s: f64, catch_up: bool) -> bool {
+        self.is_moving_at(t_s)
+            || match self.hold {
+                Hold::Free => true,
+                Hold::SteadySteps => catch_up,
+                Hold::AllMoves => false,
+            }
+    }
+
+    /// The test move's outward leg when one is due at `t_s`, `toward_rad`
+    /// the way it should go (the Sun-facing angle's side; 0: unknown).
+    fn check_move(&mut self, t_s: f64, toward_rad: f64) -> bool {
+        let due = self.rest_since_s.is_some_and(|t0| t_s - t0 >= self.check_interval_s);
+        if !due || self.check_rad <= 0.0 || !self.may_command(t_s, false) {
+            return false;
+        }
+        let dir = if toward_rad != 0.0 { toward_rad.signum() } else if self.target_rad > 0.0 { -1.0 } else { 1.0 };
+        let back = self.target_rad;
+        let out = if (back + dir * self.check_rad).abs() <= self.travel_limit_rad { back + dir * self.check_rad } else { back - dir * self.check_rad };
+        self.issue(t_s, out);
+        self.check_return_rad = Some(back);
+        self.checks_commanded += 1;
+        true
     }
 
     /// The nominal (or identified) profile of a move.
@@ -376,7 +445,7 @@ impl ArrayChannel {
     /// to the member from which the coming arc, wound as the last one, stays
     /// furthest inside the travel limit (none without a limit). True when commanded.
     fn unwind(&mut self, t_s: f64, d: f64) -> bool {
-        if self.unwound || !self.travel_limit_rad.is_finite() {
+        if self.unwound || !self.travel_limit_rad.is_finite() || !self.may_command(t_s, true) {
             return false;
         }
         self.unwound = true;
@@ -414,10 +483,14 @@ impl ArrayChannel {
         // the driver does) before a new command is queued behind it.
         self.advance(t_s);
         let mut issued = false;
+        if let Some(back) = self.check_return_rad.take() {
+            self.issue(t_s, back);
+            issued = true;
+        }
         let mut holding = false;
         let desired = match self.mode {
             ArrayMode::Fixed(angle) => {
-                if (angle - self.target_rad).abs() > 1e-12 {
+                if (angle - self.target_rad).abs() > 1e-12 && self.may_command(t_s, true) {
                     self.issue(t_s, angle);
                     issued = true;
                 }
@@ -458,7 +531,7 @@ impl ArrayChannel {
                         let moved = self.desired_at_step.map_or(0.0, |d0| wrap_pi(d - d0));
                         let leading = lead > 0.0 && moved.abs() >= 0.25 * thr && moved * e > 0.0;
                         // Only the steady steps wait: a catch-up (an error past twice the threshold) goes at once.
-                        let held = self.hold_steps && !self.is_moving_at(t_s) && e.abs() < 2.0 * thr;
+                        let held = !self.may_command(t_s, e.abs() >= 2.0 * thr);
                         if !held && e.abs() >= if leading { thr - lead } else { thr } {
                             self.desired_at_step = Some(d);
                             let cmd = if leading { from_cmd + lead * e.signum() } else { from_cmd };
@@ -478,10 +551,19 @@ impl ArrayChannel {
                     let a = self.arc.get_or_insert(Arc { start_rad: c, min_rad: c, max_rad: c });
                     (a.min_rad, a.max_rad) = (a.min_rad.min(c), a.max_rad.max(c));
                 }
+                if !issued {
+                    let toward = facing.map_or(0.0, |d| travel_target(d, self.target_rad, self.travel_limit_rad) - self.target_rad);
+                    issued = self.check_move(t_s, toward);
+                }
                 desired
             }
         };
         let (p, mut v, mut a) = self.advance(t_s);
+        if self.is_moving_at(t_s) {
+            self.rest_since_s = None;
+        } else {
+            self.rest_since_s.get_or_insert(t_s);
+        }
         let v_now = v;
         if self.ff_interval_s > 0.0 {
             let (p1, v1, _) = self.predict(t_s + self.ff_interval_s);
@@ -622,18 +704,69 @@ mod tests {
         let sun_at = |angle: f64| Vector3::new(0.0, -angle.sin(), angle.cos());
         let mut ch = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
         ch.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
-        ch.hold_steps = true;
+        ch.hold = Hold::SteadySteps;
         let c = ch.update(1.0, Some(&sun_at(5.0 * deg)), Light::Sunlit, 0.0);
         assert!(!c.issued && ch.accelerating_at(1.0) == false, "a steady step waits");
-        ch.hold_steps = false;
+        ch.hold = Hold::Free;
         let c = ch.update(1.1, Some(&sun_at(5.0 * deg)), Light::Sunlit, 0.0);
         assert!(c.issued && ch.accelerating_at(1.2), "released, it goes and ramps");
-        ch.hold_steps = true;
+        ch.hold = Hold::SteadySteps;
         let c = ch.update(1.2, Some(&sun_at(10.0 * deg)), Light::Sunlit, 0.0);
         assert!(c.issued && ch.is_moving_at(1.2), "queued behind the move");
         let mut far = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
         far.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
-        far.hold_steps = true;
+        far.hold = Hold::SteadySteps;
         assert!(far.update(1.0, Some(&sun_at(30.0 * deg)), Light::Sunlit, 0.0).issued, "a catch-up goes at once");
+    }
+
+    /// Drive health check: a drive held in eclipse gets a test move once it
+    /// has rested `check_interval_s`: out by `check_rad` towards the
+    /// Sun-facing angle, then back (queued behind it), and the drive model
+    /// ends where it started; a held channel waits, and a busy one (steps
+    /// more often than the interval) gets none.
+    #[test]
+    fn an_idle_drive_gets_a_test_move_out_and_back() {
+        let deg = std::f64::consts::PI / 180.0;
+        let sun_at = |angle: f64| Vector3::new(0.0, -angle.sin(), angle.cos());
+        let new = || {
+            let mut ch = ArrayChannel::new(Vector3::x_axis(), Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
+            (ch.check_interval_s, ch.check_rad) = (30.0, 2.0 * deg);
+            ch
+        };
+        let dark = Light::Eclipse { sunrise_in_s: None };
+        // The Sun-facing angle is +20 deg: the test move goes that way.
+        let mut ch = new();
+        let (mut targets, mut theta, mut moving_s) = (vec![], 0.0, 0.0);
+        for k in 0..=1000 {
+            let t = 0.1 * k as f64;
+            let c = ch.update(t, Some(&sun_at(20.0 * deg)), dark, theta);
+            if c.issued {
+                targets.push((t, c.target_rad / deg));
+            }
+            theta = c.theta_pred_rad;
+            moving_s += if c.theta_dot_now_rad_s != 0.0 { 0.1 } else { 0.0 };
+        }
+        assert_eq!(ch.checks_commanded, 2, "{targets:?}");
+        assert!((targets[0].0 - 30.0).abs() < 0.11 && (targets[0].1 - 2.0).abs() < 1e-9, "{targets:?}");
+        assert!((targets[1].0 - targets[0].0 - 0.1).abs() < 1e-9 && targets[1].1.abs() < 1e-9, "back, queued: {targets:?}");
+        // Each test move: two triangular 2 deg legs of 2 sqrt(2) s; the next one 30 s after the drive rests.
+        assert!((targets[2].0 - targets[0].0 - 30.0 - 4.0 * 2f64.sqrt()).abs() < 0.2, "{targets:?}");
+        assert!(theta.abs() < 1e-12 && (moving_s - 2.0 * 4.0 * 2f64.sqrt()).abs() < 0.5, "{theta} {moving_s}");
+        // Held: no test move while steady steps wait, nor every move.
+        for hold in [Hold::SteadySteps, Hold::AllMoves] {
+            let mut held = new();
+            held.hold = hold;
+            for k in 0..=600 {
+                assert!(!held.update(0.1 * k as f64, Some(&sun_at(20.0 * deg)), dark, 0.0).issued);
+            }
+        }
+        // Tracking a Sun moving 0.2 deg/s (a step every 20 s): the steps keep the drive busy.
+        let mut busy = new();
+        let mut theta = 0.0;
+        for k in 0..=1200 {
+            let t = 0.1 * k as f64;
+            theta = busy.update(t, Some(&sun_at(0.2 * deg * t)), Light::Sunlit, theta).theta_pred_rad;
+        }
+        assert!(busy.steps_commanded >= 5 && busy.checks_commanded == 0, "{} {}", busy.steps_commanded, busy.checks_commanded);
     }
 }

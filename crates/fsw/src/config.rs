@@ -103,6 +103,8 @@
 //! wheel_confirm_s = 3.0            # ... filtered over and held this long: the wheel failed
 //! drive_error_deg = 0.5            # encoder off the drive model by this much
 //! drive_confirm_s = 1.0            # ... this long: the drive is stuck or slipped
+//! drive_check_interval_s = 30.0    # an idle drive gets a test move this often (0: never)
+//! drive_check_deg = 2.0            # ... this far out and back (more than twice drive_error_deg)
 //! star_tracker_timeout_s = 60.0    # a head silent this long with its view predicted clear
 //! star_tracker_sun_clear_deg = 50.0
 //! star_tracker_earth_clear_deg = 30.0  # from the Earth limb
@@ -594,6 +596,11 @@ impl FswConfig {
                 wheel_confirm_s: num(&mut f, "wheel_confirm_s", df.wheel_confirm_s, 1.0, Check::Positive, errs),
                 drive_error_rad: num(&mut f, "drive_error_deg", df.drive_error_rad, DEG, Check::Positive, errs),
                 drive_confirm_s: num(&mut f, "drive_confirm_s", df.drive_confirm_s, 1.0, Check::NonNegative, errs),
+                drive_check_interval_s: match num(&mut f, "drive_check_interval_s", df.drive_check_interval_s, 1.0, Check::NonNegative, errs) {
+                    x if x == 0.0 => f64::INFINITY,
+                    x => x,
+                },
+                drive_check_rad: num(&mut f, "drive_check_deg", df.drive_check_rad, DEG, Check::Positive, errs),
                 star_tracker_timeout_s: num(&mut f, "star_tracker_timeout_s", df.star_tracker_timeout_s, 1.0, Check::Positive, errs),
                 star_tracker_sun_clear_rad: num(&mut f, "star_tracker_sun_clear_deg", df.star_tracker_sun_clear_rad, DEG, Check::NonNegativeAtMost(180.0), errs),
                 star_tracker_earth_clear_rad: num(&mut f, "star_tracker_earth_clear_deg", df.star_tracker_earth_clear_rad, DEG, Check::NonNegativeAtMost(180.0), errs),
@@ -606,6 +613,12 @@ impl FswConfig {
                 dod_margin: num(&mut f, "dod_margin", df.dod_margin, 1.0, Check::NonNegativeAtMost(1.0), errs),
                 ..df
             };
+            if c.fdir.drive_check_rad <= 2.0 * c.fdir.drive_error_rad {
+                errs.push(
+                    format!("{}.fdir.drive_check_deg", t.path()),
+                    format!("{} deg is not above twice drive_error_deg ({} deg): a stuck drive's test move would not show", show(c.fdir.drive_check_rad / DEG), show(c.fdir.drive_error_rad / DEG)),
+                );
+            }
             f.finish(errs);
         }
         c

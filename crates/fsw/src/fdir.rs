@@ -16,7 +16,10 @@
 //!   (stuck), or at rest it is off the model by more than `drive_error_deg`
 //!   once a healthy drive would have arrived (`ARRIVAL_S` after the burst;
 //!   slipped), for `drive_confirm_s`: its array is marked failed (no more
-//!   steps, no coupling feedforward).
+//!   steps, no coupling feedforward). A drive at rest shows neither, so the
+//!   articulation gives an idle drive a test move every `drive_check_interval_s`
+//!   (`drive_check_deg` out and back, articulation.rs): a stuck drive is found
+//!   within about that interval wherever the fault falls (eclipse holds included).
 //! * **Star-tracker heads**: a head silent for `star_tracker_timeout_s`
 //!   while its boresight is predicted clear (estimated Sun more than
 //!   `star_tracker_sun_clear_deg` and the estimated Earth limb more than
@@ -57,6 +60,9 @@ pub struct FdirConfig {
     pub wheel_confirm_s: f64,
     pub drive_error_rad: f64,
     pub drive_confirm_s: f64,
+    /// Drive health check: an idle drive's test move, this often [s] (infinite: none), this far out and back [rad].
+    pub drive_check_interval_s: f64,
+    pub drive_check_rad: f64,
     pub star_tracker_timeout_s: f64,
     pub star_tracker_sun_clear_rad: f64,
     pub star_tracker_earth_clear_rad: f64,
@@ -86,6 +92,10 @@ impl Default for FdirConfig {
             // Above the drive model's lead error (a few tenths of a degree before identification).
             drive_error_rad: 0.5 * DEG,
             drive_confirm_s: 1.0,
+            // Every ~30 s, so a stuck drive is flagged within a minute; 2 deg: the model moves more than
+            // twice drive_error_deg for about 2.8 s of the move at 1 deg/s^2, above drive_confirm_s.
+            drive_check_interval_s: 30.0,
+            drive_check_rad: 2.0 * DEG,
             star_tracker_timeout_s: 60.0,
             // The heads' 40 deg Sun and 20 deg Earth-limb exclusions plus 10 deg for the estimates.
             star_tracker_sun_clear_rad: 50.0 * DEG,

@@ -7,7 +7,7 @@ use heliotrope_model::Spacecraft;
 use nalgebra::{Matrix3, Unit, Vector3, Vector4};
 
 use crate::align::AttitudeReference;
-use crate::articulation::{ArrayChannel, ArrayCommand, ArrayMode, Light};
+use crate::articulation::{ArrayChannel, ArrayCommand, ArrayMode, Hold, Light};
 use crate::config::{CouplingRates, FswConfig, InitialMode};
 use crate::control::{AttitudeController, Bdot, MomentumManager, WheelAllocator};
 use crate::coupling_id::{CouplingEstimator, MODEL_TRACKING_RAD};
@@ -279,6 +279,9 @@ impl Fsw {
                 ch.drive = crate::drive_id::DriveIdentifier::new(a.drive_rate_rad_s, a.drive_accel_rad_s2, a.encoder_sigma_rad);
                 ch.travel_limit_rad = a.travel_limit_of(k - 1);
                 ch.preposition_margin_s = a.preposition_margin_s;
+                if cfg.fdir.enabled {
+                    (ch.check_interval_s, ch.check_rad) = (cfg.fdir.drive_check_interval_s, cfg.fdir.drive_check_rad);
+                }
                 ch
             })
             .collect();
@@ -468,6 +471,23 @@ impl Fsw {
         self.coupling_id.update(t_ns, moving, model_tracks, &h, omega_b, omega_ref_b, &tau_known, i_scale, &self.coupling_phi);
     }
 
+    /// The staggering rule: which of array `j`'s moves from rest wait at
+    /// `t_s`. With `stagger_steps` a steady step (or test move) waits while
+    /// another drive is in its first acceleration ramp, where its reaction
+    /// torque peaks. With a wheel lost the torque left about the drive axes
+    /// may not cancel two drives' reactions at once: then every move from
+    /// rest waits while another drive moves at all.
+    fn stagger(&self, j: usize, t_s: f64) -> Hold {
+        let others = || self.arrays.iter().enumerate().filter(move |(k, _)| *k != j && !self.fdir.state.array_failed[*k]).map(|(_, ch)| ch);
+        if self.fdir.state.wheel_failed.iter().any(|f| *f) && others().any(|ch| ch.is_moving_at(t_s)) {
+            Hold::AllMoves
+        } else if self.cfg.articulation.stagger_steps && others().any(|ch| ch.accelerating_at(t_s)) {
+            Hold::SteadySteps
+        } else {
+            Hold::Free
+        }
+    }
+
     /// In eclipse: seconds to the predicted sunrise (from the orbit estimate,
     /// refreshed every `SUNRISE_REFRESH_S`); `None` without an orbit or beyond the horizon.
     fn sunrise_in_s(&mut self, t_ns: i64) -> Option<f64> {
@@ -599,16 +619,15 @@ impl Fsw {
         let mode = gout.map_or(if self.guidance.is_detumbling() { Mode::Detumble } else { Mode::SunSafe }, |g| g.mode);
 
         // --- Articulation.
-        let stagger = self.fdir.state.wheel_failed.iter().any(|f| *f);
         let t_s = t_ns as f64 * 1e-9;
         let light = if sunlit { Light::Sunlit } else { Light::Eclipse { sunrise_in_s: self.sunrise_in_s(t_ns) } };
         if sunlit {
             self.sunrise = None;
         }
         for j in 0..self.arrays.len() {
-            let others_accelerating = (0..self.arrays.len()).any(|k| k != j && self.arrays[k].accelerating_at(t_s));
+            let hold = self.stagger(j, t_s);
             let ch = &mut self.arrays[j];
-            ch.hold_steps = self.cfg.articulation.stagger_steps && others_accelerating;
+            ch.hold = hold;
             let pose = &self.nominal.poses().bodies[j + 1];
             ch.axis_b = Unit::new_normalize(pose.axis_b);
             let parent = self.nominal.spacecraft().joint(j + 1).parent;
@@ -622,13 +641,6 @@ impl Fsw {
                 self.drive_moving[j] = false;
                 self.out.theta_est_rad[j] = at;
                 self.out.theta_dot_est_rad_s[j] = self.joints[j].theta_dot_rad_s;
-                continue;
-            }
-            // With a wheel lost the torque left about the drive axes may not cancel two drives'
-            // reactions at once: an array at rest waits while another moves.
-            let other_moving = self.drive_moving.iter().enumerate().any(|(k, m)| k != j && *m);
-            if stagger && other_moving && !self.drive_moving[j] {
-                self.out.array[j].issued = false;
                 continue;
             }
             let cmd = ch.update(t_s, sun_b.as_ref(), light, self.theta[j]);
@@ -817,16 +829,18 @@ impl Fsw {
         self.guidance.set_power_safe(self.fdir.state.power_safe);
     }
 
-    /// Safe mode's Sun axis: a failed array's power face (the working arrays
-    /// turn to the Sun anyway), else the configured one.
+    /// Safe mode's Sun axis: the failed arrays' power faces (the sum of their
+    /// normals in B, which brings the most of their summed output to the Sun;
+    /// the working arrays turn to the Sun anyway), else the configured one.
     fn set_power_safe_axis(&mut self) {
-        let axis = match self.fdir.state.array_failed.iter().position(|f| *f) {
-            Some(j) => {
+        let failed: Vector3<f64> = (0..self.arrays.len())
+            .filter(|j| self.fdir.state.array_failed[*j])
+            .map(|j| {
                 let ch = &self.arrays[j];
-                heliotrope_model::attitude::frame_rotation(&ch.axis_b, self.theta[j]).transpose() * ch.normal0_b
-            }
-            None => self.cfg.guidance.safe_sun_axis_b,
-        };
+                (heliotrope_model::attitude::frame_rotation(&ch.axis_b, self.theta[j]).transpose() * ch.normal0_b).normalize()
+            })
+            .sum();
+        let axis = failed.try_normalize(1e-6).unwrap_or(self.cfg.guidance.safe_sun_axis_b);
         self.guidance.refs.set_safe_sun_axis(&axis);
     }
 }
