@@ -40,6 +40,10 @@
 //!   craft goes to power-safe mode (the working arrays' power faces to the
 //!   Sun, payload off); it leaves once the battery holds a whole eclipse
 //!   from where it stands, and the prediction too, with `dod_margin` to spare.
+//!   While in the mode the prediction keeps the net power the craft had when
+//!   it entered (what it will have again once back on its targets), not the
+//!   Sun-pointed one: judged on the mode's own power, it would leave as soon
+//!   as the arrays face the Sun and re-enter once back (a chatter of slews).
 //!
 //! Every detection and mode change is an [`Event`]; [`Fdir::state`] holds the
 //! current verdicts for telemetry.
@@ -238,6 +242,8 @@ pub struct Fdir {
     /// Net power over the sunlit arc, filtered [W], and the sunlit time it has seen [s].
     net_w: f64,
     net_s: f64,
+    /// The filtered net power when power-safe mode was entered [W].
+    net_out_w: f64,
 }
 
 impl Fdir {
@@ -259,6 +265,7 @@ impl Fdir {
             bias_len: 0,
             net_w: 0.0,
             net_s: 0.0,
+            net_out_w: 0.0,
         }
     }
 
@@ -427,16 +434,19 @@ impl Fdir {
         let per_wh = 1.0 / c.battery_capacity_wh;
         let eclipse_dod = c.load_w * eclipse_s / 3600.0 / c.discharge_efficiency * per_wh;
         // Charge (or drain) until the eclipse; a full battery takes no more.
-        let energy_wh = self.net_w * to_eclipse_s / 3600.0;
+        let net_w = if self.state.power_safe { self.net_out_w } else { self.net_w };
+        let energy_wh = net_w * to_eclipse_s / 3600.0;
         let stored_wh = if energy_wh > 0.0 { energy_wh * c.charge_efficiency } else { energy_wh / c.discharge_efficiency };
         let before = if inp.sunlit { (dod - stored_wh * per_wh).max(0.0) } else { dod };
         let predicted = before + eclipse_dod;
         self.state.dod_predicted = predicted;
         if !self.state.power_safe && predicted > c.dod_limit {
             self.state.power_safe = true;
+            self.net_out_w = self.net_w;
             self.emit(EventKind::PowerSafeEntered, 0, inp.t_ns);
         } else if self.state.power_safe && inp.sunlit && predicted.max(dod + eclipse_dod) <= c.dod_limit - c.dod_margin {
             self.state.power_safe = false;
+            self.net_w = self.net_out_w;
             self.emit(EventKind::PowerSafeLeft, 0, inp.t_ns);
         }
     }
