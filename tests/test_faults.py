@@ -117,19 +117,69 @@ def test_a_failed_wheel_is_found_and_flown_around(baseline):
     assert abs(tm.wheel_torque_nm_rw2[tm.t_s > row.detected_s]).max() < 1e-3    # friction only
 
 
-def test_a_stuck_drive_is_flagged_at_its_first_step_and_its_array_given_up(baseline):
-    s, r = _fly([{"kind": "drive_stuck", "target": "array_py", "start_s": 700.0}])
+def _phase_time(baseline, phase: str) -> float:
+    """A time in the fault-free run from 1200 s with 15 min left after it: the middle of the
+    first eclipse (``eclipse``), or a sunlit time with no slew for the next minute (``sunlit``)."""
+    tm = baseline.telemetry
+    tm = tm[(tm.t_s >= 1200.0) & (tm.t_s <= tm.t_s.iloc[-1] - 900.0)]
+    lit = tm.illumination > 0.5
+    if phase == "eclipse":
+        dark = tm[~lit]
+        first = dark[dark.t_s.diff().fillna(1.0) <= 1.0 + 1e-6]
+        return round(float(first.t_s.iloc[len(first) // 2]), 1)
+    quiet = lit & ~tm.slewing.astype(bool).rolling(60).max().shift(-59).fillna(1).astype(bool)
+    return round(float(tm.t_s[quiet].iloc[0]), 1)
+
+
+@pytest.mark.parametrize("phase, target", [("eclipse", "array_py"), ("sunlit", "array_my")])
+def test_a_stuck_drive_is_flagged_within_a_minute_and_its_array_given_up(baseline, phase, target):
+    # The drive health check: an idle drive (held in eclipse, or between tracking steps) gets a
+    # test move every drive_check_interval_s (30 s), so the fault shows wherever it falls.
+    t0 = _phase_time(baseline, phase)
+    s, r = _fly([{"kind": "drive_stuck", "target": target, "start_s": t0}])
     row = fault_metrics.recovery(r, baseline, s).iloc[0]
-    assert not math.isnan(row.first_move_s)
-    assert row.latency_from_move_s <= 60.0, row                # a drive at rest shows nothing until it is commanded
+    assert row.latency_s <= 60.0, row
     assert row.pointing_ratio <= 1.5, row
     assert r.summary["dod_max"] <= s["power"]["battery"]["dod_limit"]
+    j = fault_metrics.array_names(s).index(target)
     tm = r.telemetry
     after = tm[tm.t_s > row.detected_s + 1.0]
-    assert (after.array_failed_est_0 == 1).all() and (after.array_failed_est_1 == 0).all()
-    assert after.theta_des_deg_0.nunique() == 1                # no more steps commanded
+    assert (after[f"array_failed_est_{j}"] == 1).all() and (after[f"array_failed_est_{1 - j}"] == 0).all()
+    assert after[f"theta_des_deg_{j}"].nunique() == 1          # no more steps commanded
     rec = r.faults[0]
-    assert rec["kind"] == "drive_stuck" and rec["target"] == "array_py" and "feedforward" in rec["response"]
+    assert rec["kind"] == "drive_stuck" and rec["target"] == target and "feedforward" in rec["response"]
+    assert [f for f in r.faults if f["injected_s"] is None] == []
+
+
+def test_both_drives_stuck_bring_power_safe_mode_in_and_out():
+    # examples/scenarios/faults/power_safe.toml: both drives stop at 1 h; the stuck arrays' faces
+    # see the Sun at whatever angle the target pointing gives, the battery would not recharge
+    # (DoD 0.34 in 6 h with power_safe = false): the bus turns the faces to the Sun instead.
+    s = mission.load_scenario(ROOT / "examples" / "scenarios" / "faults" / "power_safe.toml")
+    r = mission.run(s, hours=1.6, case="sun_track")
+    kinds = [f["kind"] for f in r.faults]
+    assert kinds[:2] == ["drive_stuck", "drive_stuck"] and all(f["detected_s"] - 3600.0 <= 60.0 for f in r.faults[:2])
+    assert "power_safe_entered" in kinds and "power_safe_left" in kinds, r.faults
+    entered = next(f["detected_s"] for f in r.faults if f["kind"] == "power_safe_entered")
+    left = next(f["detected_s"] for f in r.faults if f["kind"] == "power_safe_left")
+    tm = r.telemetry
+    inside = tm[(tm.power_safe_est == 1)]
+    assert len(inside) and not inside.payload_op.any()                      # payload off
+    # Once the slew is over the stuck arrays' power faces are on the Sun (within the pointing
+    # and the step threshold the arrays stopped at), well above their output on the targets.
+    pointed = inside[(inside["mode"] == 1) & (inside.illumination > 0.5)]
+    assert len(pointed) > 60
+    assert pointed.array_sun_angle_deg_0.max() < 5.0 and pointed.array_sun_angle_deg_1.max() < 5.0
+    on_targets = tm[(tm.t_s > 3700.0) & (tm.power_safe_est == 0) & (tm.illumination > 0.5)]
+    assert pointed.power_coeff.mean() > 0.95 > on_targets.power_coeff.mean()
+    # Left once recharged: from the DoD at the exit a whole eclipse fits below the limit with its margin.
+    battery = s["power"]["battery"]
+    dark = (tm.illumination < 0.5).astype(int)
+    eclipse_s = float(dark.groupby((dark.diff() != 0).cumsum()).sum().max())     # the longest shadow, 1 s samples
+    eclipse_dod = battery["load_w"] * eclipse_s / 3600.0 / battery["discharge_efficiency"] / battery["capacity_wh"]
+    dod_left = float(tm.dod[tm.t_s >= left].iloc[0])
+    assert left > entered and dod_left + eclipse_dod <= battery["dod_limit"] - 0.01 + 1e-3, (dod_left, eclipse_dod)
+    assert r.summary["dod_max"] <= battery["dod_limit"]
 
 
 def test_two_hours_without_star_tracker_keep_an_honest_covariance():

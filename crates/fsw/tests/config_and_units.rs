@@ -85,6 +85,10 @@ fn every_problem_is_reported_with_its_path() {
         step_threshold_deg = 0
         step_lead_fraction = 1.0
         travel_limit_deg = [300.0, -5.0]
+        [fdir]
+        drive_error_deg = 1.0
+        drive_check_deg = 1.5
+        drive_check_interval_s = -1
         "#,
     )
     .unwrap_err();
@@ -106,6 +110,8 @@ fn every_problem_is_reported_with_its_path() {
         "fsw.articulation.step_lead_fraction",
         "fsw.articulation.travel_limit_deg[1]",
         "fsw.guidance.slew_rate_max_deg_s",
+        "fsw.fdir.drive_check_deg",
+        "fsw.fdir.drive_check_interval_s",
     ] {
         assert!(paths.contains(&want), "missing {want} in {paths:?}");
     }
@@ -157,4 +163,14 @@ fn steps_at_the_threshold_holds_in_eclipse_and_fixed_mode() {
     let c = fx.update(0.0, Some(&sun(1.0)), Light::Sunlit, 0.0);
     assert!(c.issued && c.target_rad == 0.5);
     assert!(!fx.update(1.0, Some(&sun(2.0)), Light::Sunlit, 0.1).issued);
+}
+
+/// The drive health check: on by default every 30 s, 2 deg out and back; 0 switches it off.
+#[test]
+fn drive_check_defaults_and_off() {
+    let c = FswConfig::from_toml_str("").unwrap();
+    assert_eq!(c.fdir.drive_check_interval_s, 30.0);
+    assert!((c.fdir.drive_check_rad - 2f64.to_radians()).abs() < 1e-15);
+    let off = FswConfig::from_toml_str("[fdir]\ndrive_check_interval_s = 0\ndrive_check_deg = 3.0").unwrap();
+    assert!(off.fdir.drive_check_interval_s.is_infinite() && (off.fdir.drive_check_rad - 3f64.to_radians()).abs() < 1e-15);
 }
