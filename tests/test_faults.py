@@ -182,6 +182,13 @@ def test_both_drives_stuck_bring_power_safe_mode_in_and_out():
     assert r.summary["dod_max"] <= battery["dod_limit"]
 
 
+@pytest.mark.parametrize("wheel", ["rw3", "rw4"])
+def test_any_wheel_can_fail(wheel):
+    # A wheel's index is not a drive's: the sample craft has four wheels and two drives.
+    s, r = _fly([{"kind": "wheel_failure", "target": wheel, "start_s": 60.0}], hours=0.05)
+    assert r.faults[0]["target"] == wheel and r.faults[0]["detected_s"] - 60.0 <= 60.0, r.faults
+
+
 def test_two_hours_without_star_tracker_keep_an_honest_covariance():
     s, r = _fly([{"kind": "star_tracker_outage", "target": "star_tracker", "start_s": 1800.0, "end_s": 9000.0}], hours=2.6)
     tm = r.telemetry
