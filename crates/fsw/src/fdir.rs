@@ -11,12 +11,14 @@
 //!   judged (the motor cuts out by design there).
 //! * **Array drives**: each encoder against the drive model's predicted
 //!   angle, judged on what no healthy drive does whatever its true rate and
-//!   timing: through a burst of moves (queued ones included) the encoder has
-//!   not left the burst's start while the model moved twice `drive_error_deg`
-//!   (stuck), or at rest it is off the model by more than `drive_error_deg`
-//!   once a healthy drive would have arrived (`ARRIVAL_S` after the burst;
-//!   slipped), for `drive_confirm_s`: its array is marked failed (no more
-//!   steps, no coupling feedforward). A drive at rest shows neither, so the
+//!   timing: its encoder has stood still (within half `drive_error_deg`) for
+//!   `STILL_S` while the model went on away from it by more than twice
+//!   `drive_error_deg` (stuck, wherever in a move it stopped), or with the
+//!   model at rest it has been off the model by more than `drive_error_deg`
+//!   for `ARRIVAL_S`, counted over the rests since it was last on the model
+//!   (slipped: a healthy drive arrives well within that), for
+//!   `drive_confirm_s`: its array is marked failed (no more steps, no
+//!   coupling feedforward). A drive at rest shows neither, so the
 //!   articulation gives an idle drive a test move every `drive_check_interval_s`
 //!   (`drive_check_deg` out and back, articulation.rs): a stuck drive is found
 //!   within about that interval wherever the fault falls (eclipse holds included).
@@ -56,6 +58,10 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 /// After a burst of moves a healthy drive is at the model's angle within this long [s]
 /// (a drive 30 % slower than the model on a 100 s unwinding move).
 const ARRIVAL_S: f64 = 30.0;
+/// A healthy drive's encoder stands still (within half `drive_error_deg`) while its model
+/// moves for less than this [s]: the longest is the turnaround of a test move at half the
+/// nominal acceleration (2 sqrt(2 x 0.25 deg / 0.55 deg/s^2) = 1.9 s).
+const STILL_S: f64 = 3.0;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FdirConfig {
@@ -230,10 +236,11 @@ pub struct Fdir {
     wheel_residual_nm: Vec<f64>,
     wheel_over_s: Vec<f64>,
     drive_over_s: Vec<f64>,
-    /// Where each drive model's current move started [rad] (None at rest).
-    drive_from_rad: Vec<Option<f64>>,
-    /// How long each drive model has been at rest since its burst [s].
-    drive_rest_s: Vec<f64>,
+    /// Per drive: where its encoder stands still, since when [ns], and the smallest
+    /// encoder-to-model gap since then [rad] (None before the first sample).
+    drive_still: Vec<Option<(f64, i64, f64)>>,
+    /// Per drive: how long it has been off the model at rest since it was last on it [s].
+    drive_off_rest_s: Vec<f64>,
     st_silent_s: Vec<f64>,
     mag_silent_s: f64,
     /// Bias estimates every tenth of the window, oldest first (fixed ring).
@@ -257,8 +264,8 @@ impl Fdir {
             wheel_residual_nm: vec![0.0; n_wheels],
             wheel_over_s: vec![0.0; n_wheels],
             drive_over_s: vec![0.0; n_arrays],
-            drive_from_rad: vec![None; n_arrays],
-            drive_rest_s: vec![0.0; n_arrays],
+            drive_still: vec![None; n_arrays],
+            drive_off_rest_s: vec![0.0; n_arrays],
             st_silent_s: vec![0.0; n_heads],
             mag_silent_s: 0.0,
             bias_ring: [(0, Vector3::zeros()); 11],
@@ -318,34 +325,26 @@ impl Fdir {
     }
 
     fn drives(&mut self, inp: &FdirInput, dt: f64) {
+        let err = self.cfg.drive_error_rad;
         for j in 0..self.drive_over_s.len() {
             if self.state.array_failed[j] {
                 continue;
             }
-            let pred = inp.drive_pred_rad[j];
-            if inp.drive_moving[j] && self.drive_from_rad[j].is_none() {
-                self.drive_from_rad[j] = Some(pred);
-            }
             let Some(angle) = inp.encoder_rad[j] else { continue };
-            // Judged on what no healthy drive does, whatever its true rate and timing: not
-            // moving at all while the model has moved (stuck), or at rest off the model's
-            // angle once a healthy drive would long have arrived (slipped).
-            let off = match self.drive_from_rad[j] {
-                Some(from) => {
-                    let stuck = (pred - from).abs() > 2.0 * self.cfg.drive_error_rad && (angle - from).abs() < 0.5 * self.cfg.drive_error_rad;
-                    if !inp.drive_moving[j] {
-                        self.drive_rest_s[j] += dt;
-                        if (angle - pred).abs() <= self.cfg.drive_error_rad || self.drive_rest_s[j] >= ARRIVAL_S {
-                            self.drive_from_rad[j] = None; // arrived, or a healthy drive would have
-                        }
-                    } else {
-                        self.drive_rest_s[j] = 0.0;
-                    }
-                    stuck
-                }
-                None => (angle - pred).abs() > self.cfg.drive_error_rad,
+            let gap = (inp.drive_pred_rad[j] - angle).abs();
+            // Stuck: standing still while the model goes on away from it.
+            let (at, since, min_gap) = match self.drive_still[j] {
+                Some((at, since, g)) if (angle - at).abs() < 0.5 * err => (at, since, g.min(gap)),
+                _ => (angle, inp.t_ns, gap),
             };
-            self.drive_over_s[j] = if off { self.drive_over_s[j] + dt } else { 0.0 };
+            self.drive_still[j] = Some((at, since, min_gap));
+            let stuck = (inp.t_ns - since) as f64 * 1e-9 >= STILL_S && gap - min_gap > 2.0 * err;
+            // Slipped: off the model at rest for longer than a healthy drive takes to arrive.
+            if !inp.drive_moving[j] {
+                self.drive_off_rest_s[j] = if gap <= err { 0.0 } else { self.drive_off_rest_s[j] + dt };
+            }
+            let slipped = self.drive_off_rest_s[j] >= ARRIVAL_S;
+            self.drive_over_s[j] = if stuck || slipped { self.drive_over_s[j] + dt } else { 0.0 };
             if self.drive_over_s[j] >= self.cfg.drive_confirm_s {
                 self.state.array_failed[j] = true;
                 self.emit(EventKind::DriveFailed, j, inp.t_ns);
@@ -528,6 +527,55 @@ mod tests {
         assert!(f.state.wheel_failed[1]);
         let e = f.events.iter().find(|e| e.kind == EventKind::WheelFailed).unwrap();
         assert_eq!(e.unit, 1);
+    }
+
+    /// A test move (2 deg out and back, model at 1 deg/s^2): a healthy drive
+    /// at half that acceleration (lagging, slow at the turnaround) or twice
+    /// it (ahead, resting while the model catches up) is never flagged; a
+    /// drive stuck at rest, or stopping part-way through the out leg, is
+    /// flagged within the move; one that slipped 1.8 deg once the slip has
+    /// lasted `ARRIVAL_S` at rest, even with a test move every 30 s.
+    #[test]
+    fn drives_are_judged_on_what_no_healthy_drive_does() {
+        use crate::articulation::MoveProfile;
+        let deg = DEG;
+        let legs = |t0: f64, a: f64| (MoveProfile::new(t0, 0.0, 2.0 * deg, 2.0 * deg, a * deg), MoveProfile::new(t0 + 2.0 * (2.0 / a).sqrt(), 2.0 * deg, 0.0, 2.0 * deg, a * deg));
+        let at = |(out, back): (MoveProfile, MoveProfile), t: f64| if t < back.start_s { out.at(t).0 } else { back.at(t).0 };
+        // (truth acceleration [deg/s^2], where it stops [deg] or None, slip [deg]) -> flagged at [s]
+        let fly = |accel: f64, stop_deg: Option<f64>, slip_deg: f64| -> Option<f64> {
+            let mut f = Fdir::new(FdirConfig::default(), 0, 1, 0);
+            let dt = 0.1;
+            let mut stopped = None;
+            for k in 0..1500 {
+                let t = k as f64 * dt;
+                let t0 = 10.0 + 30.0 * ((t - 10.0) / 30.0).floor().max(0.0);
+                let model = legs(t0, 1.0);
+                let pred = at(model, t);
+                let moving = t >= t0 && t < model.1.end_s();
+                let mut truth = at(legs(t0, accel), t) + if t >= 10.0 { slip_deg * deg } else { 0.0 };
+                // A stuck drive stays where it stopped, whatever it is commanded.
+                if stop_deg.is_some_and(|stop| t >= 10.0 && truth >= stop * deg) {
+                    stopped.get_or_insert(truth);
+                }
+                truth = stopped.unwrap_or(truth);
+                let mut inp = input((t * 1e9) as i64, &[], &[], &[]);
+                let (enc, pr, mv) = ([Some(truth)], [pred], [moving]);
+                (inp.encoder_rad, inp.drive_pred_rad, inp.drive_moving) = (&enc, &pr, &mv);
+                f.update(&inp);
+                if f.state.array_failed[0] {
+                    return Some(t);
+                }
+            }
+            None
+        };
+        assert_eq!(fly(0.5, None, 0.0), None, "slow healthy drive");
+        assert_eq!(fly(2.0, None, 0.0), None, "fast healthy drive");
+        let stuck = fly(1.0, Some(0.0), 0.0).expect("stuck at rest");
+        assert!(stuck - 10.0 < 4.0, "{stuck}");
+        let part = fly(1.0, Some(0.6), 0.0).expect("stuck part-way");
+        assert!(part - 10.0 < 36.0, "by the next test move: {part}");
+        let slip = fly(1.0, None, 1.8).expect("slipped");
+        assert!(slip - 10.0 > ARRIVAL_S && slip - 10.0 < ARRIVAL_S + 15.0, "{slip}");
     }
 
     /// 200 Wh, 50 W load, one 70 W array: drained before a 35 min eclipse
