@@ -28,8 +28,9 @@ import numpy as np
 from heliotrope import fault_metrics, mission
 
 HERE = pathlib.Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parents[1] / "validation" / "mission"))
+sys.path[:0] = [str(HERE), str(HERE.parent / "mission")]
 import robustness  # noqa: E402
+from faults import cell  # noqa: E402
 
 #: Each run goes on this long after its injection [s] (pointing after the recovery).
 WINDOW_S = 2700.0
@@ -81,14 +82,6 @@ def faults_at(t_s: float, k: int) -> list[dict]:
     return out
 
 
-def _cell(v) -> str:
-    if isinstance(v, str):
-        return v
-    if v is None or v != v:
-        return "—"
-    return f"{v:.4g}"
-
-
 def main() -> None:
     base = mission.default_scenario()
     period = orbit_period_s(base)
@@ -117,7 +110,7 @@ def main() -> None:
                      f"undetected {sum(1 for x in lat if x != x)}; pointing ratio max {max(ratio):.3f}; "
                      f"DoD max {max(r['dod_max'] for r in rows if r['kind'] == kind):.3f}")
     lines += ["", "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    lines += ["| " + " | ".join(_cell(r[c]) for c in COLUMNS) + " |" for r in rows]
+    lines += ["| " + " | ".join(cell(r[c]) for c in COLUMNS) + " |" for r in rows]
     lines += ["", "Fault-free 6 h runs of the drive variants (validation/mission/robustness.py): FDIR events.", "",
               "| variant | change | FDIR events | pointing 2σ [deg] | array steps |", "|---|---|---|---|---|"]
     for name, what, changes in robustness.VARIANTS:

@@ -32,7 +32,8 @@ COLUMNS = ("scenario", "kind", "target", "injected_s", "detected_s", "latency_s"
            "pointing_2sigma_baseline_deg", "pointing_ratio", "max_body_rate_deg_s", "dod_max", "containment")
 
 
-def _cell(v) -> str:
+def cell(v) -> str:
+    """A table cell: text as is, a missing value as a dash, a number to four figures."""
     if isinstance(v, str):
         return v
     if v is None or v != v:
@@ -86,7 +87,7 @@ def main() -> None:
         "| " + " | ".join(COLUMNS) + " |",
         "|" + "---|" * len(COLUMNS),
     ]
-    lines += ["| " + " | ".join(_cell(r[c]) for c in COLUMNS) + " |" for r in rows]
+    lines += ["| " + " | ".join(cell(r[c]) for c in COLUMNS) + " |" for r in rows]
     lines += ["", *power_safe_lines(*power_safe)]
     text = "\n".join(lines) + "\n"
     (pathlib.Path(__file__).parent / "faults_table.md").write_text(text)

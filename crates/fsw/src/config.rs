@@ -101,7 +101,7 @@
 //! enabled = true
 //! wheel_residual_nm = 0.001        # torque a wheel's speed response leaves unexplained
 //! wheel_confirm_s = 3.0            # ... filtered over and held this long: the wheel failed
-//! drive_error_deg = 0.5            # encoder off the drive model by this much
+//! drive_error_deg = 0.5            # encoder off the drive model by this much (stuck: twice it, standing still)
 //! drive_confirm_s = 1.0            # ... this long: the drive is stuck or slipped
 //! drive_check_interval_s = 30.0    # an idle drive gets a test move this often (0: never)
 //! drive_check_deg = 2.0            # ... this far out and back (more than twice drive_error_deg)
