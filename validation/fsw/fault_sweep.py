@@ -9,8 +9,8 @@ in separate runs: ``drive_stuck`` on each array, ``drive_missed_steps`` (100 ste
 array, and ``wheel_failure`` (the wheels in turn). Each run lasts until ``WINDOW_S`` after its
 injection; the pointing ratio is over payload operations after the detection against the fault-free
 run's over the same window (NaN when that window holds none). The phase column is the fault-free
-run's state at the injection (eclipse, eclipse with the arrays pre-positioning for sunrise, slew,
-sunlit). Then every drive variant of validation/mission/robustness.py flies the 6 h sample mission
+run's state at the injection (sunlit, eclipse, eclipse within 2 min of sunrise, each with ", slew"
+when a slew is under way). Then every drive variant of validation/mission/robustness.py flies the 6 h sample mission
 without faults: a healthy drive must never be flagged (the FDIR events of each run are listed).
 
 Writes validation/fsw/fault_sweep_table.md and prints it.
@@ -51,13 +51,16 @@ def orbit_period_s(scenario: dict) -> float:
 
 
 def phase(tb, t_s: float) -> str:
-    """The fault-free run's state at ``t_s``: eclipse (``before sunrise`` within 2 min of it), slew or sunlit."""
+    """The fault-free run's state at ``t_s``: sunlit or eclipse (``before sunrise`` within 2 min
+    of it), and whether a slew is under way."""
     i = int(np.searchsorted(tb.t_s.to_numpy(), t_s))
     lit = tb.illumination.to_numpy() > 0.5
-    if not lit[i]:
+    if lit[i]:
+        where = "sunlit"
+    else:
         rise = i + int(np.argmax(lit[i:]))
-        return "eclipse, before sunrise" if tb.t_s.iloc[rise] - t_s <= 120.0 else "eclipse"
-    return "slew" if tb.slewing.iloc[i] else "sunlit"
+        where = "eclipse, before sunrise" if tb.t_s.iloc[rise] - t_s <= 120.0 else "eclipse"
+    return where + (", slew" if tb.slewing.iloc[i] else "")
 
 
 def injection_times(tb, period_s: float) -> list[float]:

@@ -717,6 +717,16 @@ mod tests {
         far.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
         far.hold = Hold::SteadySteps;
         assert!(far.update(1.0, Some(&sun_at(30.0 * deg)), Light::Sunlit, 0.0).issued, "a catch-up goes at once");
+        // With every move held (a wheel lost, another drive moving) the catch-up waits too, but a
+        // command behind a running move still queues.
+        let mut all = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
+        all.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
+        all.hold = Hold::AllMoves;
+        assert!(!all.update(1.0, Some(&sun_at(30.0 * deg)), Light::Sunlit, 0.0).issued, "the catch-up waits");
+        all.hold = Hold::Free;
+        assert!(all.update(1.1, Some(&sun_at(30.0 * deg)), Light::Sunlit, 0.0).issued);
+        all.hold = Hold::AllMoves;
+        assert!(all.update(1.2, Some(&sun_at(40.0 * deg)), Light::Sunlit, 0.0).issued, "queued behind the move");
     }
 
     /// Drive health check: a drive held in eclipse gets a test move once it
