@@ -289,6 +289,13 @@ pub struct ArrayChannel {
     rest_since_s: Option<f64>,
     /// A test move's return leg, issued on the cycle after its outward leg.
     check_return_rad: Option<f64>,
+    /// The active move, and the pending one, is a test move's leg.
+    active_test: bool,
+    pending_test: bool,
+    /// The pending move is to be identified: not a test leg, nor queued behind
+    /// one (a drive faster than its model turns round before the model
+    /// does, which a move's fit from rest cannot follow).
+    pending_identified: bool,
     /// Cable-wrap limit: commands stay within `|theta| <= travel_limit_rad` [rad] (infinite: none).
     pub travel_limit_rad: f64,
     /// Pre-positioning for sunrise ends this long before it [s].
@@ -325,6 +332,9 @@ impl ArrayChannel {
             checks_commanded: 0,
             rest_since_s: None,
             check_return_rad: None,
+            active_test: false,
+            pending_test: false,
+            pending_identified: true,
             travel_limit_rad: f64::INFINITY,
             preposition_margin_s: 30.0,
             prepositioning: false,
@@ -371,7 +381,7 @@ impl ArrayChannel {
         let dir = if toward_rad != 0.0 { toward_rad.signum() } else if self.target_rad > 0.0 { -1.0 } else { 1.0 };
         let back = self.target_rad;
         let out = if (back + dir * self.check_rad).abs() <= self.travel_limit_rad { back + dir * self.check_rad } else { back - dir * self.check_rad };
-        self.issue(t_s, out);
+        self.command(t_s, out, true);
         self.check_return_rad = Some(back);
         self.checks_commanded += 1;
         true
@@ -390,20 +400,32 @@ impl ArrayChannel {
     }
 
     fn issue(&mut self, t_s: f64, target: f64) {
+        self.command(t_s, target, false);
+    }
+
+    /// A command to `target` at `t_s`; `test`: a test move's leg.
+    fn command(&mut self, t_s: f64, target: f64, test: bool) {
         match self.active {
             // The active move goes on unchanged (the driver queues the
             // target): it stays a clean move for the identification.
-            Some(m) if t_s < m.end_s() => self.pending = Some(target),
+            Some(m) if t_s < m.end_s() => (self.pending, self.pending_test, self.pending_identified) = (Some(target), test, !test && !self.active_test),
             _ => {
                 self.active = Some(self.profile(t_s, self.target_rad, target));
-                self.pending = None;
-                if self.identify {
-                    self.drive.start(t_s, self.target_rad, target);
-                }
+                (self.pending, self.active_test) = (None, test);
+                self.identify_move(t_s, self.target_rad, target, !test);
             }
         }
         self.target_rad = target;
         self.steps_commanded += 1;
+    }
+
+    /// Hands a move starting at `t_s` to the drive identification (`fitted`: else it is watched by none).
+    fn identify_move(&mut self, t_s: f64, from_rad: f64, to_rad: f64, fitted: bool) {
+        match (self.identify, fitted) {
+            (false, _) => {}
+            (true, true) => self.drive.start(t_s, from_rad, to_rad),
+            (true, false) => self.drive.stop(),
+        }
     }
 
     /// Advances the drive model to `t_s` (moves end; a pending target starts).
@@ -416,12 +438,12 @@ impl ArrayChannel {
             match self.pending.take() {
                 Some(next) => {
                     self.active = Some(self.profile(m.end_s(), m.to_rad, next));
-                    if self.identify {
-                        self.drive.start(m.end_s(), m.to_rad, next);
-                    }
+                    self.active_test = std::mem::take(&mut self.pending_test);
+                    let fitted = std::mem::replace(&mut self.pending_identified, true);
+                    self.identify_move(m.end_s(), m.to_rad, next, fitted);
                 }
                 None => {
-                    self.active = None;
+                    (self.active, self.active_test) = (None, false);
                     return (m.to_rad, 0.0, 0.0);
                 }
             }
@@ -484,7 +506,7 @@ impl ArrayChannel {
         self.advance(t_s);
         let mut issued = false;
         if let Some(back) = self.check_return_rad.take() {
-            self.issue(t_s, back);
+            self.command(t_s, back, true);
             issued = true;
         }
         let mut holding = false;

@@ -32,6 +32,10 @@ const MAX_ITERATIONS: usize = 20;
 const RATE_BASELINE_S: f64 = 2.0;
 /// Prior information, in moves' worth of a typical fit (relative 1 sigma of the nominal values).
 const PRIOR_REL_SIGMA: f64 = 0.3;
+/// A move's fit this many times above or below the current estimate is discarded: its window
+/// caught another move's samples (a drive faster than its model already turning round on a queued
+/// move), not a drive that changed by that much from one move to the next.
+const IMPLAUSIBLE_FACTOR: f64 = 3.0;
 
 /// One move being watched.
 #[derive(Debug, Clone)]
@@ -105,6 +109,12 @@ impl DriveIdentifier {
         self.close();
         let w = &mut self.window;
         (w.t0_s, w.from_rad, w.to_rad, w.first, w.n) = (t0_s, from_rad, to_rad, 0, 0);
+    }
+
+    /// A move not to be fitted (a test move's leg): the watched move before
+    /// is fitted, and none is watched until the next [`DriveIdentifier::start`].
+    pub fn stop(&mut self) {
+        self.close();
     }
 
     fn close(&mut self) {
@@ -235,6 +245,10 @@ impl DriveIdentifier {
             _ => (tri, false),
         };
         let (a, v) = (p[0], p[1]);
+        let implausible = |x: f64, now: f64| x > IMPLAUSIBLE_FACTOR * now || x * IMPLAUSIBLE_FACTOR < now;
+        if implausible(a, self.accel_rad_s2) || (use_trap && implausible(v, self.rate_rad_s)) {
+            return;
+        }
         // The encoder's noise alone would leave a residual of sigma^2 per
         // sample; what the ideal profile does not explain (gear compliance,
         // the panels' ringing, the microsteps) widens the fit's uncertainty
