@@ -37,8 +37,8 @@ FAULTS = (
 COMBINED = (
     # Power-safe mode: with both drives stuck the arrays stay where they stopped while the bus
     # points its payload at the targets; their faces see the Sun at whatever angle the attitude
-    # gives (sunlit power coefficient about 0.56 with power-safe off): the battery no longer
-    # recharges over an orbit (DoD 0.34 in 6 h with power_safe = false, limit 0.20).
+    # gives: the battery no longer recharges over an orbit (DoD 0.34 in 6 h with
+    # power_safe = false, limit 0.20; validation/fsw/faults.py).
     ("power_safe", "both arrays' drives stop where they are at 1 h (a common-cause fault of the drive electronics): "
      "the flight software must turn the stuck arrays' faces to the Sun to keep the battery within its limit",
      [{"kind": "drive_stuck", "target": "array_py", "start_s": 3600.0},
