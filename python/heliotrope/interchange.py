@@ -26,6 +26,11 @@ telemetry's ``earth_rotation_angle_rad`` and ``P`` the small precession-nutation
 remainder taken once per run from :func:`heliotrope.env.c_itrf_eci` at mid-run
 (over the 24 h sample mission the product stays within 0.33" of the full
 transform); see :func:`itrf_from_gcrf`.
+
+The writers take the telemetry as anything :func:`heliotrope.telemetry_file.open_telemetry`
+reads (a DataFrame, arrays by channel, or the run's Parquet file) and read it chunk by chunk
+(a file's row groups), writing the AEM as they go and keeping only the samples the OEM and CZML
+keep, so their memory does not grow with the run's duration beyond those samples.
 """
 
 from __future__ import annotations
@@ -35,16 +40,16 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator, TextIO
 
 import numpy as np
-import pandas as pd
 
 from heliotrope import env
+from heliotrope.telemetry_file import Telemetry, num_rows, open_telemetry
 
 __all__ = [
-    "ORBIT_CHANNELS", "ATTITUDE_CHANNELS", "check_channels", "epoch_utc", "itrf_from_gcrf", "payload_axis_b",
-    "pole_correction", "sample_times_utc", "write_aem", "write_case_files", "write_czml", "write_oem",
+    "ORBIT_CHANNELS", "ATTITUDE_CHANNELS", "check_channels", "epoch_utc", "itrf_from_gcrf", "mid_run_pole_correction",
+    "payload_axis_b", "pole_correction", "sample_times_utc", "write_aem", "write_case_files", "write_czml", "write_oem",
 ]
 
 #: Telemetry channels the writers read.
@@ -56,14 +61,17 @@ _ORIGINATOR = "HELIOTROPE"
 _LAGRANGE_DEGREE = 7
 
 
-def check_channels(df: pd.DataFrame, channels: Sequence[str], case: str, what: str) -> None:
-    """Raises ``ValueError`` naming every channel of ``channels`` that ``df`` lacks."""
-    missing = [c for c in channels if c not in df.columns]
+def check_channels(telemetry: Any, channels: Sequence[str], case: str, what: str) -> Telemetry:
+    """``telemetry`` (see :func:`heliotrope.telemetry_file.open_telemetry`) as :class:`Telemetry`;
+    raises ``ValueError`` naming every channel of ``channels`` that it lacks, or if it is empty."""
+    tel = open_telemetry(telemetry)
+    missing = [c for c in channels if c not in tel.columns]
     if missing:
         raise ValueError(f"telemetry of case {case!r} lacks {', '.join(missing)} (needed for {what}); "
                          "rerun with this heliotrope version")
-    if len(df) == 0:
+    if tel.num_rows == 0:
         raise ValueError(f"telemetry of case {case!r} is empty")
+    return tel
 
 
 def epoch_utc(scenario: Mapping[str, Any]) -> str:
@@ -101,16 +109,25 @@ def _r3(a: np.ndarray) -> np.ndarray:
 def pole_correction(epoch0: str, t_s: np.ndarray, era_rad: np.ndarray) -> np.ndarray:
     """``P = R3(a)^T C_ITRF,GCRF`` at mid-run (3x3): what R3 of the telemetry's angle leaves out."""
     k = len(t_s) // 2
-    c = np.asarray(env.c_itrf_eci(env.Epoch(epoch0) + float(t_s[k])), dtype=float)
-    return _r3(np.array([float(era_rad[k])]))[0].T @ c
+    return _pole_correction_at(epoch0, float(t_s[k]), float(era_rad[k]))
 
 
-def itrf_from_gcrf(df: pd.DataFrame, epoch0: str, case: str = "case") -> np.ndarray:
+def _pole_correction_at(epoch0: str, t_s: float, era_rad: float) -> np.ndarray:
+    c = np.asarray(env.c_itrf_eci(env.Epoch(epoch0) + t_s), dtype=float)
+    return _r3(np.array([era_rad]))[0].T @ c
+
+
+def mid_run_pole_correction(telemetry: Telemetry, epoch0: str) -> np.ndarray:
+    """:func:`pole_correction` of ``telemetry``, reading its mid-run sample only."""
+    mid = telemetry.at([telemetry.num_rows // 2], _EARTH_CHANNELS)
+    return _pole_correction_at(epoch0, float(mid["t_s"][0]), float(mid["earth_rotation_angle_rad"][0]))
+
+
+def itrf_from_gcrf(telemetry: Any, epoch0: str, case: str = "case") -> np.ndarray:
     """``C_ITRF,GCRF`` per telemetry sample, (N, 3, 3): ``R3(a(t)) P``."""
-    check_channels(df, _EARTH_CHANNELS, case, "Earth-fixed positions")
-    t = df["t_s"].to_numpy(dtype=float)
-    a = df["earth_rotation_angle_rad"].to_numpy(dtype=float)
-    return _r3(a) @ pole_correction(epoch0, t, a)
+    tel = check_channels(telemetry, _EARTH_CHANNELS, case, "Earth-fixed positions")
+    a = np.concatenate([c["earth_rotation_angle_rad"] for c in tel.chunks(_EARTH_CHANNELS[1:])])
+    return _r3(a) @ mid_run_pole_correction(tel, epoch0)
 
 
 # --------------------------------------------------------------------------- quaternions (scalar last)
@@ -139,27 +156,74 @@ def _quat_of_rotation(m: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def _continuous(q: np.ndarray) -> np.ndarray:
-    """Flips signs so consecutive quaternions lie in the same hemisphere (same rotations)."""
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    flips = np.concatenate([[False], np.sum(q[1:] * q[:-1], axis=1) < 0.0])
-    return q * np.where(np.logical_xor.accumulate(flips), -1.0, 1.0)[:, None]
+class _Continuous:
+    """Flips signs so consecutive quaternions lie in the same hemisphere (same rotations), over
+    successive blocks of rows: each block continues the previous one."""
+
+    def __init__(self) -> None:
+        self._last: np.ndarray | None = None     # the previous block's last quaternion, unflipped
+        self._flipped = False                    # whether that one was flipped
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        q = q / np.linalg.norm(q, axis=1, keepdims=True)
+        if q.shape[0] == 0:
+            return q
+        prev = q[:1] if self._last is None else self._last[None, :]
+        flips = np.sum(q * np.concatenate([prev, q[:-1]]), axis=1) < 0.0
+        flips[0] ^= self._flipped
+        flipped = np.logical_xor.accumulate(flips)
+        self._last, self._flipped = q[-1], bool(flipped[-1])
+        return q * np.where(flipped, -1.0, 1.0)[:, None]
 
 
-def _q_bi(df: pd.DataFrame) -> np.ndarray:
-    return df[list(ATTITUDE_CHANNELS[1:])].to_numpy(dtype=float)
+def _q_bi(chunk: Mapping[str, np.ndarray]) -> np.ndarray:
+    return np.column_stack([chunk[c] for c in ATTITUDE_CHANNELS[1:]])
 
 
 # --------------------------------------------------------------------------- writers
 
 
-def _every(t: np.ndarray, step_s: float) -> np.ndarray:
-    """Indices of samples at least ``step_s`` apart (first and last always kept)."""
-    if not (step_s > 0 and math.isfinite(step_s)):
-        raise ValueError(f"step_s: must be positive, found {step_s}")
-    slot = np.floor((t - t[0]) / step_s + 1e-9)
-    keep = np.flatnonzero(np.diff(slot, prepend=-1.0) > 0)
-    return keep if keep[-1] == t.size - 1 else np.append(keep, t.size - 1)
+class _Every:
+    """Indices of samples at least ``step_s`` apart (first and last always kept), over successive
+    chunks of a run's times: :meth:`__call__` gives each chunk's kept rows (chunk indices)."""
+
+    def __init__(self, step_s: float, num_rows: int):
+        if not (step_s > 0 and math.isfinite(step_s)):
+            raise ValueError(f"step_s: must be positive, found {step_s}")
+        self.step_s, self._left = step_s, num_rows
+        self._t0: float | None = None
+        self._slot = -1.0
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        if self._t0 is None and t.size:
+            self._t0 = float(t[0])
+        slot = np.floor((t - self._t0) / self.step_s + 1e-9) if t.size else t
+        keep = np.flatnonzero(np.diff(slot, prepend=self._slot) > 0)
+        if t.size:
+            self._slot = float(slot[-1])
+        self._left -= t.size
+        if self._left == 0 and t.size and (keep.size == 0 or keep[-1] != t.size - 1):
+            keep = np.append(keep, t.size - 1)
+        return keep
+
+
+def _sampled(telemetry: Telemetry, channels: Sequence[str], step_s: float) -> Iterator[dict[str, np.ndarray]]:
+    """Per chunk, the rows kept at ``step_s`` of ``channels`` (``t_s`` included); checks the step
+    at once, before the first chunk is asked for."""
+    every = _Every(step_s, telemetry.num_rows)
+
+    def rows() -> Iterator[dict[str, np.ndarray]]:
+        for chunk in telemetry.chunks(list(dict.fromkeys(("t_s", *channels)))):
+            idx = every(chunk["t_s"])
+            yield {c: v[idx] for c, v in chunk.items()}
+
+    return rows()
+
+
+def _collect(telemetry: Telemetry, channels: Sequence[str], step_s: float) -> dict[str, np.ndarray]:
+    """The rows kept at ``step_s`` of ``channels`` over the whole run (what the OEM and CZML hold)."""
+    parts = list(_sampled(telemetry, channels, step_s))
+    return {c: np.concatenate([p[c] for p in parts]) for c in parts[0]}
 
 
 def _header(kind: str, version: str, comments: Sequence[str]) -> list[str]:
@@ -173,54 +237,60 @@ def _object(scenario: Mapping[str, Any], case: str) -> tuple[str, str]:
     return name.replace("\n", " "), f"HELIOTROPE-{case.upper()}"
 
 
-def _rows(stamps: np.ndarray, values: np.ndarray, fmt: str) -> str:
-    """One line per sample: the time stamp, then ``values``' row in ``fmt`` (one format pass for all)."""
-    cells = np.empty((len(stamps), 1 + values.shape[1]), dtype=object)
-    cells[:, 0] = stamps
-    cells[:, 1:] = values
-    return (("%s " + fmt + "\n") * len(stamps) % tuple(cells.ravel())).rstrip("\n")
+#: Rows formatted and written per block, bounding the text held at once.
+_BLOCK_ROWS = 20000
 
 
-def _sampled(telemetry: pd.DataFrame, scenario: Mapping[str, Any], channels: Sequence[str], case: str,
-             what: str, step_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Checks ``channels``; the rows kept at ``step_s`` and their UTC time stamps."""
-    check_channels(telemetry, channels, case, what)
-    epoch0 = epoch_utc(scenario)
-    t = telemetry["t_s"].to_numpy(dtype=float)
-    idx = _every(t, step_s)
-    return idx, sample_times_utc(epoch0, t[idx])
+def _write_rows(f: TextIO, stamps: np.ndarray, values: np.ndarray, fmt: str) -> None:
+    """One line per sample: the time stamp, then ``values``' row in ``fmt``, each line ended."""
+    for a in range(0, len(stamps), _BLOCK_ROWS):
+        s, v = stamps[a:a + _BLOCK_ROWS], values[a:a + _BLOCK_ROWS]
+        cells = np.empty((len(s), 1 + v.shape[1]), dtype=object)
+        cells[:, 0] = s
+        cells[:, 1:] = v
+        f.write(("%s " + fmt + "\n") * len(s) % tuple(cells.ravel()))
 
 
-def _write(path: str | Path, lines: Sequence[str]) -> Path:
-    out = Path(path)
-    out.write_text("\n".join(lines), encoding="ascii")
-    return out
+def _stamps(telemetry: Telemetry, epoch0: str, rows: Sequence[int]) -> np.ndarray:
+    return sample_times_utc(epoch0, telemetry.at(rows, ["t_s"])["t_s"])
 
 
-def write_oem(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, Any], case: str,
+def _opened(telemetry: Any, scenario: Mapping[str, Any], channels: Sequence[str], case: str,
+            what: str) -> tuple[Telemetry, str]:
+    """The telemetry and the epoch, both checked (before anything is written)."""
+    return check_channels(telemetry, channels, case, what), epoch_utc(scenario)
+
+
+def write_oem(path: str | Path, telemetry: Any, scenario: Mapping[str, Any], case: str,
               *, orbit_step_s: float = 10.0) -> Path:
     """Writes the true orbit of ``telemetry`` as a CCSDS OEM 2.0 (KVN) at ``path``."""
-    idx, stamps = _sampled(telemetry, scenario, ORBIT_CHANNELS, case, "the OEM", orbit_step_s)
-    state_km = telemetry[list(ORBIT_CHANNELS[1:])].to_numpy(dtype=float)[idx] / 1000.0
+    tel, epoch0 = _opened(telemetry, scenario, ORBIT_CHANNELS, case, "the OEM")
+    kept = _collect(tel, ORBIT_CHANNELS, orbit_step_s)
+    stamps = sample_times_utc(epoch0, kept["t_s"])
+    state_km = np.column_stack([kept[c] for c in ORBIT_CHANNELS[1:]]) / 1000.0
     name, object_id = _object(scenario, case)
     lines = _header("OEM", "2.0", [
         f"heliotrope truth orbit, case {case}: the spacecraft centre of mass (not the navigation estimate).",
     ]) + [
         "META_START", f"OBJECT_NAME = {name}", f"OBJECT_ID = {object_id}", "CENTER_NAME = EARTH",
         "REF_FRAME = GCRF", "TIME_SYSTEM = UTC", f"START_TIME = {stamps[0]}", f"STOP_TIME = {stamps[-1]}",
-        "INTERPOLATION = LAGRANGE", f"INTERPOLATION_DEGREE = {min(_LAGRANGE_DEGREE, max(1, idx.size - 1))}",
+        "INTERPOLATION = LAGRANGE", f"INTERPOLATION_DEGREE = {min(_LAGRANGE_DEGREE, max(1, stamps.size - 1))}",
         "META_STOP", "",
-        "COMMENT Epoch X Y Z [km] X_DOT Y_DOT Z_DOT [km/s]",
-        _rows(stamps, state_km, "%.6f %.6f %.6f %.9f %.9f %.9f"), "",
+        "COMMENT Epoch X Y Z [km] X_DOT Y_DOT Z_DOT [km/s]", "",
     ]
-    return _write(path, lines)
+    out = Path(path)
+    with out.open("w", encoding="ascii") as f:
+        f.write("\n".join(lines))
+        _write_rows(f, stamps, state_km, "%.6f %.6f %.6f %.9f %.9f %.9f")
+    return out
 
 
-def write_aem(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, Any], case: str,
+def write_aem(path: str | Path, telemetry: Any, scenario: Mapping[str, Any], case: str,
               *, attitude_step_s: float = 1.0) -> Path:
-    """Writes the true attitude of ``telemetry`` as a CCSDS AEM 1.0 (KVN) at ``path``."""
-    idx, stamps = _sampled(telemetry, scenario, ATTITUDE_CHANNELS, case, "the AEM", attitude_step_s)
-    q = _continuous(_q_bi(telemetry)[idx])
+    """Writes the true attitude of ``telemetry`` as a CCSDS AEM 1.0 (KVN) at ``path``, chunk by chunk."""
+    tel, epoch0 = _opened(telemetry, scenario, ATTITUDE_CHANNELS, case, "the AEM")
+    samples = _sampled(tel, ATTITUDE_CHANNELS, attitude_step_s)
+    start, stop = _stamps(tel, epoch0, [0, tel.num_rows - 1])
     name, object_id = _object(scenario, case)
     lines = _header("AEM", "1.0", [f"heliotrope true attitude, case {case}."]) + [
         "META_START",
@@ -230,11 +300,18 @@ def write_aem(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, 
         f"COMMENT True payload line of sight in SC_BODY_1: {payload_axis_b(scenario).round(9).tolist()}",
         f"OBJECT_NAME = {name}", f"OBJECT_ID = {object_id}", "CENTER_NAME = EARTH",
         "REF_FRAME_A = ICRF", "REF_FRAME_B = SC_BODY_1", "ATTITUDE_DIR = A2B", "TIME_SYSTEM = UTC",
-        f"START_TIME = {stamps[0]}", f"STOP_TIME = {stamps[-1]}", "ATTITUDE_TYPE = QUATERNION",
+        f"START_TIME = {start}", f"STOP_TIME = {stop}", "ATTITUDE_TYPE = QUATERNION",
         "QUATERNION_TYPE = LAST", "INTERPOLATION_METHOD = LINEAR", "INTERPOLATION_DEGREE = 1", "META_STOP", "",
-        "DATA_START", _rows(stamps, q, "%.10f %.10f %.10f %.10f"), "DATA_STOP", "",
+        "DATA_START", "",
     ]
-    return _write(path, lines)
+    continuous = _Continuous()
+    out = Path(path)
+    with out.open("w", encoding="ascii") as f:
+        f.write("\n".join(lines))
+        for rows in samples:
+            _write_rows(f, sample_times_utc(epoch0, rows["t_s"]), continuous(_q_bi(rows)), "%.10f %.10f %.10f %.10f")
+        f.write("DATA_STOP\n")
+    return out
 
 
 def payload_axis_b(scenario: Mapping[str, Any]) -> np.ndarray:
@@ -251,30 +328,43 @@ def payload_axis_b(scenario: Mapping[str, Any]) -> np.ndarray:
     return b * math.cos(angle) + np.cross(k, b) * math.sin(angle) + k * np.dot(k, b) * (1.0 - math.cos(angle))
 
 
-def write_czml(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str, Any], case: str,
-               targets: pd.DataFrame | None = None, *, orbit_step_s: float = 10.0,
+
+#: Placeholders of the CZML's long number lists, written block by block in their place.
+_CZML_LISTS = ("\x00cartesian", "\x00unitQuaternion")
+
+
+def _write_numbers(f: TextIO, values: np.ndarray) -> None:
+    """``values`` (rows) as the JSON list ``json.dumps(values.ravel().tolist())`` writes, block by block."""
+    f.write("[")
+    for a in range(0, len(values), _BLOCK_ROWS):
+        f.write(("," if a else "") + ",".join(map(repr, values[a:a + _BLOCK_ROWS].ravel().tolist())))
+    f.write("]")
+
+
+def write_czml(path: str | Path, telemetry: Any, scenario: Mapping[str, Any], case: str,
+               targets: Mapping[str, Any] | None = None, *, orbit_step_s: float = 10.0,
                attitude_step_s: float = 5.0) -> Path:
     """Writes a CZML document of ``telemetry``'s position and orientation (see the module doc).
 
     CZML is for viewing: the orientation is sampled every ``attitude_step_s``
     (default 5 s, i.e. 7.5 deg apart at the 1.5 deg/s slew rate, interpolated by
-    Cesium); the AEM keeps every telemetry sample.
+    Cesium); the AEM keeps every telemetry sample. ``targets`` is the target table
+    (a DataFrame or arrays by column: ``target_id, lat_deg, lon_deg, alt_km``).
     """
-    check_channels(telemetry, ORBIT_CHANNELS + ATTITUDE_CHANNELS[1:] + _EARTH_CHANNELS[1:], case, "the CZML")
-    epoch0 = epoch_utc(scenario)
-    t = telemetry["t_s"].to_numpy(dtype=float)
-    era = telemetry["earth_rotation_angle_rad"].to_numpy(dtype=float)
-    p = pole_correction(epoch0, t, era)
-    t_rel = t - t[0]
-    start, stop = sample_times_utc(epoch0, t[[0, -1]])
-    ip = _every(t, orbit_step_s)
-    r_f = np.einsum("nij,nj->ni", _r3(era[ip]) @ p, telemetry[list(ORBIT_CHANNELS[1:4])].to_numpy(dtype=float)[ip])
-    ia = _every(t, attitude_step_s)
+    tel, epoch0 = _opened(telemetry, scenario, ORBIT_CHANNELS + ATTITUDE_CHANNELS[1:] + _EARTH_CHANNELS[1:], case,
+                          "the CZML")
+    p = mid_run_pole_correction(tel, epoch0)
+    orbit = _collect(tel, (*ORBIT_CHANNELS[1:4], _EARTH_CHANNELS[1]), orbit_step_s)
+    attitude = _collect(tel, (*ATTITUDE_CHANNELS[1:], _EARTH_CHANNELS[1]), attitude_step_s)
+    t_first = orbit["t_s"][0]                    # both samplings keep the first and the last sample
+    start, stop = sample_times_utc(epoch0, orbit["t_s"][[0, -1]])
+    r_gcrf = np.column_stack([orbit[c] for c in ORBIT_CHANNELS[1:4]])
+    r_f = np.einsum("nij,nj->ni", _r3(orbit["earth_rotation_angle_rad"]) @ p, r_gcrf)
     # R(q_cz) = C_ITRF,GCRF C_BI^T = R3(a) P R(q_bi): C_BI^T is the active matrix of q_bi itself.
-    a = era[ia]
+    a = attitude["earth_rotation_angle_rad"]
     q_r3 = np.stack([np.zeros_like(a), np.zeros_like(a), -np.sin(a / 2), np.cos(a / 2)], axis=1)
     q_p = np.broadcast_to(_quat_of_rotation(p), q_r3.shape)
-    q_cz = _continuous(_hamilton(_hamilton(q_r3, q_p), _q_bi(telemetry)[ia]))
+    q_cz = _Continuous()(_hamilton(_hamilton(q_r3, q_p), _q_bi(attitude)))
     name, object_id = _object(scenario, case)
     interval = f"{start}Z/{stop}Z"
     packets: list[dict[str, Any]] = [
@@ -284,32 +374,43 @@ def write_czml(path: str | Path, telemetry: pd.DataFrame, scenario: Mapping[str,
         {"id": f"spacecraft/{case}", "name": f"{name} ({case})", "availability": interval,
          "description": "heliotrope truth: position in ITRF (FIXED) and orientation body -> ITRF.",
          "position": {"epoch": f"{start}Z", "referenceFrame": "FIXED", "interpolationAlgorithm": "LAGRANGE",
-                      "interpolationDegree": _LAGRANGE_DEGREE,
-                      "cartesian": np.column_stack([t_rel[ip], r_f]).round(3).ravel().tolist()},
+                      "interpolationDegree": _LAGRANGE_DEGREE, "cartesian": _CZML_LISTS[0]},
          "orientation": {"epoch": f"{start}Z", "interpolationAlgorithm": "LINEAR", "interpolationDegree": 1,
-                         "unitQuaternion": np.column_stack([t_rel[ia], q_cz]).round(10).ravel().tolist()},
+                         "unitQuaternion": _CZML_LISTS[1]},
          "point": {"pixelSize": 8, "color": {"rgba": [255, 196, 0, 255]}},
          "label": {"text": object_id, "font": "12pt sans-serif", "pixelOffset": {"cartesian2": [12, 0]}},
          "path": {"width": 1, "leadTime": 0, "trailTime": 5400, "resolution": 60,
                   "material": {"solidColor": {"color": {"rgba": [255, 196, 0, 180]}}}}},
     ]
-    if targets is not None and len(targets):
-        for row in targets.itertuples(index=False):
-            packets.append({"id": f"target/{int(row.target_id)}", "name": f"target {int(row.target_id)}",
-                            "position": {"cartographicDegrees": [float(row.lon_deg), float(row.lat_deg),
-                                                                 float(row.alt_km) * 1000.0]},
+    if targets is not None and num_rows(targets):
+        for tid, lat, lon, alt in zip(*(np.asarray(targets[c]).tolist()
+                                        for c in ("target_id", "lat_deg", "lon_deg", "alt_km"))):
+            packets.append({"id": f"target/{int(tid)}", "name": f"target {int(tid)}",
+                            "position": {"cartographicDegrees": [float(lon), float(lat), float(alt) * 1000.0]},
                             "point": {"pixelSize": 5, "color": {"rgba": [230, 230, 230, 255]}}})
-    return _write(path, [json.dumps(packets, separators=(",", ":"))])
+    text = json.dumps(packets, separators=(",", ":"))
+    head, rest = text.split(json.dumps(_CZML_LISTS[0]))
+    middle, tail = rest.split(json.dumps(_CZML_LISTS[1]))
+    out = Path(path)
+    with out.open("w", encoding="ascii") as f:
+        f.write(head)
+        _write_numbers(f, np.column_stack([orbit["t_s"] - t_first, r_f]).round(3))
+        f.write(middle)
+        _write_numbers(f, np.column_stack([attitude["t_s"] - t_first, q_cz]).round(10))
+        f.write(tail)
+    return out
 
 
-def write_case_files(out_dir: str | Path, telemetry: Mapping[str, pd.DataFrame], scenario: Mapping[str, Any],
-                     targets: pd.DataFrame | None = None) -> list[Path]:
-    """``orbit_<case>.oem``, ``attitude_<case>.aem`` and ``<case>.czml`` for every case in ``out_dir``."""
+def write_case_files(out_dir: str | Path, telemetry: Mapping[str, Any], scenario: Mapping[str, Any],
+                     targets: Mapping[str, Any] | None = None) -> list[Path]:
+    """``orbit_<case>.oem``, ``attitude_<case>.aem`` and ``<case>.czml`` for every case in ``out_dir``
+    (``telemetry``: by case name, anything :func:`heliotrope.telemetry_file.open_telemetry` reads)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for case, df in telemetry.items():
-        paths.append(write_oem(out / f"orbit_{case}.oem", df, scenario, case))
-        paths.append(write_aem(out / f"attitude_{case}.aem", df, scenario, case))
-        paths.append(write_czml(out / f"{case}.czml", df, scenario, case, targets))
+    for case, source in telemetry.items():
+        tel = open_telemetry(source)
+        paths.append(write_oem(out / f"orbit_{case}.oem", tel, scenario, case))
+        paths.append(write_aem(out / f"attitude_{case}.aem", tel, scenario, case))
+        paths.append(write_czml(out / f"{case}.czml", tel, scenario, case, targets))
     return paths

@@ -1,38 +1,103 @@
-"""Telemetry streamed to Parquet as a run records it, so that a run's memory does not grow with its
-duration.
+"""Telemetry streamed to Parquet as a run records it, and read back in chunks, so that neither a
+run's memory nor that of the outputs written after it grows with its duration.
 
 The native loop hands the telemetry over in chunks (``chunk_rows`` samples, one simulated hour at the
-default 1 Hz); :class:`ParquetStream` writes each as one Parquet row group with pyarrow, the same
-table ``DataFrame.to_parquet`` writes for the whole run (schema, pandas metadata, dtypes). Rust writes
-no Parquet itself: pyarrow is already the project's pinned Parquet writer, and a chunk costs one call
-into Python per simulated hour. :func:`read` loads chosen channels back for the outputs written after
-the run; a stream can also keep chosen channels in memory as it goes (what ``heliotrope run
---no-figures`` needs for the replay and OEM/AEM/CZML), which costs a copy of those channels only.
+default 1 Hz); :class:`ParquetStream` writes each as one Parquet row group with pyarrow. The file is
+the one ``DataFrame.to_parquet(index=False)`` writes for the whole run (schema, dtypes and pandas'
+schema metadata, see :func:`arrow_table`), but pandas is not imported to write it: a run that only
+writes its outputs (``heliotrope run``) never loads pandas.
+
+:func:`open_telemetry` gives the outputs written after the run (replay, OEM/AEM/CZML) one way to
+read telemetry, whether a table in memory or a Parquet file: :meth:`Telemetry.chunks` yields the
+chosen channels chunk by chunk (a file's row groups), :meth:`Telemetry.at` picks single rows.
+:func:`read` loads chosen channels of a file as a DataFrame.
 """
 
 from __future__ import annotations
 
+import functools
+import json
+import os
 import pathlib
-from typing import Callable, Iterable, Mapping
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
-import pandas as pd
 
 #: Channels recorded as 0/1 that the telemetry table holds as booleans, and the integer one.
 BOOL_CHANNELS = ("payload_op", "slewing", "est_3sigma_ok", "target_visible_est")
 INT_CHANNELS = ("target_id",)
 
 
-def frame(columns: Mapping[str, np.ndarray]) -> pd.DataFrame:
-    """The telemetry table of ``columns`` (numpy arrays by channel): flags as bool, ids as int."""
-    df = pd.DataFrame(columns)
-    for col in BOOL_CHANNELS:
-        if col in df:
-            df[col] = df[col].astype(bool)
-    for col in INT_CHANNELS:
-        if col in df:
-            df[col] = df[col].astype(int)
-    return df
+def typed(columns: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``columns`` (numpy arrays by channel) with the flags as bool and the ids as int64."""
+    out = {}
+    for c, v in columns.items():
+        v = np.asarray(v)
+        out[c] = v.astype(bool) if c in BOOL_CHANNELS else v.astype(np.int64) if c in INT_CHANNELS else v
+    return out
+
+
+def frame(columns: Mapping[str, np.ndarray]):
+    """The telemetry table of ``columns`` (numpy arrays by channel) as a pandas DataFrame:
+    flags as bool, ids as int."""
+    import pandas as pd
+
+    return pd.DataFrame(typed(columns))
+
+
+@functools.cache
+def _creator() -> tuple[str, str]:
+    import importlib.metadata
+
+    import pyarrow as pa
+
+    return pa.__version__, importlib.metadata.version("pandas")
+
+
+def _pandas_metadata(table) -> bytes:
+    """The ``pandas`` schema metadata that ``pyarrow.Table.from_pandas(df, preserve_index=False)``
+    attaches for a DataFrame of plain numpy bool, int64 and float64 columns, so that pandas reads
+    the file back exactly as it wrote it."""
+    pa_version, pd_version = _creator()
+    columns = []
+    for field in table.schema:
+        dtype = np.dtype(field.type.to_pandas_dtype()).name
+        columns.append({"name": field.name, "field_name": field.name, "pandas_type": dtype, "numpy_type": dtype,
+                        "metadata": None})
+    return json.dumps({"index_columns": [], "column_indexes": [], "columns": columns, "attributes": {},
+                       "creator": {"library": "pyarrow", "version": pa_version},
+                       "pandas_version": pd_version}).encode()
+
+
+def arrow_table(columns: Mapping[str, np.ndarray]):
+    """The pyarrow table of ``columns`` (numpy arrays of bool, int64 or float64 by name) as
+    ``DataFrame.to_parquet(index=False)`` writes it: the same schema and ``pandas`` metadata."""
+    import pyarrow as pa
+
+    for name, v in columns.items():
+        if np.asarray(v).dtype.kind not in "bif":
+            raise TypeError(f"column {name!r}: expected bool, integer or float values, found {np.asarray(v).dtype}")
+    table = pa.table({c: np.asarray(v) for c, v in columns.items()})
+    return table.replace_schema_metadata({b"pandas": _pandas_metadata(table)})
+
+
+def write_table(path: str | pathlib.Path, table: Any) -> None:
+    """Writes ``table`` (a DataFrame, or numpy columns by name) to the Parquet file ``path``."""
+    if hasattr(table, "to_parquet"):
+        table.to_parquet(path, index=False)
+    else:
+        import pyarrow.parquet as pq
+
+        pq.write_table(arrow_table(table), path)
+
+
+def num_rows(table: Any) -> int:
+    """Rows of ``table``: a DataFrame, numpy columns by name, or a :class:`Telemetry`."""
+    if isinstance(table, Telemetry):
+        return table.num_rows
+    if hasattr(table, "shape"):
+        return int(table.shape[0])
+    return len(next(iter(table.values()))) if len(table) else 0
 
 
 class ParquetStream:
@@ -48,10 +113,9 @@ class ParquetStream:
         self._parts: dict[str, list[np.ndarray]] = {}
 
     def __call__(self, chunk: Mapping[str, np.ndarray]) -> None:
-        import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.Table.from_pandas(frame(chunk), preserve_index=False)
+        table = arrow_table(typed(chunk))
         if self._writer is None:
             self._writer = pq.ParquetWriter(self.path, table.schema)
         self._writer.write_table(table)
@@ -60,24 +124,24 @@ class ParquetStream:
             if self._keep is not None and self._keep(c):
                 self._parts.setdefault(c, []).append(chunk[c])
 
-    def kept(self) -> pd.DataFrame | None:
-        """The kept channels of every chunk so far as a telemetry table (the chunks are released),
-        or None when nothing was kept."""
+    def kept(self) -> dict[str, np.ndarray] | None:
+        """The kept channels of every chunk so far (the chunks are released), typed as the
+        telemetry table holds them, or None when nothing was kept."""
         if not self._parts:
             return None
-        return frame({c: np.concatenate(self._parts.pop(c)) for c in list(self._parts)})
+        return typed({c: np.concatenate(self._parts.pop(c)) for c in list(self._parts)})
 
     def close(self, channels: Iterable[str] = ()) -> None:
         """Closes the file; with no chunk received, writes the empty table of ``channels``."""
         if self._writer is None:
-            frame({c: np.zeros(0) for c in channels}).to_parquet(self.path, index=False)
+            write_table(self.path, typed({c: np.zeros(0) for c in channels}))
         else:
             self._writer.close()
             self._writer = None
 
 
-def read(path: str | pathlib.Path, channels: Iterable[str] | None = None) -> pd.DataFrame:
-    """The telemetry table of ``path``, only ``channels`` (those present) if given."""
+def read(path: str | pathlib.Path, channels: Iterable[str] | None = None):
+    """The telemetry table of ``path`` as a DataFrame, only ``channels`` (those present) if given."""
     import pyarrow.parquet as pq
 
     if channels is not None:
@@ -86,4 +150,88 @@ def read(path: str | pathlib.Path, channels: Iterable[str] | None = None) -> pd.
     return pq.read_table(path, columns=channels).to_pandas()
 
 
-__all__ = ["BOOL_CHANNELS", "INT_CHANNELS", "ParquetStream", "frame", "read"]
+def _float(values: Any) -> np.ndarray:
+    """A column as float64 (flags 0/1, missing values NaN)."""
+    if hasattr(values, "to_numpy"):        # a pandas Series
+        return np.asarray(values.to_numpy(dtype=float, na_value=np.nan), dtype=float)
+    return np.asarray(values, dtype=float)
+
+
+class Telemetry:
+    """Telemetry read chunk by chunk: ``columns`` (channel names), ``num_rows``, the chosen channels
+    of each chunk as float64 arrays (:meth:`chunks`) and of single rows (:meth:`at`)."""
+
+    columns: tuple[str, ...]
+    num_rows: int
+
+    def chunks(self, channels: Sequence[str]) -> Iterator[dict[str, np.ndarray]]:
+        raise NotImplementedError
+
+    def at(self, rows: Sequence[int], channels: Sequence[str]) -> dict[str, np.ndarray]:
+        raise NotImplementedError
+
+
+class MemoryTelemetry(Telemetry):
+    """A table already in memory (a DataFrame, or arrays by channel): one chunk."""
+
+    def __init__(self, table: Any):
+        self._table = table
+        self.columns = tuple(table.keys())
+        self.num_rows = num_rows(table)
+
+    def chunks(self, channels: Sequence[str]) -> Iterator[dict[str, np.ndarray]]:
+        if self.num_rows:
+            yield {c: _float(self._table[c]) for c in channels}
+
+    def at(self, rows: Sequence[int], channels: Sequence[str]) -> dict[str, np.ndarray]:
+        return {c: _float(self._table[c])[np.asarray(rows, dtype=int)] for c in channels}
+
+
+class ParquetTelemetry(Telemetry):
+    """A telemetry Parquet file, read one row group at a time (only the channels asked for)."""
+
+    def __init__(self, path: str | pathlib.Path):
+        import pyarrow.parquet as pq
+
+        self.path = pathlib.Path(path)
+        self._file = pq.ParquetFile(self.path)
+        self.columns = tuple(self._file.schema_arrow.names)
+        self.num_rows = self._file.metadata.num_rows
+        sizes = [self._file.metadata.row_group(i).num_rows for i in range(self._file.num_row_groups)]
+        self._starts = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+
+    def _group(self, i: int, channels: Sequence[str]) -> dict[str, np.ndarray]:
+        import pyarrow as pa
+
+        group = self._file.read_row_group(i, columns=list(channels))
+        return {c: group.column(c).cast(pa.float64()).to_numpy() for c in channels}
+
+    def chunks(self, channels: Sequence[str]) -> Iterator[dict[str, np.ndarray]]:
+        for i in range(self._file.num_row_groups):
+            if self._starts[i + 1] > self._starts[i]:
+                yield self._group(i, channels)
+
+    def at(self, rows: Sequence[int], channels: Sequence[str]) -> dict[str, np.ndarray]:
+        rows = np.asarray(rows, dtype=int)
+        out = {c: np.empty(rows.size) for c in channels}
+        groups = np.searchsorted(self._starts, rows, side="right") - 1
+        for g in np.unique(groups):
+            values = self._group(int(g), channels)
+            sel = groups == g
+            for c in channels:
+                out[c][sel] = values[c][rows[sel] - self._starts[g]]
+        return out
+
+
+def open_telemetry(source: Any) -> Telemetry:
+    """``source`` as :class:`Telemetry`: a Parquet file's path, a DataFrame, arrays by channel,
+    or a :class:`Telemetry` (returned as it is)."""
+    if isinstance(source, Telemetry):
+        return source
+    if isinstance(source, (str, os.PathLike)):
+        return ParquetTelemetry(source)
+    return MemoryTelemetry(source)
+
+
+__all__ = ["BOOL_CHANNELS", "INT_CHANNELS", "MemoryTelemetry", "ParquetStream", "ParquetTelemetry", "Telemetry",
+           "arrow_table", "frame", "num_rows", "open_telemetry", "read", "typed", "write_table"]
