@@ -66,8 +66,9 @@ def test_streamed_outputs_match_the_in_memory_ones(tmp_path):
     (tmp_path / "s").mkdir()
     plain = mission.run(scenario, hours=HOURS)
     streamed = mission.run(scenario, hours=HOURS, telemetry_path=tmp_path / "s" / "telemetry_sun_track.parquet",
-                           keep_channels=run_outputs.output_channel)
-    assert 0 < streamed.telemetry.shape[1] < plain.telemetry.shape[1] and len(streamed.telemetry) == len(plain.telemetry)
+                           keep_channels=lambda c: c.startswith("q_bi"))
+    assert list(streamed.telemetry.columns) == ["q_bi_e1", "q_bi_e2", "q_bi_e3", "q_bi_eta"]
+    assert len(streamed.telemetry) == len(plain.telemetry)
     run_outputs.write(tmp_path / "p", {"sun_track": plain}, scenario, figures=False)
     run_outputs.write(tmp_path / "s", {"sun_track": streamed}, scenario, figures=False)
     dated = lambda p: [ln for ln in p.read_text().splitlines() if not ln.startswith("CREATION_DATE")]  # noqa: E731

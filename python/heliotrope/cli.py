@@ -46,12 +46,11 @@ FIGURES = typer.Option(True, "--figures/--no-figures", help="Render the figures 
                                                             "(--no-figures: faster, for batch use).")
 
 
-def _run_cases(scenario: dict, cases, hours: Optional[float], seed: Optional[int] = None,
-               stream_to: Optional[pathlib.Path] = None) -> dict:
+def _run_cases(scenario: dict, cases, hours: Optional[float], stream_to: pathlib.Path,
+               seed: Optional[int] = None) -> dict:
     """Flies each case with a progress bar on stderr; a diverged case is kept as a failure and the
-    next case still runs, Ctrl-C stops after the case it interrupted. With ``stream_to``, each
-    case's telemetry is streamed to ``stream_to/telemetry_CASE.parquet`` as it is recorded, and
-    only the channels the replay and OEM/AEM/CZML read stay in memory."""
+    next case still runs, Ctrl-C stops after the case it interrupted. Each case's telemetry is
+    streamed to ``stream_to/telemetry_CASE.parquet`` as it is recorded (none stays in memory)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     from heliotrope import mission, run_outputs
@@ -66,8 +65,7 @@ def _run_cases(scenario: dict, cases, hours: Optional[float], seed: Optional[int
             try:
                 r = mission.run(scenario, hours=hours, case=case, seed=seed,
                                 progress=lambda f, t=task: bar.update(t, completed=f),
-                                telemetry_path=None if stream_to is None else stream_to / f"telemetry_{case}.parquet",
-                                keep_channels=run_outputs.output_channel)
+                                telemetry_path=stream_to / f"telemetry_{case}.parquet")
             except heliotrope.DivergenceError as e:
                 kept = getattr(e, "result", None)
                 results[case] = kept if isinstance(kept, mission.MissionResult) else \
@@ -103,7 +101,7 @@ def _fly(scenario: dict, cases, out: pathlib.Path, hours: Optional[float], force
     outdir.prepare(out, force=force, patterns=outdir.MISSION_OUTPUTS)
     if figures:
         run_outputs.warm_up_figures()              # overlaps the simulation, which releases the GIL
-    results = _run_cases(scenario, cases, hours, seed, None if figures else out)
+    results = _run_cases(scenario, cases, hours, out, seed)
     report = run_outputs.write(out, results, scenario, figures)
     _print_summary(results)
     conv.err_console().print(f"wrote {conv.escape(out)}: summary.json, Parquet telemetry, "

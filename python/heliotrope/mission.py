@@ -17,14 +17,16 @@ import pathlib
 import time
 import tomllib
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
-import pandas as pd
 
 from heliotrope._native import ConfigError, DivergenceError
 from heliotrope import telemetry_file
 from heliotrope._native import mission as _mission
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 CASES = ("fixed", "sun_track")
 
@@ -39,6 +41,35 @@ SUMMARY_KEYS = (
 )
 
 
+class _Table:
+    """A :class:`MissionResult` table field: set to a DataFrame or to numpy arrays by column, read
+    as a DataFrame, built (and kept) on first read, so that a run whose tables are only written
+    out (``heliotrope run``) never imports pandas; :meth:`MissionResult.columns` reads it as set."""
+
+    def __init__(self, to_frame: Callable[[Any], Any]):
+        self._to_frame = to_frame
+
+    def __set_name__(self, owner, name: str) -> None:
+        self._key = f"_{name}_table"
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            raise AttributeError(self._key)          # a field without a default
+        table = obj.__dict__[self._key]
+        if not hasattr(table, "iloc"):
+            table = obj.__dict__[self._key] = self._to_frame(table)
+        return table
+
+    def __set__(self, obj, value) -> None:
+        obj.__dict__[self._key] = value
+
+
+def _plain_frame(columns):
+    import pandas as pd
+
+    return pd.DataFrame(columns)
+
+
 @dataclass(frozen=True)
 class MissionResult:
     """One case: the ``summary.json`` metrics (``None`` where undefined),
@@ -51,15 +82,20 @@ class MissionResult:
 
     case: str
     summary: dict
-    telemetry: pd.DataFrame
-    targets: pd.DataFrame
-    passes: pd.DataFrame
+    telemetry: pd.DataFrame = _Table(telemetry_file.frame)
+    targets: pd.DataFrame = _Table(_plain_frame)
+    passes: pd.DataFrame = _Table(_plain_frame)
     interrupted: bool
     divergence: str | None = None
     faults: list = field(default_factory=list)
     #: The Parquet file the telemetry was streamed to (``run(telemetry_path=...)``); ``telemetry``
     #: then holds only the channels kept in memory.
     telemetry_path: pathlib.Path | None = None
+
+    def columns(self, table: str) -> Any:
+        """The table ``"telemetry"``, ``"targets"`` or ``"passes"`` as it was set: a DataFrame, or
+        numpy arrays by column (read this way, no DataFrame is built)."""
+        return self.__dict__[f"_{table}_table"]
 
     @property
     def status(self) -> str:
@@ -174,13 +210,13 @@ def _result(out: dict, wall_s: float, divergence: str | None = None,
             stream: telemetry_file.ParquetStream | None = None) -> MissionResult:
     summary = {k: _plain(v) for k, v in out["summary"].items()}
     summary["wall_time_s"] = wall_s
-    telemetry = telemetry_file.frame(out["telemetry"])
+    telemetry = telemetry_file.typed(out["telemetry"])
     if stream is not None:
-        stream.close(telemetry.columns)
+        stream.close(telemetry)
         kept = stream.kept()
         telemetry = telemetry if kept is None else kept
     faults = [{k: (_plain(v) if k.endswith("_s") and v is not None else v) for k, v in f.items()} for f in out["faults"]]
-    return MissionResult(out["case"], summary, telemetry, pd.DataFrame(out["targets"]), pd.DataFrame(out["passes"]),
+    return MissionResult(out["case"], summary, telemetry, out["targets"], out["passes"],
                          bool(out["interrupted"]), divergence, faults, None if stream is None else stream.path)
 
 
@@ -207,9 +243,9 @@ def write_case(result: MissionResult, out_dir: pathlib.Path) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"telemetry_{result.case}.parquet"
     if result.telemetry_path is None or pathlib.Path(result.telemetry_path).resolve() != path.resolve():
-        result.telemetry.to_parquet(path, index=False)
-    result.targets.to_parquet(out_dir / "targets.parquet", index=False)
-    result.passes.to_parquet(out_dir / f"passes_{result.case}.parquet", index=False)
+        telemetry_file.write_table(path, result.columns("telemetry"))
+    telemetry_file.write_table(out_dir / "targets.parquet", result.columns("targets"))
+    telemetry_file.write_table(out_dir / f"passes_{result.case}.parquet", result.columns("passes"))
 
 
 def write_summary(out_dir: pathlib.Path, results: dict[str, MissionResult], scenario: dict) -> pathlib.Path:

@@ -37,13 +37,15 @@ import re
 from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 from heliotrope.metrics import METRICS, STATUS_KEYS, finite
 
-__all__ = ["figures", "figure_jobs", "write_report", "default_window", "is_paper_duration", "PAPER", "PAPER_DURATION_S",
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["figures", "figure_channels", "figure_jobs", "write_report", "default_window", "is_paper_duration", "PAPER", "PAPER_DURATION_S",
            "SUMMARY_ROWS"]
 
 # --------------------------------------------------------------------------- constants
@@ -543,6 +545,14 @@ def _columns(df: pd.DataFrame, cols: tuple[str, ...]) -> pd.DataFrame:
 
 _POWER_COLS = ("t_s", "power_coeff", "illumination", "dod")
 _TRACK_COLS = ("t_s", "lat_deg", "lon_deg", "illumination")
+#: Fig. 6's per-array channels (``theta_deg_<a>`` ...).
+_ARRAY_COLS = re.compile(r"^(theta_deg|theta_des_deg|artic_error_deg|array_sun_angle_deg)_\d+$")
+
+
+def figure_channels(names) -> list[str]:
+    """The channels of ``names`` that the figures read (all a telemetry file needs to give them)."""
+    used = {*_REQUIRED_WINDOW, *_REQUIRED_POWER, *_REQUIRED_TRACK, *_POWER_COLS, *_TRACK_COLS}
+    return [c for c in names if c in used or _ARRAY_COLS.match(c)]
 
 
 def figure_jobs(cases: Mapping[str, pd.DataFrame], targets: pd.DataFrame | None,

@@ -7,9 +7,10 @@ than added to it: ``warm_up_figures`` imports matplotlib (and warms its font cac
 while the simulation runs (the native loop releases the GIL), and ``write`` writes the Parquet
 files in a thread (pyarrow releases the GIL) while this thread renders the figures.
 
-Without figures, ``heliotrope run`` and ``compare`` stream each case's telemetry to its Parquet file
-as the case runs (``mission.run(telemetry_path=...)``), keeping in memory only the channels of
-:func:`output_channel`.
+``heliotrope run`` and ``compare`` stream each case's telemetry to its Parquet file as the case runs
+(``mission.run(telemetry_path=...)``), keeping none of it in memory: the replay and the OEM/AEM/CZML
+read that file row group by row group, and the figures read only the channels they plot
+(:func:`heliotrope.report.figure_channels`), so memory stays nearly flat in the run's duration.
 """
 
 from __future__ import annotations
@@ -85,36 +86,42 @@ def _write_tables(out: Path, results: dict[str, Any], scenario: dict, errors: li
         errors.append(e)
 
 
-def output_channel(name: str) -> bool:
-    """Whether the replay or the OEM/AEM/CZML read the telemetry channel ``name`` (the channels a
-    run streamed without figures keeps in memory)."""
-    from heliotrope import interchange
-    from heliotrope.replay import data
+def telemetry_source(result: mission.MissionResult) -> Any:
+    """Where the outputs read ``result``'s telemetry: its Parquet file when it was streamed to one,
+    else the table in memory."""
+    return result.telemetry_path if result.telemetry_path is not None else result.columns("telemetry")
 
-    return name in interchange.ORBIT_CHANNELS or name in interchange.ATTITUDE_CHANNELS or \
-        name == "earth_rotation_angle_rad" or bool(data.channels_used([name]))
+
+def _figure_telemetry(result: mission.MissionResult, channels) -> Any:
+    """The telemetry channels the figures plot, as a DataFrame (read from the file when streamed)."""
+    from heliotrope import telemetry_file
+
+    if result.telemetry_path is None:
+        return result.telemetry
+    return telemetry_file.read(result.telemetry_path, channels(telemetry_file.open_telemetry(result.telemetry_path).columns))
 
 
 def write(out: Path, results: dict[str, Any], scenario: dict, figures: bool,
           notes: tuple[str, ...] = ()) -> Path:
     """Writes every output of ``results`` (``MissionResult`` or ``FailedCase`` by case name) into
     ``out`` and returns the path of ``report.html``; the figures only when ``figures``."""
-    from heliotrope import report
+    from heliotrope import report, telemetry_file
 
     out.mkdir(parents=True, exist_ok=True)
     errors: list[BaseException] = []
     tables = threading.Thread(target=_write_tables, args=(out, results, scenario, errors), daemon=True)
     tables.start()
-    flown = {n: r for n, r in results.items() if isinstance(r, mission.MissionResult) and len(r.telemetry)}
+    flown = {n: r for n, r in results.items() if isinstance(r, mission.MissionResult)
+             and telemetry_file.open_telemetry(telemetry_source(r)).num_rows}
     paths = {}
     if figures and flown:
         first = next(iter(flown.values()))
-        paths = report.figures({n: r.telemetry for n, r in flown.items()}, first.targets,
-                               {n: r.passes for n, r in flown.items()}, out)
+        paths = report.figures({n: _figure_telemetry(r, report.figure_channels) for n, r in flown.items()},
+                               first.targets, {n: r.passes for n, r in flown.items()}, out)
     tables.join()
     if errors:
         raise errors[0]
-    blind = [n for n, r in flown.items() if not len(r.passes)]
+    blind = [n for n, r in flown.items() if not telemetry_file.num_rows(r.columns("passes"))]
     if blind:
         notes = (*notes, f"No target was visible during the run ({', '.join(blind)}): there was no payload "
                          "operation, so the pointing metrics are undefined.")
@@ -122,11 +129,11 @@ def write(out: Path, results: dict[str, Any], scenario: dict, figures: bool,
     if flown:
         from heliotrope import interchange, replay
 
-        first = next(iter(flown.values()))
-        telemetry = {n: r.telemetry for n, r in flown.items()}
-        replay.write_replay(out, telemetry, first.targets, scenario)
-        interchange.write_case_files(out, telemetry, scenario, first.targets)
+        targets = next(iter(flown.values())).columns("targets")
+        telemetry = {n: telemetry_source(r) for n, r in flown.items()}
+        replay.write_replay(out, telemetry, targets, scenario)
+        interchange.write_case_files(out, telemetry, scenario, targets)
     return report.write_report(out, summaries(results), paths, scenario, notes=notes, figures_note=note)
 
 
-__all__ = ["FailedCase", "failed_case", "output_channel", "status", "summaries", "warm_up_figures", "write"]
+__all__ = ["FailedCase", "failed_case", "status", "summaries", "telemetry_source", "warm_up_figures", "write"]

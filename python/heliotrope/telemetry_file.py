@@ -150,6 +150,14 @@ def read(path: str | pathlib.Path, channels: Iterable[str] | None = None):
     return pq.read_table(path, columns=channels).to_pandas()
 
 
+def read_columns(path: str | pathlib.Path) -> dict[str, np.ndarray]:
+    """A small Parquet table (targets, passes) as numpy arrays by column, without pandas."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    return {c: table.column(c).to_numpy() for c in table.column_names}
+
+
 def _float(values: Any) -> np.ndarray:
     """A column as float64 (flags 0/1, missing values NaN)."""
     if hasattr(values, "to_numpy"):        # a pandas Series
@@ -234,4 +242,4 @@ def open_telemetry(source: Any) -> Telemetry:
 
 
 __all__ = ["BOOL_CHANNELS", "INT_CHANNELS", "MemoryTelemetry", "ParquetStream", "ParquetTelemetry", "Telemetry",
-           "arrow_table", "frame", "num_rows", "open_telemetry", "read", "typed", "write_table"]
+           "arrow_table", "frame", "num_rows", "open_telemetry", "read", "read_columns", "typed", "write_table"]

@@ -11,9 +11,9 @@ play/pause, speed and scrubbing; camera presets; strip charts of pointing
 error, body rate, power coefficient and DoD. ``replay.html#t=SECONDS`` opens at
 that time (also ``&case=NAME``, ``&view=follow|earth|sun``, ``&split=1``).
 
-:func:`write_replay` writes it from telemetry in memory (the ``run`` and
-``compare`` commands); :func:`replay_directory` from an output directory's
-``summary.json`` and Parquet files (``heliotrope replay DIR``).
+:func:`write_replay` writes it from telemetry in memory or from the run's Parquet files (the
+``run`` and ``compare`` commands), read chunk by chunk; :func:`replay_directory` from an output
+directory's ``summary.json`` and Parquet files (``heliotrope replay DIR``).
 """
 
 from __future__ import annotations
@@ -28,9 +28,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
-from heliotrope import interchange
+from heliotrope import interchange, telemetry_file
 from heliotrope.replay.craft import craft_geometry
 from heliotrope.replay.data import pack_case
 from heliotrope.report import _case_label
@@ -44,19 +43,20 @@ def _asset(*parts: str) -> str:
     return _HERE.joinpath(*parts).read_text(encoding="utf-8")
 
 
-def _targets(targets: pd.DataFrame | None) -> dict[str, list[float]]:
-    """The target table ordered so that ``target_id`` indexes it."""
-    if targets is None or len(targets) == 0:
+def _targets(targets: Mapping[str, Any] | None) -> dict[str, list[float]]:
+    """The target table (a DataFrame or arrays by column) ordered so that ``target_id`` indexes it."""
+    if targets is None or telemetry_file.num_rows(targets) == 0:
         return {"lat_deg": [], "lon_deg": [], "alt_km": []}
-    t = targets.sort_values("target_id")
-    if not np.array_equal(t["target_id"].to_numpy(), np.arange(len(t))):
+    order = np.argsort(np.asarray(targets["target_id"]), kind="stable")
+    if not np.array_equal(np.asarray(targets["target_id"])[order], np.arange(order.size)):
         raise ValueError("targets: target_id must number the rows 0..N-1")
-    return {c: t[c].astype(float).round(5).tolist() for c in ("lat_deg", "lon_deg", "alt_km")}
+    return {c: np.asarray(targets[c], dtype=float)[order].round(5).tolist() for c in ("lat_deg", "lon_deg", "alt_km")}
 
 
-def write_replay(out_dir: str | Path, telemetry: Mapping[str, pd.DataFrame], targets: pd.DataFrame | None,
+def write_replay(out_dir: str | Path, telemetry: Mapping[str, Any], targets: Mapping[str, Any] | None,
                  scenario: Mapping[str, Any], *, title: str | None = None, max_samples: int = 20000) -> Path:
-    """Writes ``out_dir/replay.html`` for the cases in ``telemetry`` (by case name) and returns its path.
+    """Writes ``out_dir/replay.html`` for the cases in ``telemetry`` (by case name: a DataFrame,
+    arrays by channel or the path of the case's Parquet telemetry) and returns its path.
 
     ``max_samples`` caps the 3D state samples per case (a 24 h compare at the
     default is about 8 MB). Raises ``ValueError`` naming what is missing.
@@ -64,11 +64,11 @@ def write_replay(out_dir: str | Path, telemetry: Mapping[str, pd.DataFrame], tar
     if not telemetry:
         raise ValueError("write_replay() needs at least one telemetry case")
     epoch0 = interchange.epoch_utc(scenario)
-    first = next(iter(telemetry.values()))
-    interchange.check_channels(first, ("t_s", "earth_rotation_angle_rad"), next(iter(telemetry)), "the replay")
-    pole = interchange.pole_correction(epoch0, first["t_s"].to_numpy(dtype=float),
-                                       first["earth_rotation_angle_rad"].to_numpy(dtype=float))
-    cases = {name: pack_case(df, name, epoch0, max_samples=max_samples) for name, df in telemetry.items()}
+    sources = {name: telemetry_file.open_telemetry(t) for name, t in telemetry.items()}
+    first = interchange.check_channels(next(iter(sources.values())), ("t_s", "earth_rotation_angle_rad"),
+                                       next(iter(sources)), "the replay")
+    pole = interchange.mid_run_pole_correction(first, epoch0)
+    cases = {name: pack_case(tel, name, epoch0, max_samples=max_samples) for name, tel in sources.items()}
     title = title or f"heliotrope replay · {', '.join(_case_label(n) for n in telemetry)}"
     doc = {
         "meta": {"epoch_utc": epoch0[:23], "pole_correction": pole.ravel().tolist(),
@@ -109,10 +109,10 @@ def replay_directory(out_dir: str | Path, *, interchange_files: bool = True) -> 
     for name in names:
         path = out / f"telemetry_{name}.parquet"
         try:
-            telemetry[name] = pd.read_parquet(path)
+            telemetry[name] = telemetry_file.ParquetTelemetry(path)
         except (OSError, ValueError) as e:
             raise ValueError(f"{path}: cannot read ({e})") from None
-    targets = pd.read_parquet(out / "targets.parquet") if (out / "targets.parquet").exists() else None
+    targets = telemetry_file.read_columns(out / "targets.parquet") if (out / "targets.parquet").exists() else None
     paths = [write_replay(out, telemetry, targets, scenario)]
     if interchange_files:
         paths += interchange.write_case_files(out, telemetry, scenario, targets)

@@ -11,6 +11,9 @@ envelopes and event spans, as little-endian float32 arrays in base64.
   equal buckets of the full-rate telemetry, so short spikes survive.
 * ``events``: payload passes, slews and eclipses as [start, end] pairs in seconds
   from the full-rate telemetry.
+
+:func:`pack_case` reads the telemetry chunk by chunk (a Parquet file's row groups), keeping only the
+decimated samples, the bucket extremes and the spans, so its memory does not grow with the run.
 """
 
 from __future__ import annotations
@@ -19,8 +22,9 @@ import base64
 import math
 import re
 
+from typing import Any
+
 import numpy as np
-import pandas as pd
 
 from heliotrope import env
 from heliotrope.interchange import check_channels
@@ -52,25 +56,56 @@ def _b64(x: np.ndarray) -> str:
     return base64.b64encode(np.ascontiguousarray(x, dtype="<f4").tobytes()).decode("ascii")
 
 
-def _spans(t: np.ndarray, mask: np.ndarray) -> list[list[float]]:
-    """Contiguous True runs of ``mask`` as [start, end] (end: the next sample's time)."""
-    edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
-    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    t_end = np.append(t[1:], t[-1])
-    return [[round(float(t[a]), 3), round(float(t_end[b - 1]), 3)] for a, b in zip(starts, ends)]
+class _Spans:
+    """Contiguous True runs of a flag over successive chunks, as [start, end] (end: the time of the
+    sample after the run, or the last sample's), with ``tag`` of the run's first sample."""
+
+    def __init__(self) -> None:
+        self.spans: list[list] = []
+        self._open: list | None = None
+        self._last_t = 0.0
+
+    def __call__(self, t: np.ndarray, mask: np.ndarray, tag: np.ndarray | None = None) -> None:
+        was = np.array([self._open is not None], dtype=np.int8)
+        edges = np.diff(np.concatenate((was, mask.astype(np.int8))))
+        for i in np.flatnonzero(edges):
+            if edges[i] > 0:
+                self._open = [round(float(t[i]), 3), None] + ([] if tag is None else [int(tag[i])])
+            else:
+                self._close(float(t[i]))
+        self._last_t = float(t[-1])
+
+    def _close(self, end: float) -> None:
+        self._open[1] = round(end, 3)
+        self.spans.append(self._open)
+        self._open = None
+
+    def finish(self) -> list[list]:
+        if self._open is not None:
+            self._close(self._last_t)
+        return self.spans
 
 
-def _envelope(y: np.ndarray, max_buckets: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Bucket edges (sample indices) and the min and max of ``y`` in each (NaN where all NaN)."""
-    n = y.size
-    edges = np.linspace(0, n, min(n, max_buckets) + 1).round().astype(int)
-    lo = np.full(edges.size - 1, np.nan)
-    hi = np.full(edges.size - 1, np.nan)
-    finite = np.isfinite(y)
-    ok = np.add.reduceat(finite.astype(int), edges[:-1]) > 0
-    lo[ok] = np.fmin.reduceat(np.where(finite, y, np.inf), edges[:-1])[ok]
-    hi[ok] = np.fmax.reduceat(np.where(finite, y, -np.inf), edges[:-1])[ok]
-    return edges, lo, hi
+class _Envelope:
+    """Min/max of a channel in each of at most ``max_buckets`` equal buckets of ``n`` samples (NaN
+    where a bucket holds no finite value), over successive chunks."""
+
+    def __init__(self, n: int, max_buckets: int):
+        self.edges = np.linspace(0, n, min(n, max_buckets) + 1).round().astype(int)
+        self.lo = np.full(self.edges.size - 1, np.inf)
+        self.hi = np.full(self.edges.size - 1, -np.inf)
+
+    def __call__(self, offset: int, y: np.ndarray) -> None:
+        bucket = np.searchsorted(self.edges, offset + np.arange(y.size), side="right") - 1
+        starts = np.flatnonzero(np.diff(bucket, prepend=-1))
+        b = bucket[starts]
+        finite = np.isfinite(y)
+        self.lo[b] = np.fmin(self.lo[b], np.fmin.reduceat(np.where(finite, y, np.inf), starts))
+        self.hi[b] = np.fmax(self.hi[b], np.fmax.reduceat(np.where(finite, y, -np.inf), starts))
+
+    def result(self) -> tuple[np.ndarray, np.ndarray]:
+        empty = ~np.isfinite(self.lo)
+        return np.where(empty, np.nan, self.lo), np.where(empty, np.nan, self.hi)
 
 
 def _moon_direction(epoch0: str, t: np.ndarray, r_km: np.ndarray) -> np.ndarray:
@@ -82,36 +117,56 @@ def _moon_direction(epoch0: str, t: np.ndarray, r_km: np.ndarray) -> np.ndarray:
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
-def pack_case(df: pd.DataFrame, case: str, epoch0: str, *, max_samples: int = 20000,
+def _flag(x: np.ndarray) -> np.ndarray:
+    """A 0/1 channel as bool, missing values False."""
+    return np.nan_to_num(x, nan=0.0) != 0.0
+
+
+def pack_case(telemetry: Any, case: str, epoch0: str, *, max_samples: int = 20000,
               max_buckets: int = 8000) -> dict:
-    """The page's data for one case (see the module doc); raises ``ValueError`` naming missing channels."""
-    check_channels(df, REQUIRED_CHANNELS, case, "the replay")
-    n = len(df)
+    """The page's data for one case (see the module doc) from ``telemetry`` (anything
+    :func:`heliotrope.telemetry_file.open_telemetry` reads); raises ``ValueError`` naming missing channels."""
+    tel = check_channels(telemetry, REQUIRED_CHANNELS, case, "the replay")
+    n = tel.num_rows
     stride = max(1, math.ceil(n / max_samples))
     idx = np.unique(np.append(np.arange(0, n, stride), n - 1))
-    columns = list(REQUIRED_CHANNELS) + sorted(c for c in channels_used(df.columns) if c not in REQUIRED_CHANNELS)
-    state = {}
+    columns = list(REQUIRED_CHANNELS) + sorted(c for c in channels_used(tel.columns) if c not in REQUIRED_CHANNELS)
+    state: dict[str, list[np.ndarray]] = {c: [] for c in columns}
+    envelopes = {c: _Envelope(n, max_buckets) for c in CHART_CHANNELS}
+    edges = envelopes[CHART_CHANNELS[0]].edges
+    bucket_t = []
+    passes, slews, eclipse, umbra = _Spans(), _Spans(), _Spans(), _Spans()
+    offset = 0
+    for chunk in tel.chunks(columns):
+        m = chunk["t_s"].size
+        t = chunk["t_s"]
+        rows = idx[(idx >= offset) & (idx < offset + m)] - offset
+        for c in columns:
+            state[c].append(chunk[c][rows])
+        for c, envelope in envelopes.items():
+            envelope(offset, chunk[c])
+        bucket_t.append(t[edges[(edges >= offset) & (edges < offset + m)] - offset])
+        passes(t, _flag(chunk["payload_op"]), chunk["target_id"])
+        slews(t, _flag(chunk["slewing"]))
+        eclipse(t, chunk["illumination"] < 0.999)
+        umbra(t, chunk["illumination"] < 0.001)
+        offset += m
+    bucket_t.append(t[-1:])                           # the end of the last bucket
+    packed = {}
     for c in columns:
-        x = df[c].to_numpy(dtype=float, na_value=np.nan)[idx]
-        state[_KM.get(c, c)] = _b64(x * 1e-3 if c in _KM else x)
-    t = df["t_s"].to_numpy(dtype=float)
-    r_km = df[["r_gcrf_x_m", "r_gcrf_y_m", "r_gcrf_z_m"]].to_numpy(dtype=float)[idx] * 1e-3
-    for k, axis in enumerate(_moon_direction(epoch0, t[idx], r_km).T):
-        state[f"moon_gcrf_{'xyz'[k]}"] = _b64(axis)
+        x = np.concatenate(state[c])
+        packed[_KM.get(c, c)] = _b64(x * 1e-3 if c in _KM else x)
+    t_idx = np.concatenate(state["t_s"])
+    r_km = np.column_stack([np.concatenate(state[c]) for c in ("r_gcrf_x_m", "r_gcrf_y_m", "r_gcrf_z_m")]) * 1e-3
+    for k, axis in enumerate(_moon_direction(epoch0, t_idx, r_km).T):
+        packed[f"moon_gcrf_{'xyz'[k]}"] = _b64(axis)
     charts = {}
-    for c in CHART_CHANNELS:
-        edges, lo, hi = _envelope(df[c].to_numpy(dtype=float, na_value=np.nan), max_buckets)
+    for c, envelope in envelopes.items():
+        lo, hi = envelope.result()
         charts[c] = {"min": _b64(lo), "max": _b64(hi)}
-    bucket_t = np.append(t, t[-1])[edges]
-    flag = lambda c: df[c].fillna(False).to_numpy(dtype=bool)  # noqa: E731
-    ops = flag("payload_op")
-    tid = df["target_id"].to_numpy(dtype=float)
-    illum = df["illumination"].to_numpy(dtype=float)
-    passes = [[a, b, int(tid[np.searchsorted(t, a)])] for a, b in _spans(t, ops)]
     return {
-        "n": int(idx.size), "stride": stride, "state": state,
-        "charts": {"t": _b64(bucket_t), "channels": charts},
-        "events": {"passes": passes, "slews": _spans(t, flag("slewing")),
-                   "eclipse": _spans(t, illum < 0.999), "umbra": _spans(t, illum < 0.001)},
+        "n": int(idx.size), "stride": stride, "state": packed,
+        "charts": {"t": _b64(np.concatenate(bucket_t)), "channels": charts},
+        "events": {"passes": passes.finish(), "slews": slews.finish(),
+                   "eclipse": eclipse.finish(), "umbra": umbra.finish()},
     }
-
