@@ -7,6 +7,8 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import heliotrope
 from heliotrope import mission, telemetry_file
@@ -75,3 +77,62 @@ def test_streamed_outputs_match_the_in_memory_ones(tmp_path):
     for name in ("replay.html", "orbit_sun_track.oem", "attitude_sun_track.aem", "sun_track.czml"):
         assert dated(tmp_path / "s" / name) == dated(tmp_path / "p" / name), name
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "s" / "telemetry_sun_track.parquet"), plain.telemetry)
+
+
+def test_outputs_read_from_row_groups_equal_those_from_memory(tmp_path):
+    """Chunk boundaries (37 rows) fall inside decimation strides, chart buckets, spans and samplings."""
+    from heliotrope import interchange
+    from heliotrope.replay import data
+
+    scenario = mission.default_scenario()
+    path = tmp_path / "t.parquet"
+    stream = telemetry_file.ParquetStream(path)
+    native.run_case(scenario, hours=HOURS, telemetry_sink=stream, chunk_rows=37)
+    stream.close()
+    assert pq.ParquetFile(path).num_row_groups == 5
+    df = telemetry_file.read(path)
+    epoch0 = interchange.epoch_utc(scenario)
+    for max_samples, max_buckets in ((500, 300), (23, 17), (181, 181), (7, 400), (1, 1)):
+        assert data.pack_case(path, "c", epoch0, max_samples=max_samples, max_buckets=max_buckets) == \
+            data.pack_case(df, "c", epoch0, max_samples=max_samples, max_buckets=max_buckets)
+    dated = lambda p: [ln for ln in p.read_text().splitlines() if not ln.startswith("CREATION_DATE")]  # noqa: E731
+    for name, write, kwargs in (("o.oem", interchange.write_oem, {"orbit_step_s": 7.0}),
+                                ("a.aem", interchange.write_aem, {"attitude_step_s": 3.0}),
+                                ("c.czml", interchange.write_czml, {"orbit_step_s": 11.0, "attitude_step_s": 2.0})):
+        a, b = write(tmp_path / f"file_{name}", path, scenario, "c", **kwargs), write(tmp_path / name, df, scenario, "c", **kwargs)
+        assert dated(a) == dated(b), name
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 60), cuts=st.lists(st.integers(1, 59), max_size=6), seed=st.integers(0, 2**32 - 1),
+       step=st.sampled_from([0.5, 1.0, 2.5, 7.0]))
+def test_sampling_and_sign_continuity_do_not_depend_on_the_chunks(n, cuts, seed, step):
+    from heliotrope import interchange
+
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.uniform(0.2, 2.0, n))
+    q = np.cumsum(rng.normal(0.0, 0.3, (n, 4)), axis=0) + [0.0, 0.0, 0.0, 1.0]
+    q *= rng.choice([-1.0, 1.0], (n, 1))                        # arbitrary signs, as a recorder may give
+    bounds = [0, *sorted({c for c in cuts if c < n}), n]
+    every, continuous = interchange._Every(step, n), interchange._Continuous()
+    kept = np.concatenate([a + every(t[a:b]) for a, b in zip(bounds, bounds[1:])])
+    assert np.array_equal(kept, np.concatenate([interchange._Every(step, n)(t)]))
+    assert kept[0] == 0 and kept[-1] == n - 1
+    joined = np.concatenate([continuous(q[a:b]) for a, b in zip(bounds, bounds[1:])])
+    np.testing.assert_array_equal(joined, interchange._Continuous()(q))
+    assert np.all(np.sum(joined[1:] * joined[:-1], axis=1) >= 0.0)
+
+
+def test_a_run_without_figures_imports_no_dataframe_or_plotting_library(tmp_path):
+    import subprocess
+    import sys
+
+    code = ("import sys; from heliotrope.cli import app; "
+            f"app(['run', sys.argv[1], '--out', sys.argv[2], '--hours', '{HOURS}', '--no-figures'], standalone_mode=False); "
+            "print(sorted(m for m in ('pandas', 'matplotlib') if m in sys.modules))")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(native.sample_mission_toml())
+    out = subprocess.run([sys.executable, "-c", code, str(scenario), str(tmp_path / "out")], capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]"
+    assert {"replay.html", "sun_track.czml", "telemetry_sun_track.parquet"} <= {p.name for p in (tmp_path / "out").iterdir()}

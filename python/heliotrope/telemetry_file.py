@@ -69,15 +69,43 @@ def _pandas_metadata(table) -> bytes:
                        "pandas_version": pd_version}).encode()
 
 
+# pyarrow's own numpy conversions (pa.array, Array.to_numpy) first import pandas when it is installed
+# (pyarrow's pandas shim), which would cost a run that never needs pandas more than all its outputs:
+# the two functions below move plain bool/int64/float64 columns through arrow's buffers instead.
+
+
+def _to_arrow(name: str, values: np.ndarray):
+    """A numpy column as a pyarrow array (no nulls), sharing the buffer of int64/float64 data."""
+    import pyarrow as pa
+
+    v = np.asarray(values)
+    if v.dtype == bool:
+        return pa.Array.from_buffers(pa.bool_(), v.size, [None, pa.py_buffer(np.packbits(v, bitorder="little"))])
+    if v.dtype.kind not in "if":
+        raise TypeError(f"column {name!r}: expected bool, integer or float values, found {v.dtype}")
+    v = np.ascontiguousarray(v, dtype=np.int64 if v.dtype.kind == "i" else np.float64)
+    return pa.Array.from_buffers(pa.from_numpy_dtype(v.dtype), v.size, [None, pa.py_buffer(v)])
+
+
+def _to_float(column) -> np.ndarray:
+    """A pyarrow column as float64 (flags 0/1, nulls NaN)."""
+    import pyarrow as pa
+
+    a = column.cast(pa.float64())
+    a = a.combine_chunks() if isinstance(a, pa.ChunkedArray) else a
+    out = np.frombuffer(a.buffers()[1], dtype=np.float64, count=len(a), offset=8 * a.offset).copy()
+    if a.null_count:
+        valid = np.unpackbits(np.frombuffer(a.buffers()[0], dtype=np.uint8), bitorder="little")
+        out[valid[a.offset:a.offset + len(a)] == 0] = np.nan
+    return out
+
+
 def arrow_table(columns: Mapping[str, np.ndarray]):
     """The pyarrow table of ``columns`` (numpy arrays of bool, int64 or float64 by name) as
     ``DataFrame.to_parquet(index=False)`` writes it: the same schema and ``pandas`` metadata."""
     import pyarrow as pa
 
-    for name, v in columns.items():
-        if np.asarray(v).dtype.kind not in "bif":
-            raise TypeError(f"column {name!r}: expected bool, integer or float values, found {np.asarray(v).dtype}")
-    table = pa.table({c: np.asarray(v) for c, v in columns.items()})
+    table = pa.Table.from_arrays([_to_arrow(c, v) for c, v in columns.items()], names=list(columns))
     return table.replace_schema_metadata({b"pandas": _pandas_metadata(table)})
 
 
@@ -151,11 +179,11 @@ def read(path: str | pathlib.Path, channels: Iterable[str] | None = None):
 
 
 def read_columns(path: str | pathlib.Path) -> dict[str, np.ndarray]:
-    """A small Parquet table (targets, passes) as numpy arrays by column, without pandas."""
+    """A small Parquet table of numbers (targets, passes) as float64 arrays by column."""
     import pyarrow.parquet as pq
 
     table = pq.read_table(path)
-    return {c: table.column(c).to_numpy() for c in table.column_names}
+    return {c: _to_float(table.column(c)) for c in table.column_names}
 
 
 def _float(values: Any) -> np.ndarray:
@@ -209,10 +237,8 @@ class ParquetTelemetry(Telemetry):
         self._starts = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
 
     def _group(self, i: int, channels: Sequence[str]) -> dict[str, np.ndarray]:
-        import pyarrow as pa
-
         group = self._file.read_row_group(i, columns=list(channels))
-        return {c: group.column(c).cast(pa.float64()).to_numpy() for c in channels}
+        return {c: _to_float(group.column(c)) for c in channels}
 
     def chunks(self, channels: Sequence[str]) -> Iterator[dict[str, np.ndarray]]:
         for i in range(self._file.num_row_groups):
