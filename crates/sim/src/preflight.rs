@@ -44,8 +44,8 @@ pub const MAX_VISIBILITY_EVALUATIONS: f64 = 2e7;
 /// Longest run [s]: one year (a single element set does not describe an
 /// orbit for longer, and the field model is evaluated at the epoch).
 pub const MAX_DURATION_S: f64 = 366.0 * 86_400.0;
-/// Pass planning samples each target's elevation this often [s] (see `targets::plan_passes`).
-const VISIBILITY_STEP_S: f64 = 30.0;
+/// Pass planning samples each target's elevation this often [s].
+use crate::targets::SEARCH_STEP_S as VISIBILITY_STEP_S;
 
 /// Every preflight check on the sections that read cleanly.
 pub fn check(d: &Draft<'_>, errs: &mut Problems) {

@@ -28,18 +28,54 @@ pub struct Pass {
     pub end_s: f64,
 }
 
+/// The coarse step of the visibility search [s].
+pub const SEARCH_STEP_S: f64 = 30.0;
+
+/// The spacecraft position at the search steps, kept from the first target's search for the
+/// others (every target is searched at the same epochs); other epochs are computed each time.
+struct SharedSteps<F> {
+    r_itrf_m: F,
+    start: Epoch,
+    /// By step index: the epoch (exactly as asked) and the position there.
+    memo: Vec<Option<(Epoch, Vector3<f64>)>>,
+}
+
+impl<F: FnMut(Epoch) -> Result<Vector3<f64>, EnvError>> SharedSteps<F> {
+    fn at(&mut self, e: Epoch) -> Result<Vector3<f64>, EnvError> {
+        let t_s = (e - self.start).to_seconds();
+        let k = (t_s / SEARCH_STEP_S).round();
+        if !(k >= 0.0 && (t_s - k * SEARCH_STEP_S).abs() < 1e-6) {
+            return (self.r_itrf_m)(e);
+        }
+        let k = k as usize;
+        if k >= self.memo.len() {
+            self.memo.resize(k + 1, None);
+        }
+        match self.memo[k] {
+            Some((at, r)) if at == e => Ok(r),
+            _ => {
+                let r = (self.r_itrf_m)(e)?;
+                self.memo[k] = Some((e, r));
+                Ok(r)
+            }
+        }
+    }
+}
+
 /// Greedy in time: repeatedly takes the visibility window that starts first
 /// among those opening at least `gap_s` after the previous pass ends (room to
 /// slew and settle), so the next target rises soon after each slew. Windows
 /// shorter than `min_pass_s` are skipped; each target is tracked once.
-/// `r_itrf_m(t)` gives the spacecraft's Earth-fixed position.
-pub fn plan_passes<F>(targets: &[Target], start: Epoch, duration_s: f64, mask_rad: f64, gap_s: f64, min_pass_s: f64, mut r_itrf_m: F) -> Result<Vec<Pass>, EnvError>
+/// `r_itrf_m(t)` gives the spacecraft's Earth-fixed position; it is called once per
+/// search step for all targets together, and again for each target's rise/set refinement.
+pub fn plan_passes<F>(targets: &[Target], start: Epoch, duration_s: f64, mask_rad: f64, gap_s: f64, min_pass_s: f64, r_itrf_m: F) -> Result<Vec<Pass>, EnvError>
 where
     F: FnMut(Epoch) -> Result<Vector3<f64>, EnvError>,
 {
+    let mut steps = SharedSteps { r_itrf_m, start, memo: Vec::new() };
     let mut windows: Vec<Pass> = Vec::new();
     for (i, t) in targets.iter().enumerate() {
-        for (rise, set) in t.visibility_windows_itrf(start, duration_s, 30.0, mask_rad, &mut r_itrf_m)? {
+        for (rise, set) in t.visibility_windows_itrf(start, duration_s, SEARCH_STEP_S, mask_rad, |e| steps.at(e))? {
             let (a, b) = ((rise - start).to_seconds(), (set - start).to_seconds());
             if b - a >= min_pass_s {
                 windows.push(Pass { target: i, start_s: a, end_s: b });
