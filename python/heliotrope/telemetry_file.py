@@ -88,16 +88,26 @@ def _to_arrow(name: str, values: np.ndarray):
 
 
 def _to_float(column) -> np.ndarray:
-    """A pyarrow column as float64 (flags 0/1, nulls NaN)."""
+    """A pyarrow column (bool or numeric; an array or a chunked array) as float64, nulls NaN.
+    (Through the buffers: ``cast`` would import pyarrow.compute, half a second.)"""
     import pyarrow as pa
 
-    a = column.cast(pa.float64())
-    a = a.combine_chunks() if isinstance(a, pa.ChunkedArray) else a
-    out = np.frombuffer(a.buffers()[1], dtype=np.float64, count=len(a), offset=8 * a.offset).copy()
-    if a.null_count:
-        valid = np.unpackbits(np.frombuffer(a.buffers()[0], dtype=np.uint8), bitorder="little")
-        out[valid[a.offset:a.offset + len(a)] == 0] = np.nan
-    return out
+    parts = []
+    for a in column.chunks if isinstance(column, pa.ChunkedArray) else [column]:
+        validity, data = a.buffers()[:2]
+        n, off = len(a), a.offset
+        if a.type == pa.bool_():
+            v = np.unpackbits(np.frombuffer(data, dtype=np.uint8), bitorder="little")[off:off + n].astype(float)
+        elif pa.types.is_integer(a.type) or pa.types.is_floating(a.type):
+            dtype = np.dtype(a.type.to_pandas_dtype())
+            v = np.frombuffer(data, dtype=dtype, count=n, offset=dtype.itemsize * off).astype(float)
+        else:
+            raise TypeError(f"expected a bool or numeric column, found {a.type}")
+        if a.null_count:
+            valid = np.unpackbits(np.frombuffer(validity, dtype=np.uint8), bitorder="little")[off:off + n]
+            v[valid == 0] = np.nan
+        parts.append(v)
+    return np.concatenate(parts) if len(parts) != 1 else parts[0]
 
 
 def arrow_table(columns: Mapping[str, np.ndarray]):
