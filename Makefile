@@ -42,10 +42,13 @@ test-wheel: wheel
 test: develop test-rust test-python test-wheel
 
 # Criterion micro-benchmarks, then the whole-run figures (python/heliotrope/bench.py); with the
-# baseline built (make bench-baseline), its mission loop against this one's too.
+# baseline built (make bench-baseline), its mission loop against this one's too, and with Basilisk
+# installed (make bench-peers), the Basilisk ratio. The table lists every figure of issue 13, with
+# the command for those not measured (the 30-day run: make bench-long).
 bench: develop
 	cargo bench --workspace --bench '*' -- --noplot 2>&1 | grep -v -E '^(Benchmarking|Found|  [0-9]+ \(|Gnuplot|\s*$$)' | grep -B1 'time:'
-	$(PY) -m heliotrope bench $(if $(wildcard $(BASELINE)/site/.built),--baseline $(BASELINE)/site)
+	$(PY) -m heliotrope bench $(if $(wildcard $(BASELINE)/site/.built),--baseline $(BASELINE)/site) \
+		$(if $(wildcard $(PEERS_STAMP)),--with peers)
 
 # A 30-day run: does it complete, and its peak memory against a 24 h run's (minutes).
 bench-long: develop

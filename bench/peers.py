@@ -143,6 +143,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--hours", type=float, default=None, help="simulated duration (default: the scenario's)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--basilisk-python", type=pathlib.Path, default=DEFAULT_BASILISK_PYTHON)
+    parser.add_argument("--summary-json", type=pathlib.Path, default=None,
+                        help="also write the medians there (what `heliotrope bench --with peers` prints)")
     args = parser.parse_args(argv)
     console = Console(width=None if sys.stdout.isatty() else 130)
     if args.repeats < 1 or (args.hours is not None and not args.hours > 0):
@@ -189,10 +191,13 @@ def main(argv: list[str] | None = None) -> int:
     table = Table(title=f"heliotrope vs Basilisk, {hours:g} h simulated (medians of {args.repeats})")
     for col in ("", "heliotrope", "Basilisk", "Basilisk / heliotrope"):
         table.add_column(col, justify="right")
+    medians = {}
     for row, value in rows.items():
-        m = {n: bench.median(value(r) for r in v) for n, v in runs.items()}
+        m = medians[row] = {n: bench.median(value(r) for r in v) for n, v in runs.items()}
         table.add_row(row, f"{m['heliotrope']:.2f}", f"{m['Basilisk']:.2f}", f"{m['Basilisk'] / m['heliotrope']:.1f}x")
     console.print(table)
+    if args.summary_json is not None:
+        args.summary_json.write_text(json.dumps({"hours": hours, "repeats": args.repeats, "medians": medians}))
     console.print(f"load average at the end: {os.getloadavg()[0]:.1f}")
     console.print("loop: heliotrope's wall_time_s (and the CPU time of its mission.run call) vs Basilisk's "
                   "ExecuteSimulation(); process: each command from start to exit (imports, set-up, heliotrope's "

@@ -17,7 +17,12 @@ Figures (``--only NAME``, repeatable; ``long`` runs only when named):
 - ``memory``: peak RSS of 24 h and 72 h ``heliotrope run`` processes and their ratio.
 - ``mc``: Monte Carlo throughput, 24 h dispersed runs per minute on 2 local workers.
 - ``propagate``: 24 h torque-free RK4 propagation of the reference craft from Python.
+- ``peers``: ``bench/peers.py`` (``make bench-peers``, which installs Basilisk into ``.venv-peers``):
+  Basilisk's loop and whole process over heliotrope's on the equivalent configuration.
 - ``long``: a 30-day ``heliotrope run``: whether it completes, its wall time and peak RSS.
+
+``peers`` and ``long`` run only when named (minutes each); :func:`main` lists every issue-13 figure
+it did not measure with the command that does.
 """
 
 from __future__ import annotations
@@ -34,10 +39,19 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Iterable, Sequence
 
-FIGURES = ("loop", "import", "process", "memory", "mc", "propagate", "long")
-DEFAULT_FIGURES = tuple(f for f in FIGURES if f != "long")
+FIGURES = ("loop", "import", "process", "memory", "mc", "propagate", "peers", "long")
+DEFAULT_FIGURES = tuple(f for f in FIGURES if f not in ("peers", "long"))
 FAILED = "FAILED"
-MC_SCENARIO = pathlib.Path(__file__).resolve().parents[2] / "examples" / "scenarios" / "monte_carlo.toml"
+_ROOT = pathlib.Path(__file__).resolve().parents[2]
+MC_SCENARIO = _ROOT / "examples" / "scenarios" / "monte_carlo.toml"
+PEERS_SCRIPT = _ROOT / "bench" / "peers.py"
+PEERS_PYTHON = _ROOT / ".venv-peers" / "bin" / "python"
+#: The issue-13 figures a run may leave out, and the command that measures each.
+NOT_MEASURED = {
+    "baseline": ("mission loop speed-up over 5bad8bf", "make bench-baseline (builds 5bad8bf once; make bench then includes it)"),
+    "peers": ("Basilisk / heliotrope, loop and whole process", "make bench-peers (installs Basilisk; make bench then includes it)"),
+    "long": ("30-day heliotrope run, peak RSS over 24 h", "make bench-long"),
+}
 
 # The child that times one mission loop: `python -c _LOOP_CHILD [SCENARIO [HOURS]]` (default: the
 # embedded default as configured). Prints the package it ran, the CPU time of the `mission.run` call
@@ -212,17 +226,24 @@ def loop_figures(repeats: int, baseline: pathlib.Path | None) -> list[Figure]:
     return figures
 
 
+def _wall_and_cpu(name: str, runs: Sequence[Process], target: str, digits: int) -> list[Figure]:
+    """A process figure's wall time and, on the next line, its CPU time (which a loaded machine
+    stretches much less)."""
+    walls, cpus = [r.wall_s for r in runs], [r.cpu_s for r in runs]
+    return [Figure(name, f"{median(walls):.{digits}f} s", _fmt_runs(walls, digits=digits), target),
+            Figure("  the same, CPU time", f"{median(cpus):.{digits}f} s", _fmt_runs(cpus, digits=digits))]
+
+
 def import_figures(repeats: int) -> list[Figure]:
-    walls = [run_process([sys.executable, "-c", "import heliotrope"]).wall_s for _ in range(max(repeats, 5))]
-    return [Figure('python -c "import heliotrope"', f"{median(walls):.3f} s", _fmt_runs(walls, digits=3), "<= 0.3 s")]
+    runs = [run_process([sys.executable, "-c", "import heliotrope"]) for _ in range(max(repeats, 5))]
+    return _wall_and_cpu('python -c "import heliotrope"', runs, "<= 0.3 s", 3)
 
 
 def process_figures(repeats: int, work: pathlib.Path) -> list[Figure]:
     cmd = run_command(sample_mission_file(work), work / "run-1h", hours=1.0)
-    walls = [run_process(cmd).wall_s for _ in range(repeats)]
+    runs = [run_process(cmd) for _ in range(repeats)]
     flag = "--no-figures" if _run_has_no_figures() else "(figures: this CLI has no --no-figures)"
-    return [Figure(f"heliotrope run SCENARIO --out DIR --hours 1 {flag}, whole process", f"{median(walls):.2f} s",
-                   _fmt_runs(walls), "<= 1.0 s")]
+    return _wall_and_cpu(f"heliotrope run SCENARIO --out DIR --hours 1 {flag}, whole process", runs, "<= 1.0 s", 2)
 
 
 def _peak_rss(work: pathlib.Path, hours: float) -> Process:
@@ -243,6 +264,24 @@ def long_figures(work: pathlib.Path) -> list[Figure]:
     return [Figure("30-day heliotrope run", "completes", f"{month.wall_s:.0f} s wall, loop {loop:.0f} s", "completes"),
             Figure("peak RSS, 30 days / 24 h", f"{month.max_rss_mib / day.max_rss_mib:.2f}",
                    f"{month.max_rss_mib:.0f} / {day.max_rss_mib:.0f} MiB")]
+
+
+def peers_figures(repeats: int, work: pathlib.Path) -> list[Figure]:
+    """``bench/peers.py`` on the sample mission: Basilisk's times over heliotrope's."""
+    if not PEERS_SCRIPT.is_file():
+        raise BenchError(f"{PEERS_SCRIPT} not found (peers run from a checkout)")
+    if not PEERS_PYTHON.exists():
+        raise BenchError(f"{PEERS_PYTHON} not found: make bench-peers installs Basilisk there")
+    summary = work / "peers.json"
+    run_process([sys.executable, str(PEERS_SCRIPT), "--repeats", str(repeats), "--summary-json", str(summary)])
+    doc = json.loads(summary.read_text())
+    figures = []
+    for row, target in (("mission loop, wall (s)", ">= 20x"), ("whole process, wall (s)", "printed")):
+        m = doc["medians"][row]
+        figures.append(Figure(f"Basilisk / heliotrope, {row.split(',')[0]} ({doc['hours']:g} h)",
+                              f"{m['Basilisk'] / m['heliotrope']:.1f}x",
+                              f"{m['Basilisk']:.2f} / {m['heliotrope']:.2f} s", target))
+    return figures
 
 
 def mc_figures(work: pathlib.Path, runs: int = 4, workers: int = 2) -> list[Figure]:
@@ -295,6 +334,7 @@ def measure(only: Sequence[str] = DEFAULT_FIGURES, repeats: int = 3, baseline: p
             "memory": lambda: memory_figures(work),
             "mc": lambda: mc_figures(work),
             "propagate": lambda: propagate_figures(repeats),
+            "peers": lambda: peers_figures(repeats, work),
             "long": lambda: long_figures(work),
         }
         figures = []
@@ -327,12 +367,16 @@ def main(only: Sequence[str] = DEFAULT_FIGURES, repeats: int = 3, baseline: path
         table.add_column(col)
     for f in figures:
         table.add_row(*map(escape, (f.name, f.value, f.runs, f.target)))
+    left_out = {"baseline": baseline is None or "loop" not in only, "peers": "peers" not in only, "long": "long" not in only}
+    for key, (name, command) in NOT_MEASURED.items():
+        if left_out[key]:
+            table.add_row(*map(escape, (name, "not measured here", command, "")))
     console.print(table)
     failed = [f.name for f in figures if f.value == FAILED]
     if failed:
         raise BenchError(f"{len(failed)} figure(s) failed: {', '.join(failed)}")
 
 
-__all__ = ["BenchError", "DEFAULT_FIGURES", "FAILED", "FIGURES", "Figure", "Loop", "Process", "heliotrope_command",
+__all__ = ["BenchError", "DEFAULT_FIGURES", "FAILED", "FIGURES", "NOT_MEASURED", "Figure", "Loop", "Process", "heliotrope_command",
            "main", "measure", "median", "mission_loop", "run_command", "run_process", "run_summary",
            "sample_mission_file"]

@@ -245,7 +245,10 @@ def examples(out: pathlib.Path = typer.Argument(..., metavar="DIR", help="Direct
 def bench(repeats: int = typer.Option(3, "--repeats", min=1, metavar="N", help="Runs per figure (the median is printed)."),
           only: Optional[list[str]] = typer.Option(None, "--only", metavar="FIGURE", show_default=False,
                                                    help="Figure to measure (repeatable): loop, import, process, memory, "
-                                                        "mc, propagate, long."),
+                                                        "mc, propagate, peers, long."),
+          also: Optional[list[str]] = typer.Option(None, "--with", metavar="FIGURE", show_default=False,
+                                                   help="Figure to measure besides the default ones (repeatable): "
+                                                        "peers, long."),
           baseline: Optional[pathlib.Path] = typer.Option(None, "--baseline", metavar="DIR", show_default=False,
                                                           help="site-packages folder of another build: its mission "
                                                                "loop against this one's.")) -> None:
@@ -253,7 +256,7 @@ def bench(repeats: int = typer.Option(3, "--repeats", min=1, metavar="N", help="
     from heliotrope import bench as _bench
 
     try:
-        _bench.main(only or _bench.DEFAULT_FIGURES, repeats, baseline)
+        _bench.main([*(only or _bench.DEFAULT_FIGURES), *(also or ())], repeats, baseline)
     except _bench.BenchError as e:
         conv.err_console().print(f"error: {conv.escape(e)}")
         raise typer.Exit(1) from None
