@@ -39,7 +39,8 @@ pub const MAX_STEPS: f64 = 1e9;
 /// Most telemetry one run may hold in memory [bytes] (24 h at 1 Hz is 28 MB).
 pub const MAX_TELEMETRY_BYTES: f64 = 1024.0 * 1024.0 * 1024.0;
 /// Most target-visibility evaluations of the pass planning, targets x
-/// duration / 30 s (120 targets over 24 h: 3.5e5, about 0.3 s).
+/// duration / 30 s (120 targets over 24 h: 3.5e5 look angles, the spacecraft
+/// position shared by all targets at each step: under 0.1 s).
 pub const MAX_VISIBILITY_EVALUATIONS: f64 = 2e7;
 /// Longest run [s]: one year (a single element set does not describe an
 /// orbit for longer, and the field model is evaluated at the epoch).
