@@ -46,7 +46,7 @@ def test_run_command_is_the_cli_run_of_this_interpreter(tmp_path):
     cmd = bench.run_command(tmp_path / "s.toml", tmp_path / "out", hours=1.0)
     assert cmd[:4] == [sys.executable, "-m", "heliotrope", "run"]
     assert cmd[4:9] == [str(tmp_path / "s.toml"), "--out", str(tmp_path / "out"), "--hours", "1"]
-    assert cmd[9:] in ([], ["--no-figures"])
+    assert cmd[9:] == ["--no-figures"]          # this CLI has it (a --figures/--no-figures flag)
 
 
 def test_sample_mission_file_is_the_embedded_default(tmp_path):

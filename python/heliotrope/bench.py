@@ -131,7 +131,7 @@ def _run_has_no_figures() -> bool:
     from heliotrope.cli import app
 
     run = typer.main.get_command(app).commands["run"]
-    return any("--no-figures" in p.opts for p in run.params)
+    return any("--no-figures" in [*p.opts, *getattr(p, "secondary_opts", ())] for p in run.params)
 
 
 def run_command(scenario: pathlib.Path, out: pathlib.Path, hours: float | None = None) -> list[str]:
