@@ -136,3 +136,30 @@ def test_a_run_without_figures_imports_no_dataframe_or_plotting_library(tmp_path
                          text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "[]"
     assert {"replay.html", "sun_track.czml", "telemetry_sun_track.parquet"} <= {p.name for p in (tmp_path / "out").iterdir()}
+
+
+def test_arrow_tables_are_what_pandas_writes():
+    import pyarrow as pa
+
+    columns = {"t_s": np.arange(4.0), "payload_op": np.array([0.0, 1.0, 1.0, 0.0]), "target_id": np.array([3.0, 1, 2, 0]),
+               "dod": np.array([0.1, np.nan, 0.2, 0.3])}
+    ours = telemetry_file.arrow_table(telemetry_file.typed(columns))
+    theirs = pa.Table.from_pandas(telemetry_file.frame(columns), preserve_index=False)
+    assert ours.equals(theirs) and ours.schema.equals(theirs.schema, check_metadata=True)
+    with pytest.raises(TypeError, match="column 'name'"):
+        telemetry_file.arrow_table({"name": np.array(["a", "b"])})
+
+
+def test_a_results_tables_are_dataframes_built_on_first_read():
+    import dataclasses
+
+    r = mission.run(hours=HOURS)
+    assert isinstance(r.columns("telemetry"), dict) and isinstance(r.columns("passes"), dict)
+    assert isinstance(r.telemetry, pd.DataFrame) and r.telemetry is r.telemetry       # built once, then kept
+    assert r.columns("telemetry") is r.telemetry
+    assert r.telemetry["payload_op"].dtype == bool and r.telemetry["target_id"].dtype == np.int64
+    assert list(r.targets.columns) == ["target_id", "lat_deg", "lon_deg", "alt_km"]
+    blind = dataclasses.replace(r, passes=r.passes.iloc[:0])
+    assert len(blind.passes) == 0 and len(r.passes) > 0 and blind.telemetry is r.telemetry
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.telemetry = None

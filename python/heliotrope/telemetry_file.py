@@ -75,7 +75,8 @@ def _pandas_metadata(table) -> bytes:
 
 
 def _to_arrow(name: str, values: np.ndarray):
-    """A numpy column as a pyarrow array (no nulls), sharing the buffer of int64/float64 data."""
+    """A numpy column as a pyarrow array, sharing the buffer of int64/float64 data; NaN is null,
+    as ``Table.from_pandas`` writes it."""
     import pyarrow as pa
 
     v = np.asarray(values)
@@ -84,7 +85,10 @@ def _to_arrow(name: str, values: np.ndarray):
     if v.dtype.kind not in "if":
         raise TypeError(f"column {name!r}: expected bool, integer or float values, found {v.dtype}")
     v = np.ascontiguousarray(v, dtype=np.int64 if v.dtype.kind == "i" else np.float64)
-    return pa.Array.from_buffers(pa.from_numpy_dtype(v.dtype), v.size, [None, pa.py_buffer(v)])
+    missing = np.isnan(v) if v.dtype.kind == "f" else np.zeros(v.size, dtype=bool)
+    validity = pa.py_buffer(np.packbits(~missing, bitorder="little")) if missing.any() else None
+    return pa.Array.from_buffers(pa.from_numpy_dtype(v.dtype), v.size, [validity, pa.py_buffer(v)],
+                                 null_count=int(missing.sum()))
 
 
 def _to_float(column) -> np.ndarray:
