@@ -36,7 +36,8 @@ use crate::{faults, mission, stiffness};
 
 /// Most dynamics steps one run may take (24 h at the 1 kHz limit is 8.6e7).
 pub const MAX_STEPS: f64 = 1e9;
-/// Most telemetry one run may hold in memory [bytes] (24 h at 1 Hz is 28 MB).
+/// Most telemetry one run may hold in memory [bytes] (24 h at 1 Hz is 28 MB); a
+/// streamed run holds none.
 pub const MAX_TELEMETRY_BYTES: f64 = 1024.0 * 1024.0 * 1024.0;
 /// Most target-visibility evaluations of the pass planning, targets x
 /// duration / 30 s (120 targets over 24 h: 3.5e5 look angles, the spacecraft
@@ -79,25 +80,28 @@ pub fn check(d: &Draft<'_>, errs: &mut Problems) {
         stiffness::check(&stiffness::modes(d), rates, errs);
     }
     if let Some(m) = d.mission {
-        check_duration(d, m.duration_s, "mission.duration_h", errs);
+        // The scenario's own duration is checked as a run that holds its telemetry in memory.
+        check_duration(d, m.duration_s, "mission.duration_h", true, errs);
     }
 }
 
 /// The duration-dependent checks of a validated scenario run for
-/// `duration_s` instead of its own (`path` names the override, e.g. `hours`).
-pub fn check_run_duration(s: &Scenario, duration_s: f64, path: &str) -> Result<(), ConfigError> {
+/// `duration_s` instead of its own (`path` names the override, e.g. `hours`);
+/// `holds_telemetry`: the run keeps its telemetry in memory (not streamed).
+pub fn check_run_duration(s: &Scenario, duration_s: f64, path: &str, holds_telemetry: bool) -> Result<(), ConfigError> {
     let mission = MissionSpec { epoch: s.epoch, duration_s, seed: s.seed, arrays: s.arrays };
     let mut errs = Problems::default();
     if !(duration_s > 0.0 && duration_s.is_finite()) {
         errs.push(path, format!("must be positive and finite, found {} h", duration_s / 3600.0));
     } else {
-        check_duration(&Draft::of(s, &mission), duration_s, path, &mut errs);
+        check_duration(&Draft::of(s, &mission), duration_s, path, holds_telemetry, &mut errs);
     }
     errs.into_result(|| ())
 }
 
-/// Resource bounds and the orbit over the run, for a run of `duration_s`.
-pub fn check_duration(d: &Draft<'_>, duration_s: f64, path: &str, errs: &mut Problems) {
+/// Resource bounds and the orbit over the run, for a run of `duration_s`; the
+/// telemetry's size only when the run holds it in memory (`holds_telemetry`).
+pub fn check_duration(d: &Draft<'_>, duration_s: f64, path: &str, holds_telemetry: bool, errs: &mut Problems) {
     let hours = |s: f64| s / 3600.0;
     if duration_s > MAX_DURATION_S {
         errs.push(path, format!("at most {} h (one year), found {} h", hours(MAX_DURATION_S), hours(duration_s)));
@@ -114,7 +118,7 @@ pub fn check_duration(d: &Draft<'_>, duration_s: f64, path: &str, errs: &mut Pro
         if duration_s < period.max(dt) {
             errs.push(path, format!("{duration_s} s is shorter than one telemetry period ({period} s) or dynamics step ({dt} s): the run would record nothing"));
         }
-        if let Some(sc) = d.spacecraft {
+        if let (Some(sc), true) = (d.spacecraft, holds_telemetry) {
             // At most one array per appendage.
             let heads = d.hw.star_trackers.len();
             let bytes = (duration_s / period + 2.0) * mission::channel_count(sc.n_joints(), sc.n_wheels(), heads) as f64 * 8.0;

@@ -43,10 +43,14 @@ fn schedules_must_fit_the_dynamics_step_and_the_gyro_the_fsw_cycle() {
 #[test]
 fn resources_are_bounded_with_the_limit_stated() {
     let s = Scenario::from_toml_str(SAMPLE_MISSION_TOML).unwrap();
-    let e = check_run_duration(&s, 1e9 * 3600.0, "hours").unwrap_err();
+    let e = check_run_duration(&s, 1e9 * 3600.0, "hours", false).unwrap_err();
     assert_eq!(e.problems[0].path, "hours");
     assert!(e.problems[0].message.contains("at most 8784 h"), "{e}");
-    let e = check_run_duration(&s, f64::NAN, "hours").unwrap_err();
+    // 30 days of 1 Hz telemetry (1.6 GiB) is too much to hold, not to stream.
+    let e = check_run_duration(&s, 720.0 * 3600.0, "hours", true).unwrap_err();
+    assert!(e.problems[0].message.contains("limit of 1 GiB"), "{e}");
+    assert!(check_run_duration(&s, 720.0 * 3600.0, "hours", false).is_ok());
+    let e = check_run_duration(&s, f64::NAN, "hours", true).unwrap_err();
     assert!(e.problems[0].message.contains("positive and finite"), "{e}");
     let p = problems(&with("count = 120", "count = 120000000"));
     assert_eq!(p[0].0, "targets.count");

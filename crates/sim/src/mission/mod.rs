@@ -111,7 +111,7 @@ pub fn run(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMu
 pub fn run_streamed(scenario: &Scenario, duration_s: Option<f64>, progress: &mut dyn FnMut(f64) -> bool, mut stream: Option<TelemetryStream<'_>>) -> Result<MissionOutput, MissionError> {
     let s = scenario;
     if let Some(d) = duration_s {
-        check_run_duration(s, d, "hours")?;
+        check_run_duration(s, d, "hours", stream.is_none())?;
     }
     let duration_s = duration_s.unwrap_or(s.duration_s);
     let dt_ns = s.rates.dynamics_ns;
