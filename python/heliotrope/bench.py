@@ -240,8 +240,8 @@ def import_figures(repeats: int) -> list[Figure]:
 
 
 def process_figures(repeats: int, work: pathlib.Path) -> list[Figure]:
-    cmd = run_command(sample_mission_file(work), work / "run-1h", hours=1.0)
-    runs = [run_process(cmd) for _ in range(repeats)]
+    scenario = sample_mission_file(work)
+    runs = [run_process(run_command(scenario, work / f"run-1h-{i}", hours=1.0)) for i in range(repeats)]
     flag = "--no-figures" if _run_has_no_figures() else "(figures: this CLI has no --no-figures)"
     return _wall_and_cpu(f"heliotrope run SCENARIO --out DIR --hours 1 {flag}, whole process", runs, "<= 1.0 s", 2)
 
