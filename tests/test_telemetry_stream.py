@@ -163,3 +163,10 @@ def test_a_results_tables_are_dataframes_built_on_first_read():
     assert len(blind.passes) == 0 and len(r.passes) > 0 and blind.telemetry is r.telemetry
     with pytest.raises(dataclasses.FrozenInstanceError):
         r.telemetry = None
+
+
+def test_a_run_streamed_elsewhere_writes_its_whole_file_into_the_output_directory(tmp_path):
+    r = mission.run(hours=HOURS, telemetry_path=tmp_path / "elsewhere.parquet", keep_channels=lambda c: c == "t_s")
+    mission.write_case(r, tmp_path / "out")
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "out" / "telemetry_sun_track.parquet"),
+                                  pd.read_parquet(tmp_path / "elsewhere.parquet"))

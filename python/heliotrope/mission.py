@@ -14,6 +14,7 @@ import json
 import math
 import numbers
 import pathlib
+import shutil
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -239,11 +240,14 @@ def _plain(v: float) -> float | None:
 
 
 def write_case(result: MissionResult, out_dir: pathlib.Path) -> None:
-    """Telemetry, targets and passes of one case as Parquet in ``out_dir``."""
+    """Telemetry, targets and passes of one case as Parquet in ``out_dir`` (a run streamed to
+    another file: that file copied, not the channels it kept in memory)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"telemetry_{result.case}.parquet"
-    if result.telemetry_path is None or pathlib.Path(result.telemetry_path).resolve() != path.resolve():
+    if result.telemetry_path is None:
         telemetry_file.write_table(path, result.columns("telemetry"))
+    elif pathlib.Path(result.telemetry_path).resolve() != path.resolve():
+        shutil.copyfile(result.telemetry_path, path)
     telemetry_file.write_table(out_dir / "targets.parquet", result.columns("targets"))
     telemetry_file.write_table(out_dir / f"passes_{result.case}.parquet", result.columns("passes"))
 
