@@ -92,13 +92,14 @@ def telemetry_source(result: mission.MissionResult) -> Any:
     return result.telemetry_path if result.telemetry_path is not None else result.columns("telemetry")
 
 
-def _figure_telemetry(result: mission.MissionResult, channels) -> Any:
+def _figure_telemetry(result: mission.MissionResult) -> Any:
     """The telemetry channels the figures plot, as a DataFrame (read from the file when streamed)."""
-    from heliotrope import telemetry_file
+    from heliotrope import report, telemetry_file
 
     if result.telemetry_path is None:
         return result.telemetry
-    return telemetry_file.read(result.telemetry_path, channels(telemetry_file.open_telemetry(result.telemetry_path).columns))
+    names = telemetry_file.open_telemetry(result.telemetry_path).columns
+    return telemetry_file.read(result.telemetry_path, report.figure_channels(names))
 
 
 def write(out: Path, results: dict[str, Any], scenario: dict, figures: bool,
@@ -116,7 +117,7 @@ def write(out: Path, results: dict[str, Any], scenario: dict, figures: bool,
     paths = {}
     if figures and flown:
         first = next(iter(flown.values()))
-        paths = report.figures({n: _figure_telemetry(r, report.figure_channels) for n, r in flown.items()},
+        paths = report.figures({n: _figure_telemetry(r) for n, r in flown.items()},
                                first.targets, {n: r.passes for n, r in flown.items()}, out)
     tables.join()
     if errors:
