@@ -29,8 +29,9 @@ transform); see :func:`itrf_from_gcrf`.
 
 The writers take the telemetry as anything :func:`heliotrope.telemetry_file.open_telemetry`
 reads (a DataFrame, arrays by channel, or the run's Parquet file) and read it chunk by chunk
-(a file's row groups), writing the AEM as they go and keeping only the samples the OEM and CZML
-keep, so their memory does not grow with the run's duration beyond those samples.
+(a file's row groups), writing each chunk's samples as they go (the OEM counts its samples in a
+first pass over ``t_s``, the CZML reads the file once for positions and once for orientations),
+so their memory does not grow with the run's duration.
 """
 
 from __future__ import annotations
@@ -220,10 +221,9 @@ def _sampled(telemetry: Telemetry, channels: Sequence[str], step_s: float) -> It
     return rows()
 
 
-def _collect(telemetry: Telemetry, channels: Sequence[str], step_s: float) -> dict[str, np.ndarray]:
-    """The rows kept at ``step_s`` of ``channels`` over the whole run (what the OEM and CZML hold)."""
-    parts = list(_sampled(telemetry, channels, step_s))
-    return {c: np.concatenate([p[c] for p in parts]) for c in parts[0]}
+def _kept_count(telemetry: Telemetry, step_s: float) -> int:
+    """How many samples ``step_s`` keeps (a pass over ``t_s`` only)."""
+    return sum(rows["t_s"].size for rows in _sampled(telemetry, ("t_s",), step_s))
 
 
 def _header(kind: str, version: str, comments: Sequence[str]) -> list[str]:
@@ -265,23 +265,24 @@ def write_oem(path: str | Path, telemetry: Any, scenario: Mapping[str, Any], cas
               *, orbit_step_s: float = 10.0) -> Path:
     """Writes the true orbit of ``telemetry`` as a CCSDS OEM 2.0 (KVN) at ``path``."""
     tel, epoch0 = _opened(telemetry, scenario, ORBIT_CHANNELS, case, "the OEM")
-    kept = _collect(tel, ORBIT_CHANNELS, orbit_step_s)
-    stamps = sample_times_utc(epoch0, kept["t_s"])
-    state_km = np.column_stack([kept[c] for c in ORBIT_CHANNELS[1:]]) / 1000.0
+    kept = _kept_count(tel, orbit_step_s)
+    start, stop = _stamps(tel, epoch0, [0, tel.num_rows - 1])     # both always kept
     name, object_id = _object(scenario, case)
     lines = _header("OEM", "2.0", [
         f"heliotrope truth orbit, case {case}: the spacecraft centre of mass (not the navigation estimate).",
     ]) + [
         "META_START", f"OBJECT_NAME = {name}", f"OBJECT_ID = {object_id}", "CENTER_NAME = EARTH",
-        "REF_FRAME = GCRF", "TIME_SYSTEM = UTC", f"START_TIME = {stamps[0]}", f"STOP_TIME = {stamps[-1]}",
-        "INTERPOLATION = LAGRANGE", f"INTERPOLATION_DEGREE = {min(_LAGRANGE_DEGREE, max(1, stamps.size - 1))}",
+        "REF_FRAME = GCRF", "TIME_SYSTEM = UTC", f"START_TIME = {start}", f"STOP_TIME = {stop}",
+        "INTERPOLATION = LAGRANGE", f"INTERPOLATION_DEGREE = {min(_LAGRANGE_DEGREE, max(1, kept - 1))}",
         "META_STOP", "",
         "COMMENT Epoch X Y Z [km] X_DOT Y_DOT Z_DOT [km/s]", "",
     ]
     out = Path(path)
     with out.open("w", encoding="ascii") as f:
         f.write("\n".join(lines))
-        _write_rows(f, stamps, state_km, "%.6f %.6f %.6f %.9f %.9f %.9f")
+        for rows in _sampled(tel, ORBIT_CHANNELS, orbit_step_s):
+            state_km = np.column_stack([rows[c] for c in ORBIT_CHANNELS[1:]]) / 1000.0
+            _write_rows(f, sample_times_utc(epoch0, rows["t_s"]), state_km, "%.6f %.6f %.6f %.9f %.9f %.9f")
     return out
 
 
@@ -333,11 +334,14 @@ def payload_axis_b(scenario: Mapping[str, Any]) -> np.ndarray:
 _CZML_LISTS = ("\x00cartesian", "\x00unitQuaternion")
 
 
-def _write_numbers(f: TextIO, values: np.ndarray) -> None:
-    """``values`` (rows) as the JSON list ``json.dumps(values.ravel().tolist())`` writes, block by block."""
+def _write_numbers(f: TextIO, blocks: Iterator[np.ndarray]) -> None:
+    """The rows of ``blocks`` as the one JSON list ``json.dumps(rows.ravel().tolist())`` writes."""
     f.write("[")
-    for a in range(0, len(values), _BLOCK_ROWS):
-        f.write(("," if a else "") + ",".join(map(repr, values[a:a + _BLOCK_ROWS].ravel().tolist())))
+    first = True
+    for values in blocks:
+        if values.size:
+            f.write(("" if first else ",") + ",".join(map(repr, values.ravel().tolist())))
+            first = False
     f.write("]")
 
 
@@ -354,17 +358,28 @@ def write_czml(path: str | Path, telemetry: Any, scenario: Mapping[str, Any], ca
     tel, epoch0 = _opened(telemetry, scenario, ORBIT_CHANNELS + ATTITUDE_CHANNELS[1:] + _EARTH_CHANNELS[1:], case,
                           "the CZML")
     p = mid_run_pole_correction(tel, epoch0)
-    orbit = _collect(tel, (*ORBIT_CHANNELS[1:4], _EARTH_CHANNELS[1]), orbit_step_s)
-    attitude = _collect(tel, (*ATTITUDE_CHANNELS[1:], _EARTH_CHANNELS[1]), attitude_step_s)
-    t_first = orbit["t_s"][0]                    # both samplings keep the first and the last sample
-    start, stop = sample_times_utc(epoch0, orbit["t_s"][[0, -1]])
-    r_gcrf = np.column_stack([orbit[c] for c in ORBIT_CHANNELS[1:4]])
-    r_f = np.einsum("nij,nj->ni", _r3(orbit["earth_rotation_angle_rad"]) @ p, r_gcrf)
-    # R(q_cz) = C_ITRF,GCRF C_BI^T = R3(a) P R(q_bi): C_BI^T is the active matrix of q_bi itself.
-    a = attitude["earth_rotation_angle_rad"]
-    q_r3 = np.stack([np.zeros_like(a), np.zeros_like(a), -np.sin(a / 2), np.cos(a / 2)], axis=1)
-    q_p = np.broadcast_to(_quat_of_rotation(p), q_r3.shape)
-    q_cz = _Continuous()(_hamilton(_hamilton(q_r3, q_p), _q_bi(attitude)))
+    q_p = _quat_of_rotation(p)
+    t_first = float(tel.at([0], ["t_s"])["t_s"][0])
+    start, stop = _stamps(tel, epoch0, [0, tel.num_rows - 1])     # both samplings keep first and last
+
+    orbit = _sampled(tel, (*ORBIT_CHANNELS[1:4], _EARTH_CHANNELS[1]), orbit_step_s)     # steps checked here
+    attitude = _sampled(tel, (*ATTITUDE_CHANNELS[1:], _EARTH_CHANNELS[1]), attitude_step_s)
+
+    def positions() -> Iterator[np.ndarray]:
+        for rows in orbit:
+            r_gcrf = np.column_stack([rows[c] for c in ORBIT_CHANNELS[1:4]])
+            r_f = np.einsum("nij,nj->ni", _r3(rows["earth_rotation_angle_rad"]) @ p, r_gcrf)
+            yield np.column_stack([rows["t_s"] - t_first, r_f]).round(3)
+
+    def orientations() -> Iterator[np.ndarray]:
+        # R(q_cz) = C_ITRF,GCRF C_BI^T = R3(a) P R(q_bi): C_BI^T is the active matrix of q_bi itself.
+        continuous = _Continuous()
+        for rows in attitude:
+            a = rows["earth_rotation_angle_rad"]
+            q_r3 = np.stack([np.zeros_like(a), np.zeros_like(a), -np.sin(a / 2), np.cos(a / 2)], axis=1)
+            q_cz = continuous(_hamilton(_hamilton(q_r3, np.broadcast_to(q_p, q_r3.shape)), _q_bi(rows)))
+            yield np.column_stack([rows["t_s"] - t_first, q_cz]).round(10)
+
     name, object_id = _object(scenario, case)
     interval = f"{start}Z/{stop}Z"
     packets: list[dict[str, Any]] = [
@@ -394,9 +409,9 @@ def write_czml(path: str | Path, telemetry: Any, scenario: Mapping[str, Any], ca
     out = Path(path)
     with out.open("w", encoding="ascii") as f:
         f.write(head)
-        _write_numbers(f, np.column_stack([orbit["t_s"] - t_first, r_f]).round(3))
+        _write_numbers(f, positions())
         f.write(middle)
-        _write_numbers(f, np.column_stack([attitude["t_s"] - t_first, q_cz]).round(10))
+        _write_numbers(f, orientations())
         f.write(tail)
     return out
 
