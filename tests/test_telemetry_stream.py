@@ -7,6 +7,8 @@ import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import heliotrope
 from heliotrope import mission, telemetry_file
@@ -66,11 +68,105 @@ def test_streamed_outputs_match_the_in_memory_ones(tmp_path):
     (tmp_path / "s").mkdir()
     plain = mission.run(scenario, hours=HOURS)
     streamed = mission.run(scenario, hours=HOURS, telemetry_path=tmp_path / "s" / "telemetry_sun_track.parquet",
-                           keep_channels=run_outputs.output_channel)
-    assert 0 < streamed.telemetry.shape[1] < plain.telemetry.shape[1] and len(streamed.telemetry) == len(plain.telemetry)
+                           keep_channels=lambda c: c.startswith("q_bi"))
+    assert list(streamed.telemetry.columns) == ["q_bi_e1", "q_bi_e2", "q_bi_e3", "q_bi_eta"]
+    assert len(streamed.telemetry) == len(plain.telemetry)
     run_outputs.write(tmp_path / "p", {"sun_track": plain}, scenario, figures=False)
     run_outputs.write(tmp_path / "s", {"sun_track": streamed}, scenario, figures=False)
     dated = lambda p: [ln for ln in p.read_text().splitlines() if not ln.startswith("CREATION_DATE")]  # noqa: E731
     for name in ("replay.html", "orbit_sun_track.oem", "attitude_sun_track.aem", "sun_track.czml"):
         assert dated(tmp_path / "s" / name) == dated(tmp_path / "p" / name), name
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "s" / "telemetry_sun_track.parquet"), plain.telemetry)
+
+
+def test_outputs_read_from_row_groups_equal_those_from_memory(tmp_path):
+    """Chunk boundaries (37 rows) fall inside decimation strides, chart buckets, spans and samplings."""
+    from heliotrope import interchange
+    from heliotrope.replay import data
+
+    scenario = mission.default_scenario()
+    path = tmp_path / "t.parquet"
+    stream = telemetry_file.ParquetStream(path)
+    native.run_case(scenario, hours=HOURS, telemetry_sink=stream, chunk_rows=37)
+    stream.close()
+    assert pq.ParquetFile(path).num_row_groups == 5
+    df = telemetry_file.read(path)
+    epoch0 = interchange.epoch_utc(scenario)
+    for max_samples, max_buckets in ((500, 300), (23, 17), (181, 181), (7, 400), (1, 1)):
+        assert data.pack_case(path, "c", epoch0, max_samples=max_samples, max_buckets=max_buckets) == \
+            data.pack_case(df, "c", epoch0, max_samples=max_samples, max_buckets=max_buckets)
+    dated = lambda p: [ln for ln in p.read_text().splitlines() if not ln.startswith("CREATION_DATE")]  # noqa: E731
+    for name, write, kwargs in (("o.oem", interchange.write_oem, {"orbit_step_s": 7.0}),
+                                ("a.aem", interchange.write_aem, {"attitude_step_s": 3.0}),
+                                ("c.czml", interchange.write_czml, {"orbit_step_s": 11.0, "attitude_step_s": 2.0})):
+        a, b = write(tmp_path / f"file_{name}", path, scenario, "c", **kwargs), write(tmp_path / name, df, scenario, "c", **kwargs)
+        assert dated(a) == dated(b), name
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 60), cuts=st.lists(st.integers(1, 59), max_size=6), seed=st.integers(0, 2**32 - 1),
+       step=st.sampled_from([0.5, 1.0, 2.5, 7.0]))
+def test_sampling_and_sign_continuity_do_not_depend_on_the_chunks(n, cuts, seed, step):
+    from heliotrope import interchange
+
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.uniform(0.2, 2.0, n))
+    q = np.cumsum(rng.normal(0.0, 0.3, (n, 4)), axis=0) + [0.0, 0.0, 0.0, 1.0]
+    q *= rng.choice([-1.0, 1.0], (n, 1))                        # arbitrary signs, as a recorder may give
+    bounds = [0, *sorted({c for c in cuts if c < n}), n]
+    every, continuous = interchange._Every(step, n), interchange._Continuous()
+    kept = np.concatenate([a + every(t[a:b]) for a, b in zip(bounds, bounds[1:])])
+    assert np.array_equal(kept, np.concatenate([interchange._Every(step, n)(t)]))
+    assert kept[0] == 0 and kept[-1] == n - 1
+    joined = np.concatenate([continuous(q[a:b]) for a, b in zip(bounds, bounds[1:])])
+    np.testing.assert_array_equal(joined, interchange._Continuous()(q))
+    assert np.all(np.sum(joined[1:] * joined[:-1], axis=1) >= 0.0)
+
+
+def test_a_run_without_figures_imports_no_dataframe_or_plotting_library(tmp_path):
+    import subprocess
+    import sys
+
+    code = ("import sys; from heliotrope.cli import app; "
+            f"app(['run', sys.argv[1], '--out', sys.argv[2], '--hours', '{HOURS}', '--no-figures'], standalone_mode=False); "
+            "print(sorted(m for m in ('pandas', 'matplotlib') if m in sys.modules))")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(native.sample_mission_toml())
+    out = subprocess.run([sys.executable, "-c", code, str(scenario), str(tmp_path / "out")], capture_output=True,
+                         text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]"
+    assert {"replay.html", "sun_track.czml", "telemetry_sun_track.parquet"} <= {p.name for p in (tmp_path / "out").iterdir()}
+
+
+def test_arrow_tables_are_what_pandas_writes():
+    import pyarrow as pa
+
+    columns = {"t_s": np.arange(4.0), "payload_op": np.array([0.0, 1.0, 1.0, 0.0]), "target_id": np.array([3.0, 1, 2, 0]),
+               "dod": np.array([0.1, np.nan, 0.2, 0.3])}
+    ours = telemetry_file.arrow_table(telemetry_file.typed(columns))
+    theirs = pa.Table.from_pandas(telemetry_file.frame(columns), preserve_index=False)
+    assert ours.equals(theirs) and ours.schema.equals(theirs.schema, check_metadata=True)
+    with pytest.raises(TypeError, match="column 'name'"):
+        telemetry_file.arrow_table({"name": np.array(["a", "b"])})
+
+
+def test_a_results_tables_are_dataframes_built_on_first_read():
+    import dataclasses
+
+    r = mission.run(hours=HOURS)
+    assert isinstance(r.columns("telemetry"), dict) and isinstance(r.columns("passes"), dict)
+    assert isinstance(r.telemetry, pd.DataFrame) and r.telemetry is r.telemetry       # built once, then kept
+    assert r.columns("telemetry") is r.telemetry
+    assert r.telemetry["payload_op"].dtype == bool and r.telemetry["target_id"].dtype == np.int64
+    assert list(r.targets.columns) == ["target_id", "lat_deg", "lon_deg", "alt_km"]
+    blind = dataclasses.replace(r, passes=r.passes.iloc[:0])
+    assert len(blind.passes) == 0 and len(r.passes) > 0 and blind.telemetry is r.telemetry
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.telemetry = None
+
+
+def test_a_run_streamed_elsewhere_writes_its_whole_file_into_the_output_directory(tmp_path):
+    r = mission.run(hours=HOURS, telemetry_path=tmp_path / "elsewhere.parquet", keep_channels=lambda c: c == "t_s")
+    mission.write_case(r, tmp_path / "out")
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "out" / "telemetry_sun_track.parquet"),
+                                  pd.read_parquet(tmp_path / "elsewhere.parquet"))
