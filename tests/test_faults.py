@@ -156,7 +156,7 @@ def test_both_drives_stuck_bring_power_safe_mode_in_and_out():
     # see the Sun at whatever angle the target pointing gives, the battery would not recharge
     # (DoD 0.34 in 6 h with power_safe = false): the bus turns the faces to the Sun instead.
     s = mission.load_scenario(ROOT / "examples" / "scenarios" / "faults" / "power_safe.toml")
-    r = mission.run(s, hours=1.6, case="sun_track")
+    r = mission.run(s, hours=2.5, case="sun_track")
     kinds = [f["kind"] for f in r.faults]
     assert kinds[:2] == ["drive_stuck", "drive_stuck"] and all(f["detected_s"] - 3600.0 <= 60.0 for f in r.faults[:2])
     assert "power_safe_entered" in kinds and "power_safe_left" in kinds, r.faults
@@ -167,8 +167,10 @@ def test_both_drives_stuck_bring_power_safe_mode_in_and_out():
     assert len(inside) and not inside.payload_op.any()                      # payload off
     # Once the slew is over the stuck arrays' power faces are on the Sun (within the pointing
     # and the step threshold the arrays stopped at), well above their output on the targets.
+    # (The episodes are short, 2-3 min each, the slew to the Sun included: the leave rule lets the
+    # mode go once the faces see the Sun; issue 11's note.)
     pointed = inside[(inside["mode"] == 1) & (inside.illumination > 0.5)]
-    assert len(pointed) > 60
+    assert len(pointed) >= 30
     assert pointed.array_sun_angle_deg_0.max() < 5.0 and pointed.array_sun_angle_deg_1.max() < 5.0
     on_targets = tm[(tm.t_s > 3700.0) & (tm.power_safe_est == 0) & (tm.illumination > 0.5)]
     assert pointed.power_coeff.mean() > 0.95 > on_targets.power_coeff.mean()

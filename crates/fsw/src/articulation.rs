@@ -24,7 +24,13 @@
 //! and flown with its coupling feedforward; the fault monitor judges it
 //! against the encoder as any move (fdir.rs). In sunlight the tracking steps
 //! keep the drive busy and a test move comes only where they pause; in
-//! eclipse, where the arrays hold, it costs no power.
+//! eclipse, where the arrays hold, it costs no power. Test moves pause while
+//! the payload images a target ([`ArrayChannel::checks_paused`]): a drive
+//! whose acceleration differs from the model's turns each one into a
+//! reaction the feedforward misses (drives at twice the nominal acceleration:
+//! pointing 2-sigma 1.97x the fixed case's with test moves in passes, 1.11x
+//! without); a drive stuck then is found by the tracking steps in sunlight,
+//! or when the pass ends.
 //!
 //! # Staggering
 //! [`Hold`] says which moves from rest wait this cycle; the flight software
@@ -283,6 +289,8 @@ pub struct ArrayChannel {
     pub check_interval_s: f64,
     /// ... out by this much and back [rad].
     pub check_rad: f64,
+    /// No test move is started while set (the flight software sets it while the payload images).
+    pub checks_paused: bool,
     /// Test moves commanded (each is two of `steps_commanded`).
     pub checks_commanded: u64,
     /// Since when the drive model rests [s] (None while it moves).
@@ -329,6 +337,7 @@ impl ArrayChannel {
             hold: Hold::Free,
             check_interval_s: f64::INFINITY,
             check_rad: 0.0,
+            checks_paused: false,
             checks_commanded: 0,
             rest_since_s: None,
             check_return_rad: None,
@@ -375,7 +384,7 @@ impl ArrayChannel {
     /// the way it should go (the Sun-facing angle's side; 0: unknown).
     fn check_move(&mut self, t_s: f64, toward_rad: f64) -> bool {
         let due = self.rest_since_s.is_some_and(|t0| t_s - t0 >= self.check_interval_s);
-        if !due || self.check_rad <= 0.0 || !self.may_command(t_s, false) {
+        if !due || self.checks_paused || self.check_rad <= 0.0 || !self.may_command(t_s, false) {
             return false;
         }
         let dir = if toward_rad != 0.0 { toward_rad.signum() } else if self.target_rad > 0.0 { -1.0 } else { 1.0 };
@@ -754,7 +763,7 @@ mod tests {
     /// Drive health check: a drive held in eclipse gets a test move once it
     /// has rested `check_interval_s`: out by `check_rad` towards the
     /// Sun-facing angle, then back (queued behind it), and the drive model
-    /// ends where it started; a held channel waits, and a busy one (steps
+    /// ends where it started; a held or paused channel waits, and a busy one (steps
     /// more often than the interval) gets none.
     #[test]
     fn an_idle_drive_gets_a_test_move_out_and_back() {
@@ -784,10 +793,10 @@ mod tests {
         // Each test move: two triangular 2 deg legs of 2 sqrt(2) s; the next one 30 s after the drive rests.
         assert!((targets[2].0 - targets[0].0 - 30.0 - 4.0 * 2f64.sqrt()).abs() < 0.2, "{targets:?}");
         assert!(theta.abs() < 1e-12 && (moving_s - 2.0 * 4.0 * 2f64.sqrt()).abs() < 0.5, "{theta} {moving_s}");
-        // Held: no test move while steady steps wait, nor every move.
-        for hold in [Hold::SteadySteps, Hold::AllMoves] {
+        // Held: no test move while steady steps wait, nor every move, nor while the payload images.
+        for (hold, paused) in [(Hold::SteadySteps, false), (Hold::AllMoves, false), (Hold::Free, true)] {
             let mut held = new();
-            held.hold = hold;
+            (held.hold, held.checks_paused) = (hold, paused);
             for k in 0..=600 {
                 assert!(!held.update(0.1 * k as f64, Some(&sun_at(20.0 * deg)), dark, 0.0).issued);
             }

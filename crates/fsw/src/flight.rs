@@ -624,10 +624,12 @@ impl Fsw {
         if sunlit {
             self.sunrise = None;
         }
+        let imaging = gout.is_some_and(|g| g.mode == Mode::Target && g.target_visible);
         for j in 0..self.arrays.len() {
             let hold = self.stagger(j, t_s);
             let ch = &mut self.arrays[j];
             ch.hold = hold;
+            ch.checks_paused = imaging;
             let pose = &self.nominal.poses().bodies[j + 1];
             ch.axis_b = Unit::new_normalize(pose.axis_b);
             let parent = self.nominal.spacecraft().joint(j + 1).parent;
