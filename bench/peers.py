@@ -25,6 +25,7 @@ import argparse
 import json
 import os
 import pathlib
+import shutil
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -218,6 +219,7 @@ class Run:
 def _heliotrope_once(scenario: pathlib.Path, out: pathlib.Path, hours: float) -> Run:
     """The loop timed in a child of its own (mission.run), then the CLI run as a whole process."""
     loop = bench.mission_loop(scenario, hours)
+    shutil.rmtree(out, ignore_errors=True)  # each repeat writes afresh (the CLI refuses a used --out)
     process = bench.run_process(bench.run_command(scenario, out, hours))
     s = loop.summary
     return Run(loop.wall_s, loop.cpu_s, process, f"(pointing 2-sigma {s['pointing_error_2sigma_deg']:.3f} deg, "
