@@ -25,6 +25,7 @@
 //! css_min_peak = 0.3               # no Sun solution unless the brightest cell reads this (full scale)
 //! magnetometer_sigma_deg = 2.0     # direction noise incl. onboard field model error
 //! magnetometer_correlation_s = 0.0 # its correlation time: the filter takes in at most one sigma's worth per this long (0: white)
+//! magnetometer_bias_nt = 0.0       # the unit's bias (1 sigma per axis), considered, not estimated (0: none)
 //! initial_attitude_sigma_deg = 2.0
 //! initial_bias_sigma_deg_h = 20.0
 //! gate_chi2 = 50.0                 # innovation gate (squared Mahalanobis)
@@ -405,6 +406,7 @@ impl FswConfig {
                 st_alignment_rad: num(&mut n, "star_tracker_alignment_arcsec", dm.st_alignment_rad, ARCSEC, Check::NonNegative, errs),
                 sun_sigma_rad: num(&mut n, "sun_sensor_sigma_deg", dm.sun_sigma_rad, DEG, Check::Positive, errs),
                 mag_sigma_rad: num(&mut n, "magnetometer_sigma_deg", dm.mag_sigma_rad, DEG, Check::Positive, errs),
+                mag_bias_t: num(&mut n, "magnetometer_bias_nt", dm.mag_bias_t, 1e-9, Check::NonNegative, errs),
                 init_att_sigma_rad: num(&mut n, "initial_attitude_sigma_deg", dm.init_att_sigma_rad, DEG, Check::Positive, errs),
                 init_bias_sigma_rad_s: num(&mut n, "initial_bias_sigma_deg_h", dm.init_bias_sigma_rad_s, DEG / 3600.0, Check::Positive, errs),
                 gate_chi2: num(&mut n, "gate_chi2", dm.gate_chi2, 1.0, Check::Positive, errs),

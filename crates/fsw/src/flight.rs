@@ -583,7 +583,7 @@ impl Fsw {
                     // A correlated error is one measurement per correlation time, however often sampled.
                     let gap_s = self.last_mag_update_ns.map_or(f64::INFINITY, |t0| (t_ns - t0) as f64 * 1e-9);
                     let sigma = self.mekf.settings.mag_sigma_rad * (self.cfg.nav.magnetometer_correlation_s / gap_s).max(1.0).sqrt();
-                    if self.mekf.update_vector(&mag.b_b_t, &b_i, sigma) {
+                    if self.mekf.update_magnetometer(&mag.b_b_t, &b_i, sigma) {
                         used = true;
                         self.last_mag_update_ns = Some(t_ns);
                     }

@@ -33,6 +33,9 @@ pub struct MekfSettings {
     /// direction against the onboard field model (1 sigma) [rad].
     pub sun_sigma_rad: f64,
     pub mag_sigma_rad: f64,
+    /// Magnetometer bias (1 sigma per axis, a constant the filter considers
+    /// but does not estimate) [T]: a unit-vector error `(I - m m^T) b / |B|`.
+    pub mag_bias_t: f64,
     /// Initial 1-sigma attitude and bias uncertainty [rad], [rad/s].
     pub init_att_sigma_rad: f64,
     pub init_bias_sigma_rad_s: f64,
@@ -56,6 +59,7 @@ impl Default for MekfSettings {
             st_alignment_rad: 0.0,
             sun_sigma_rad: 0.5_f64.to_radians(),
             mag_sigma_rad: 2.0_f64.to_radians(),
+            mag_bias_t: 0.0,
             init_att_sigma_rad: 2.0_f64.to_radians(),
             init_bias_sigma_rad_s: (20.0_f64 / 3600.0).to_radians(),
             gate_chi2: 50.0,
@@ -82,8 +86,17 @@ impl HeadModel {
     }
 }
 
+/// A constant error the filter considers but does not estimate (Schmidt-Kalman):
+/// its covariance and the cross-covariance `E[x p^T]` of the state error with it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Considered {
+    cov: Matrix3<f64>,
+    cross: SMatrix<f64, 6, 3>,
+}
+
 /// MEKF state: `q_bi`, gyro bias, covariance of `[dtheta (B), dbias]`, and
-/// per head the cross-covariance of that state with the head's mounting error.
+/// the considered errors: each head's mounting (indices as the heads), then
+/// the magnetometer bias (index `heads.len()`).
 #[derive(Debug, Clone)]
 pub struct Mekf {
     pub settings: MekfSettings,
@@ -94,8 +107,7 @@ pub struct Mekf {
     t_ns: i64,
     initialised: bool,
     heads: Vec<HeadModel>,
-    /// `E[x a_h^T]` of the state error `x` and head `h`'s mounting error `a_h`.
-    p_xa: Vec<SMatrix<f64, 6, 3>>,
+    considered: Vec<Considered>,
     hist: [(i64, Vector4<f64>, Vector3<f64>); HISTORY],
     hist_len: usize,
     hist_head: usize,
@@ -117,7 +129,8 @@ impl Mekf {
 
     /// A filter with these star-tracker heads (indexed as in [`Self::update_star_tracker_head`]).
     pub fn with_heads(settings: MekfSettings, heads: Vec<HeadModel>) -> Self {
-        let p_xa = vec![SMatrix::zeros(); heads.len()];
+        let mag_bias = Matrix3::identity() * settings.mag_bias_t.powi(2);
+        let considered = heads.iter().map(|h| h.alignment_b).chain([mag_bias]).map(|cov| Considered { cov, cross: SMatrix::zeros() }).collect();
         let mut m = Mekf {
             settings,
             q_bi: Vector4::new(0.0, 0.0, 0.0, 1.0),
@@ -127,7 +140,7 @@ impl Mekf {
             t_ns: 0,
             initialised: false,
             heads,
-            p_xa,
+            considered,
             hist: [(0, Vector4::new(0.0, 0.0, 0.0, 1.0), Vector3::zeros()); HISTORY],
             hist_len: 0,
             hist_head: 0,
@@ -143,7 +156,7 @@ impl Mekf {
     fn reset_covariance(&mut self) {
         let (a, b) = (self.settings.init_att_sigma_rad.powi(2), self.settings.init_bias_sigma_rad_s.powi(2));
         self.p = Matrix6::from_diagonal(&Vector6::new(a, a, a, b, b, b));
-        self.p_xa.iter_mut().for_each(|c| c.fill(0.0));
+        self.considered.iter_mut().for_each(|c| c.cross.fill(0.0));
     }
 
     /// Starts the filter at `q_bi` (keeps the bias estimate, resets the
@@ -164,9 +177,9 @@ impl Mekf {
         self.p = Matrix6::zeros();
         self.p.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * a));
         self.p.fixed_view_mut::<3, 3>(3, 3).copy_from(&pb);
-        // The new attitude's error is dominated by `a`; its correlation with the mountings is dropped with the old attitude's.
-        for c in &mut self.p_xa {
-            c.fixed_view_mut::<3, 3>(0, 0).fill(0.0);
+        // The new attitude's error is dominated by `a`; its correlation with the considered errors is dropped with the old attitude's.
+        for c in &mut self.considered {
+            c.cross.fixed_view_mut::<3, 3>(0, 0).fill(0.0);
         }
         self.hist_len = 0;
         self.push_history();
@@ -210,8 +223,8 @@ impl Mekf {
                 }
             }
             self.p[(i, i)] = self.p[(i, i)].max(sigma_rad_s * sigma_rad_s);
-            for c in &mut self.p_xa {
-                c.row_mut(i).fill(0.0);
+            for c in &mut self.considered {
+                c.cross.row_mut(i).fill(0.0);
             }
         }
     }
@@ -300,26 +313,27 @@ impl Mekf {
             q[(i + 3, i + 3)] = q22;
         }
         self.p = phi * self.p * phi.transpose() + q;
-        for c in &mut self.p_xa {
-            *c = phi * *c;
+        for c in &mut self.considered {
+            c.cross = phi * c.cross;
         }
         self.q_bi = quat::propagate(&self.q_bi, w, dt);
         self.t_ns = t_ns;
         self.push_history();
     }
 
-    /// A 3-component update `y = H x + a_h + v` with `H = [h_att, 0]`, noise
-    /// covariance `r` and, for a star-tracker head `h`, its mounting error
-    /// `a_h` considered (Schmidt-Kalman: the gain and every covariance account
-    /// for it, the alignment itself is not updated). Returns false if gated out.
-    fn update3(&mut self, y: &Vector3<f64>, h_att: &Matrix3<f64>, r: &Matrix3<f64>, head: Option<usize>) -> bool {
+    /// A 3-component update `y = H x + G p + v` with `H = [h_att, 0]`, noise
+    /// covariance `r` and, for `consider = Some((i, G))`, the considered error
+    /// `p` of index `i` (Schmidt-Kalman: the gain and every covariance account
+    /// for it, `p` itself is not updated). Returns false if gated out.
+    fn update3(&mut self, y: &Vector3<f64>, h_att: &Matrix3<f64>, r: &Matrix3<f64>, consider: Option<(usize, Matrix3<f64>)>) -> bool {
         let mut h = SMatrix::<f64, 3, 6>::zeros();
         h.fixed_view_mut::<3, 3>(0, 0).copy_from(h_att);
-        let p_ya = head.map(|i| (self.p_xa[i], self.heads[i].alignment_b));
+        // The considered error's cross-covariance with the state and its covariance, as the measurement sees them.
+        let p_yp = consider.map(|(i, g)| (self.considered[i].cross * g.transpose(), g * self.considered[i].cov * g.transpose()));
         // Cross-covariance of the state with the measurement error, and the innovation covariance.
         let mut ph = self.p * h.transpose();
         let mut s = h * ph + r;
-        if let Some((c, a)) = &p_ya {
+        if let Some((c, a)) = &p_yp {
             let hc = h * c;
             ph += c;
             s += hc + hc.transpose() + a;
@@ -334,18 +348,18 @@ impl Mekf {
         }
         let k = ph * s_inv;
         let dx = k * y;
-        // Joseph form with the considered error: x+ = (I - K H) x - K (a_h + v).
+        // Joseph form with the considered error: x+ = (I - K H) x - K (G p + v).
         let ikh = Matrix6::identity() - k * h;
         let mut p = ikh * self.p * ikh.transpose() + k * r * k.transpose();
-        if let Some((c, a)) = &p_ya {
+        if let Some((c, a)) = &p_yp {
             let cross = ikh * c * k.transpose();
             p += k * a * k.transpose() - cross - cross.transpose();
         }
         self.p = (p + p.transpose()) * 0.5;
-        for (j, c) in self.p_xa.iter_mut().enumerate() {
-            *c = ikh * *c;
-            if head == Some(j) {
-                *c -= k * self.heads[j].alignment_b;
+        for (j, c) in self.considered.iter_mut().enumerate() {
+            c.cross = ikh * c.cross;
+            if let Some((_, g)) = consider.filter(|(i, _)| *i == j) {
+                c.cross -= k * g * c.cov;
             }
         }
         self.q_bi = quat::mul(&quat::from_rotation_vector(&Vector3::new(dx[0], dx[1], dx[2])), &self.q_bi);
@@ -377,7 +391,7 @@ impl Mekf {
         let c_now_then = dcm_from_quat(&self.q_bi) * dcm_from_quat(&q_then).transpose();
         let y = c_now_then * y_then;
         let r_b = self.heads[head].noise_b;
-        if self.update3(&y, &Matrix3::identity(), &r_b, Some(head)) {
+        if self.update3(&y, &Matrix3::identity(), &r_b, Some((head, Matrix3::identity()))) {
             self.st_rejected_in_row = 0;
             return true;
         }
@@ -396,6 +410,19 @@ impl Mekf {
     /// Unit-vector update: `meas_b` measured in B, `ref_i` the same direction
     /// from an onboard model in ECI, `sigma_rad` the direction noise.
     pub fn update_vector(&mut self, meas_b: &Vector3<f64>, ref_i: &Vector3<f64>, sigma_rad: f64) -> bool {
+        self.direction_update(meas_b, ref_i, sigma_rad, false)
+    }
+
+    /// Magnetometer update: the field `b_meas_b_t` measured in B against the
+    /// onboard model's `b_ref_i_t` in ECI [T], as a direction with noise
+    /// `sigma_rad`, the bias (`mag_bias_t`) considered.
+    pub fn update_magnetometer(&mut self, b_meas_b_t: &Vector3<f64>, b_ref_i_t: &Vector3<f64>, sigma_rad: f64) -> bool {
+        self.direction_update(b_meas_b_t, b_ref_i_t, sigma_rad, self.settings.mag_bias_t > 0.0)
+    }
+
+    /// A direction update; `bias`: the measured vector carries the
+    /// magnetometer's considered bias (its unit vector moves by `(I - m m^T) b / |meas|`).
+    fn direction_update(&mut self, meas_b: &Vector3<f64>, ref_i: &Vector3<f64>, sigma_rad: f64, bias: bool) -> bool {
         if !self.initialised {
             return false;
         }
@@ -403,7 +430,8 @@ impl Mekf {
         let pred = dcm_from_quat(&self.q_bi) * r;
         let y = m - pred;
         let rcov = Matrix3::identity() * (sigma_rad * sigma_rad);
-        self.update3(&y, &skew(&pred), &rcov, None)
+        let consider = bias.then(|| (self.heads.len(), (Matrix3::identity() - m * m.transpose()) / meas_b.norm()));
+        self.update3(&y, &skew(&pred), &rcov, consider)
     }
 }
 
