@@ -33,14 +33,26 @@
 //! or when the pass ends.
 //!
 //! # Staggering
-//! [`Hold`] says which moves from rest wait this cycle; the flight software
-//! sets it from the other arrays' drives (flight.rs, one rule). A move queued
-//! behind a running one and the return leg of a test move never wait.
+//! [`ArrayChannel::held`] says whether moves from rest wait this cycle; the flight software
+//! sets it from the other arrays' drives (flight.rs, one rule: no two drives'
+//! ramps together). A move queued behind a running one and the return leg of
+//! a test move never wait. Where the Sun sweeps about the axis (a slew about
+//! the joint axis turns it at the slew rate), the step grows to
+//! `step_span_s` of its motion (the desired angle's rate from its samples),
+//! so each drive flies fewer, longer moves and the drives' ramps fit between
+//! one another's: at 1.3 deg/s, 4 deg steps are triangular moves that are all
+//! ramp, and two drives stepping so overlap their reactions beyond what the
+//! wheels can cancel (dispersed campaign: body rate to 1.71 deg/s in slews
+//! planned at 1.5).
 
 use heliotrope_model::attitude::frame_rotation;
 use nalgebra::{Unit, Vector3};
 
 use crate::drive_id::DriveIdentifier;
+
+/// Time constant of the desired angle's rate estimate [s] (a few FSW cycles:
+/// a slew's Sun sweep shows within a second, the step's own noise does not).
+const DESIRED_RATE_TAU_S: f64 = 1.0;
 
 /// Below this `|s_perp|` (Sun component normal to the joint axis, for a unit
 /// Sun vector) the Sun is taken to lie along the joint axis and the command is held.
@@ -206,18 +218,6 @@ struct Arc {
     max_rad: f64,
 }
 
-/// Which moves from rest wait this cycle (set by the flight software's staggering rule).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Hold {
-    #[default]
-    Free,
-    /// Steady Sun-tracking steps and test moves wait; a catch-up (an error past
-    /// twice the threshold), unwinding and a fixed-angle command go at once.
-    SteadySteps,
-    /// Every move from rest waits.
-    AllMoves,
-}
-
 /// Articulation mode of one array.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ArrayMode {
@@ -281,10 +281,19 @@ pub struct ArrayChannel {
     pub step_lead_fraction: f64,
     /// Desired angle when the last Sun-tracking step was issued.
     desired_at_step: Option<f64>,
-    /// Which moves from rest wait (the flight software staggers the arrays'
-    /// starts, so their reaction torques do not add on the wheels); a command
-    /// queued behind a move is issued as usual.
-    pub hold: Hold,
+    /// A step covers at least this many seconds of the desired angle's
+    /// motion (0: the threshold alone): where the Sun sweeps about the axis
+    /// (a slew), steps grow so the drives' ramps fit apart (flight.rs).
+    pub step_span_s: f64,
+    /// The desired angle's rate [rad/s] (low-passed) and the last sample `(t, d)`.
+    desired_rate_rad_s: f64,
+    last_desired: Option<(f64, f64)>,
+    /// Since when a move from rest is due but held (None: not waiting).
+    pub waiting_since_s: Option<f64>,
+    /// No move starts from rest this cycle (the flight software staggers the
+    /// arrays' moves, so their ramps' reaction torques do not add on the
+    /// wheels); a command queued behind a move is issued as usual.
+    pub held: bool,
     /// Drive health check: a test move once the drive model has rested this long [s] (infinite: none).
     pub check_interval_s: f64,
     /// ... out by this much and back [rad].
@@ -334,7 +343,11 @@ impl ArrayChannel {
             ff_interval_s: 0.0,
             step_lead_fraction: 0.0,
             desired_at_step: None,
-            hold: Hold::Free,
+            step_span_s: 0.0,
+            desired_rate_rad_s: 0.0,
+            last_desired: None,
+            waiting_since_s: None,
+            held: false,
             check_interval_s: f64::INFINITY,
             check_rad: 0.0,
             checks_paused: false,
@@ -358,10 +371,23 @@ impl ArrayChannel {
         self.target_rad
     }
 
-    /// Whether the drive model is in the first acceleration ramp of a move
-    /// at `t_s` (where its reaction torque on the bus peaks).
-    pub fn accelerating_at(&self, t_s: f64) -> bool {
-        self.active.is_some_and(|m| t_s >= m.start_s && t_s < m.start_s + m.t_ramp)
+    /// Whether a ramp (acceleration or deceleration) of the drive model's
+    /// active or queued move falls within `[t0_s, t1_s]`: where its reaction
+    /// torque on the bus peaks.
+    pub fn ramps_within(&self, t0_s: f64, t1_s: f64) -> bool {
+        let Some(m) = self.active else { return false };
+        let hits = |a: f64, b: f64| a < t1_s && b > t0_s;
+        let ramps = |m: &MoveProfile| hits(m.start_s, m.start_s + m.t_ramp) || hits(m.end_s() - m.t_ramp, m.end_s());
+        ramps(&m) || self.pending.is_some_and(|to| ramps(&self.profile(m.end_s(), m.to_rad, to)))
+    }
+
+    /// The acceleration ramp of a full-rate move of the drive model [s].
+    pub fn ramp_s(&self) -> f64 {
+        if self.drive.accel_rad_s2 > 0.0 {
+            self.drive.rate_rad_s / self.drive.accel_rad_s2
+        } else {
+            0.0
+        }
     }
 
     /// Whether the drive model moves at `t_s` (a move not yet ended, or one queued).
@@ -369,22 +395,16 @@ impl ArrayChannel {
         self.pending.is_some() || self.active.is_some_and(|m| t_s < m.end_s())
     }
 
-    /// Whether a move may be commanded at `t_s`: always behind a running one,
-    /// from rest as [`Hold`] allows (`catch_up`: a catch-up, unwinding or fixed-angle command).
-    fn may_command(&self, t_s: f64, catch_up: bool) -> bool {
-        self.is_moving_at(t_s)
-            || match self.hold {
-                Hold::Free => true,
-                Hold::SteadySteps => catch_up,
-                Hold::AllMoves => false,
-            }
+    /// Whether a move may be commanded at `t_s`: always behind a running one, from rest unless held.
+    fn may_command(&self, t_s: f64) -> bool {
+        !self.held || self.is_moving_at(t_s)
     }
 
     /// The test move's outward leg when one is due at `t_s`, `toward_rad`
     /// the way it should go (the Sun-facing angle's side; 0: unknown).
     fn check_move(&mut self, t_s: f64, toward_rad: f64) -> bool {
         let due = self.rest_since_s.is_some_and(|t0| t_s - t0 >= self.check_interval_s);
-        if !due || self.checks_paused || self.check_rad <= 0.0 || !self.may_command(t_s, false) {
+        if !due || self.checks_paused || self.check_rad <= 0.0 || !self.may_command(t_s) {
             return false;
         }
         let dir = if toward_rad != 0.0 { toward_rad.signum() } else if self.target_rad > 0.0 { -1.0 } else { 1.0 };
@@ -426,6 +446,7 @@ impl ArrayChannel {
         }
         self.target_rad = target;
         self.steps_commanded += 1;
+        self.waiting_since_s = None;
     }
 
     /// Hands a move starting at `t_s` to the drive identification (`fitted`: else it is watched by none).
@@ -472,11 +493,27 @@ impl ArrayChannel {
         }
     }
 
+    /// The desired angle's rate at `t_s` from its samples (first-order low
+    /// pass over `DESIRED_RATE_TAU_S`), after adding the sample `d` [rad].
+    fn track_desired_rate(&mut self, t_s: f64, d: f64) -> f64 {
+        if let Some((t0, d0)) = self.last_desired {
+            let dt = t_s - t0;
+            if dt > 0.0 {
+                let a = dt / (dt + DESIRED_RATE_TAU_S);
+                self.desired_rate_rad_s += a * (wrap_pi(d - d0) / dt - self.desired_rate_rad_s);
+            }
+        } else {
+            self.desired_rate_rad_s = 0.0;
+        }
+        self.last_desired = Some((t_s, d));
+        self.desired_rate_rad_s
+    }
+
     /// Once per eclipse, with the Sun-facing angle `d` known: a full-turn move
     /// to the member from which the coming arc, wound as the last one, stays
     /// furthest inside the travel limit (none without a limit). True when commanded.
     fn unwind(&mut self, t_s: f64, d: f64) -> bool {
-        if self.unwound || !self.travel_limit_rad.is_finite() || !self.may_command(t_s, true) {
+        if self.unwound || !self.travel_limit_rad.is_finite() || !self.may_command(t_s) {
             return false;
         }
         self.unwound = true;
@@ -521,7 +558,7 @@ impl ArrayChannel {
         let mut holding = false;
         let desired = match self.mode {
             ArrayMode::Fixed(angle) => {
-                if (angle - self.target_rad).abs() > 1e-12 && self.may_command(t_s, true) {
+                if (angle - self.target_rad).abs() > 1e-12 && self.may_command(t_s) {
                     self.issue(t_s, angle);
                     issued = true;
                 }
@@ -557,13 +594,17 @@ impl ArrayChannel {
                         // Compare with the latest command, not the encoder, so one error gives one command.
                         let from_cmd = travel_target(d, self.target_rad, self.travel_limit_rad);
                         let e = from_cmd - self.target_rad;
-                        let thr = self.step_threshold_rad;
+                        let thr = self.step_threshold_rad.max(self.step_span_s * self.track_desired_rate(t_s, d).abs());
                         let lead = self.step_lead_fraction.clamp(0.0, 0.95) * thr;
                         let moved = self.desired_at_step.map_or(0.0, |d0| wrap_pi(d - d0));
                         let leading = lead > 0.0 && moved.abs() >= 0.25 * thr && moved * e > 0.0;
                         // Only the steady steps wait: a catch-up (an error past twice the threshold) goes at once.
-                        let held = !self.may_command(t_s, e.abs() >= 2.0 * thr);
-                        if !held && e.abs() >= if leading { thr - lead } else { thr } {
+                        let due = e.abs() >= if leading { thr - lead } else { thr };
+                        let held = !self.may_command(t_s);
+                        if due && held {
+                            self.waiting_since_s.get_or_insert(t_s);
+                        }
+                        if !held && due {
                             self.desired_at_step = Some(d);
                             let cmd = if leading { from_cmd + lead * e.signum() } else { from_cmd };
                             self.issue(t_s, cmd.clamp(-self.travel_limit_rad, self.travel_limit_rad));
@@ -573,6 +614,7 @@ impl ArrayChannel {
                     }
                     None => {
                         holding = true;
+                        self.last_desired = None;
                         self.target_rad
                     }
                 };
@@ -725,39 +767,66 @@ mod tests {
         assert!((wrap_pi(7.0) - (7.0 - std::f64::consts::TAU)).abs() < 1e-15);
     }
 
-    /// Staggering: a held channel at rest does not start a steady step, but
-    /// a catch-up (error past twice the threshold) and a step queued behind
-    /// a move go as usual; released, the steady step goes.
+    /// Staggering: a held channel at rest starts no move, a steady step nor a
+    /// catch-up, but a step queued behind a running move goes as usual; released, the step goes.
     #[test]
-    fn held_channel_defers_only_steady_steps_from_rest() {
+    fn held_channel_defers_moves_from_rest_only() {
+        let deg = std::f64::consts::PI / 180.0;
+        let axis = Unit::new_normalize(Vector3::x());
+        let sun_at = |angle: f64| Vector3::new(0.0, -angle.sin(), angle.cos());
+        for error in [5.0 * deg, 30.0 * deg] {
+            let mut ch = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
+            ch.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
+            ch.held = true;
+            let c = ch.update(1.0, Some(&sun_at(error)), Light::Sunlit, 0.0);
+            assert!(!c.issued && !ch.is_moving_at(1.0) && ch.waiting_since_s == Some(1.0), "the move waits");
+            ch.held = false;
+            let c = ch.update(1.1, Some(&sun_at(error)), Light::Sunlit, 0.0);
+            assert!(c.issued && ch.ramps_within(1.1, 1.2) && ch.waiting_since_s.is_none(), "released, it goes and ramps");
+            ch.held = true;
+            let c = ch.update(1.2, Some(&sun_at(error + 10.0 * deg)), Light::Sunlit, 0.0);
+            assert!(c.issued && ch.is_moving_at(1.2), "queued behind the move");
+        }
+    }
+
+    /// A move's ramps: acceleration `[start, start + tr]`, deceleration
+    /// `[end - tr, end]`, and those of the move queued behind it.
+    #[test]
+    fn ramps_within_sees_both_ramps_of_the_active_and_queued_moves() {
         let deg = std::f64::consts::PI / 180.0;
         let axis = Unit::new_normalize(Vector3::x());
         let sun_at = |angle: f64| Vector3::new(0.0, -angle.sin(), angle.cos());
         let mut ch = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
         ch.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
-        ch.hold = Hold::SteadySteps;
-        let c = ch.update(1.0, Some(&sun_at(5.0 * deg)), Light::Sunlit, 0.0);
-        assert!(!c.issued && ch.accelerating_at(1.0) == false, "a steady step waits");
-        ch.hold = Hold::Free;
-        let c = ch.update(1.1, Some(&sun_at(5.0 * deg)), Light::Sunlit, 0.0);
-        assert!(c.issued && ch.accelerating_at(1.2), "released, it goes and ramps");
-        ch.hold = Hold::SteadySteps;
-        let c = ch.update(1.2, Some(&sun_at(10.0 * deg)), Light::Sunlit, 0.0);
-        assert!(c.issued && ch.is_moving_at(1.2), "queued behind the move");
-        let mut far = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
-        far.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
-        far.hold = Hold::SteadySteps;
-        assert!(far.update(1.0, Some(&sun_at(30.0 * deg)), Light::Sunlit, 0.0).issued, "a catch-up goes at once");
-        // With every move held (a wheel lost, another drive moving) the catch-up waits too, but a
-        // command behind a running move still queues.
-        let mut all = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
-        all.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
-        all.hold = Hold::AllMoves;
-        assert!(!all.update(1.0, Some(&sun_at(30.0 * deg)), Light::Sunlit, 0.0).issued, "the catch-up waits");
-        all.hold = Hold::Free;
-        assert!(all.update(1.1, Some(&sun_at(30.0 * deg)), Light::Sunlit, 0.0).issued);
-        all.hold = Hold::AllMoves;
-        assert!(all.update(1.2, Some(&sun_at(40.0 * deg)), Light::Sunlit, 0.0).issued, "queued behind the move");
+        // 10 deg at 2 deg/s and 1 deg/s^2: ramps of 2 s, 7 s in all (0 to 7 s).
+        assert!(ch.update(0.0, Some(&sun_at(10.0 * deg)), Light::Sunlit, 0.0).issued);
+        assert!((ch.ramp_s() - 2.0).abs() < 1e-12);
+        assert!(ch.ramps_within(1.0, 1.5) && !ch.ramps_within(2.5, 4.5) && ch.ramps_within(4.5, 5.5) && !ch.ramps_within(7.5, 9.0));
+        // A step queued behind it starts at 7 s.
+        assert!(ch.update(3.0, Some(&sun_at(30.0 * deg)), Light::Sunlit, 0.0).issued);
+        assert!(ch.ramps_within(7.5, 8.0) && !ch.ramps_within(10.0, 12.0));
+    }
+
+    /// Where the desired angle sweeps (a slew about the joint axis), each step
+    /// spans `step_span_s` of its motion: fewer, longer moves than at the threshold.
+    #[test]
+    fn a_sweeping_sun_gets_steps_spanning_step_span_s() {
+        let deg = std::f64::consts::PI / 180.0;
+        let axis = Unit::new_normalize(Vector3::x());
+        let sun_at = |angle: f64| Vector3::new(0.0, -angle.sin(), angle.cos());
+        let steps = |span_s: f64| {
+            let mut ch = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.2 * deg, 1.1 * deg);
+            ch.step_span_s = span_s;
+            let mut theta = 0.0;
+            for k in 0..=600 {
+                let t = 0.1 * k as f64;
+                theta = ch.update(t, Some(&sun_at(1.3 * deg * t)), Light::Sunlit, theta).theta_pred_rad;
+            }
+            ch.steps_commanded
+        };
+        // 78 deg in 60 s: about 19 steps of 4 deg, about 8 of 1.3 deg/s x 8 s = 10.4 deg.
+        let (plain, spanned) = (steps(0.0), steps(8.0));
+        assert!((17..=21).contains(&plain) && (6..=9).contains(&spanned), "{plain} {spanned}");
     }
 
     /// Drive health check: a drive held in eclipse gets a test move once it
@@ -793,10 +862,10 @@ mod tests {
         // Each test move: two triangular 2 deg legs of 2 sqrt(2) s; the next one 30 s after the drive rests.
         assert!((targets[2].0 - targets[0].0 - 30.0 - 4.0 * 2f64.sqrt()).abs() < 0.2, "{targets:?}");
         assert!(theta.abs() < 1e-12 && (moving_s - 2.0 * 4.0 * 2f64.sqrt()).abs() < 0.5, "{theta} {moving_s}");
-        // Held: no test move while steady steps wait, nor every move, nor while the payload images.
-        for (hold, paused) in [(Hold::SteadySteps, false), (Hold::AllMoves, false), (Hold::Free, true)] {
+        // Held: no test move while moves wait, nor while the payload images.
+        for (hold, paused) in [(true, false), (false, true)] {
             let mut held = new();
-            (held.hold, held.checks_paused) = (hold, paused);
+            (held.held, held.checks_paused) = (hold, paused);
             for k in 0..=600 {
                 assert!(!held.update(0.1 * k as f64, Some(&sun_at(20.0 * deg)), dark, 0.0).issued);
             }

@@ -94,7 +94,7 @@
 //! power_normal_a = [0, 0, 1]       # power-face normal in the array frame
 //! identify_drive = true            # refine the drive profile from the encoder (drive_id.rs)
 //! encoder_sigma_deg = 0.0063       # encoder error, 1 sigma (14-bit: 360/16384/sqrt(12))
-//! stagger_steps = true             # a step from rest waits out another array's first ramp
+//! stagger_steps = true             # no two arrays' ramps together; steps span the Sun's sweep (articulation.rs)
 //! travel_limit_deg = 270.0         # cable wrap: |theta| <= this, one value or one per array (0: no limit)
 //! preposition_margin_s = 30.0      # pre-positioning for sunrise ends this long before it
 //!

@@ -7,7 +7,7 @@ use heliotrope_model::Spacecraft;
 use nalgebra::{Matrix3, Unit, Vector3, Vector4};
 
 use crate::align::AttitudeReference;
-use crate::articulation::{ArrayChannel, ArrayCommand, ArrayMode, Hold, Light};
+use crate::articulation::{ArrayChannel, ArrayCommand, ArrayMode, Light};
 use crate::config::{CouplingRates, FswConfig, InitialMode};
 use crate::control::{AttitudeController, Bdot, MomentumManager, WheelAllocator};
 use crate::coupling_id::{CouplingEstimator, MODEL_TRACKING_RAD};
@@ -275,6 +275,8 @@ impl Fsw {
                 // The coupling torque is held for one cycle: feed forward the drive's mean motion over it.
                 ch.ff_interval_s = 1.0 / cfg.cycle_hz;
                 ch.step_lead_fraction = a.step_lead_fraction;
+                // Staggered, the n drives' two ramps per step fit one after another within a step's span (10 % margin).
+                ch.step_span_s = if a.stagger_steps { 1.1 * 2.0 * n as f64 * a.drive_rate_rad_s / a.drive_accel_rad_s2.max(1e-9) } else { 0.0 };
                 ch.identify = a.identify_drive;
                 ch.drive = crate::drive_id::DriveIdentifier::new(a.drive_rate_rad_s, a.drive_accel_rad_s2, a.encoder_sigma_rad);
                 ch.travel_limit_rad = a.travel_limit_of(k - 1);
@@ -472,19 +474,24 @@ impl Fsw {
     }
 
     /// The staggering rule: which of array `j`'s moves from rest wait at
-    /// `t_s`. With `stagger_steps` a steady step (or test move) waits while
-    /// another drive is in its first acceleration ramp, where its reaction
-    /// torque peaks. With a wheel lost the torque left about the drive axes
-    /// may not cancel two drives' reactions at once: then every move from
-    /// rest waits while another drive moves at all.
-    fn stagger(&self, j: usize, t_s: f64) -> Hold {
+    /// `t_s`. With `stagger_steps` a move from rest waits while a ramp of
+    /// another drive (acceleration or deceleration, of its move or the one
+    /// queued behind it) falls within this move's first ramp, where the
+    /// reaction torques would add on the wheels, and while another drive has
+    /// waited longer for its own move (so neither starves). Each step then
+    /// spans at least `step_span_s` of the Sun's motion about the axis, so
+    /// the n drives' ramps fit apart even where the Sun sweeps round in a
+    /// slew. With a wheel lost the torque left about the drive axes may not
+    /// cancel two drives' reactions at once: then every move from rest waits
+    /// while another drive moves at all.
+    fn stagger(&self, j: usize, t_s: f64) -> bool {
         let others = || self.arrays.iter().enumerate().filter(move |(k, _)| *k != j && !self.fdir.state.array_failed[*k]).map(|(_, ch)| ch);
-        if self.fdir.state.wheel_failed.iter().any(|f| *f) && others().any(|ch| ch.is_moving_at(t_s)) {
-            Hold::AllMoves
-        } else if self.cfg.articulation.stagger_steps && others().any(|ch| ch.accelerating_at(t_s)) {
-            Hold::SteadySteps
+        let own = &self.arrays[j];
+        if self.fdir.state.wheel_failed.iter().any(|f| *f) {
+            others().any(|ch| ch.is_moving_at(t_s))
         } else {
-            Hold::Free
+            self.cfg.articulation.stagger_steps
+                && others().any(|ch| ch.waiting_since_s.is_some_and(|w| own.waiting_since_s.is_none_or(|w0| w < w0)) || ch.ramps_within(t_s, t_s + own.ramp_s()))
         }
     }
 
@@ -626,9 +633,9 @@ impl Fsw {
         }
         let imaging = gout.is_some_and(|g| g.mode == Mode::Target && g.target_visible);
         for j in 0..self.arrays.len() {
-            let hold = self.stagger(j, t_s);
+            let held = self.stagger(j, t_s);
             let ch = &mut self.arrays[j];
-            ch.hold = hold;
+            ch.held = held;
             ch.checks_paused = imaging;
             let pose = &self.nominal.poses().bodies[j + 1];
             ch.axis_b = Unit::new_normalize(pose.axis_b);
