@@ -14,10 +14,16 @@ when a slew is under way). Then every drive variant of validation/mission/robust
 without faults: a healthy drive must never be flagged (the FDIR events of each run are listed).
 
 Writes validation/fsw/fault_sweep_table.md and prints it.
+
+    .venv/bin/python validation/fsw/fault_sweep.py --random 12 --seed 3   # other fault times
+
+draws the injection times uniformly over the same orbit instead (the faults as above, no drive
+variants) and writes validation/fsw/fault_sweep_random_table.md.
 """
 
 from __future__ import annotations
 
+import argparse
 import copy
 import math
 import pathlib
@@ -86,13 +92,22 @@ def faults_at(t_s: float, k: int) -> list[dict]:
 
 
 def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--random", type=int, metavar="N", help="N injection times drawn uniformly over the orbit")
+    p.add_argument("--seed", type=int, default=0, help="the draw's seed (with --random)")
+    args = p.parse_args()
     base = mission.default_scenario()
     period = orbit_period_s(base)
     times_hours = (FIRST_S + period + WINDOW_S) / 3600.0 + 0.1
     baseline = mission.run(base, hours=times_hours, case="sun_track")
     tb = baseline.telemetry
+    if args.random:
+        draw = np.random.default_rng(args.seed).uniform(FIRST_S, FIRST_S + period, args.random)
+        times = sorted(round(float(t), 1) for t in draw)
+    else:
+        times = injection_times(tb, period)
     rows = []
-    for k, t in enumerate(injection_times(tb, period)):
+    for k, t in enumerate(times):
         where = phase(tb, t)
         for fault in faults_at(t, k):
             s = copy.deepcopy(base)
@@ -114,6 +129,11 @@ def main() -> None:
                      f"DoD max {max(r['dod_max'] for r in rows if r['kind'] == kind):.3f}")
     lines += ["", "| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     lines += ["| " + " | ".join(cell(r[c]) for c in COLUMNS) + " |" for r in rows]
+    if args.random:
+        text = "\n".join([f"Injection times drawn uniformly over one orbit from {FIRST_S:.0f} s (seed {args.seed}).", ""] + lines) + "\n"
+        (HERE / "fault_sweep_random_table.md").write_text(text)
+        print(text)
+        return
     lines += ["", "Fault-free 6 h runs of the drive variants (validation/mission/robustness.py): FDIR events.", "",
               "| variant | change | FDIR events | pointing 2σ [deg] | array steps |", "|---|---|---|---|---|"]
     for name, what, changes in robustness.VARIANTS:

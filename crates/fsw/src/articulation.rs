@@ -24,13 +24,15 @@
 //! and flown with its coupling feedforward; the fault monitor judges it
 //! against the encoder as any move (fdir.rs). In sunlight the tracking steps
 //! keep the drive busy and a test move comes only where they pause; in
-//! eclipse, where the arrays hold, it costs no power. Test moves pause while
-//! the payload images a target ([`ArrayChannel::checks_paused`]): a drive
-//! whose acceleration differs from the model's turns each one into a
-//! reaction the feedforward misses (drives at twice the nominal acceleration:
-//! pointing 2-sigma 1.97x the fixed case's with test moves in passes, 1.11x
-//! without); a drive stuck then is found by the tracking steps in sunlight,
-//! or when the pass ends.
+//! eclipse, where the arrays hold, it costs no power. Test moves while the
+//! payload images a target ([`ArrayChannel::imaging`]) become one
+//! leg, a step of `check_rad` towards the Sun-facing angle after 15 s more of
+//! rest (the tracking step brought forward): a drive whose acceleration
+//! differs from the model's turns each move into a reaction the feedforward
+//! misses (drives at twice the nominal acceleration: pointing 2-sigma 1.97x
+//! the fixed case's with out-and-back test moves in passes, 1.11x without),
+//! and without any a drive stuck in a pass waited for the next tracking step
+//! (up to 72 s).
 //!
 //! # Staggering
 //! [`ArrayChannel::held`] says whether moves from rest wait this cycle; the flight software
@@ -49,6 +51,12 @@ use heliotrope_model::attitude::frame_rotation;
 use nalgebra::{Unit, Vector3};
 
 use crate::drive_id::DriveIdentifier;
+
+/// While the payload images, a drive's test move waits this much longer than
+/// `check_interval_s` [s]: the tracking steps usually come first, and a
+/// stuck drive is still flagged within a minute of the fault (30 + 15 s of
+/// rest, a few seconds of move).
+const PAUSED_CHECK_EXTRA_S: f64 = 15.0;
 
 /// Time constant of the desired angle's rate estimate [s] (a few FSW cycles:
 /// a slew's Sun sweep shows within a second, the step's own noise does not).
@@ -298,8 +306,8 @@ pub struct ArrayChannel {
     pub check_interval_s: f64,
     /// ... out by this much and back [rad].
     pub check_rad: f64,
-    /// No test move is started while set (the flight software sets it while the payload images).
-    pub checks_paused: bool,
+    /// The payload images (set by the flight software): a test move is then one leg (see `check_move`).
+    pub imaging: bool,
     /// Test moves commanded (each is two of `steps_commanded`).
     pub checks_commanded: u64,
     /// Since when the drive model rests [s] (None while it moves).
@@ -350,7 +358,7 @@ impl ArrayChannel {
             held: false,
             check_interval_s: f64::INFINITY,
             check_rad: 0.0,
-            checks_paused: false,
+            imaging: false,
             checks_commanded: 0,
             rest_since_s: None,
             check_return_rad: None,
@@ -401,17 +409,25 @@ impl ArrayChannel {
     }
 
     /// The test move's outward leg when one is due at `t_s`, `toward_rad`
-    /// the way it should go (the Sun-facing angle's side; 0: unknown).
+    /// the way it should go (the Sun-facing angle's side; 0: unknown). While
+    /// the payload images (`imaging`) the test waits `PAUSED_CHECK_EXTRA_S`
+    /// longer and is one leg only, a step of `check_rad` towards the Sun-facing
+    /// angle (the tracking step it brings forward), never without that side known.
     fn check_move(&mut self, t_s: f64, toward_rad: f64) -> bool {
-        let due = self.rest_since_s.is_some_and(|t0| t_s - t0 >= self.check_interval_s);
-        if !due || self.checks_paused || self.check_rad <= 0.0 || !self.may_command(t_s) {
+        let wait_s = self.check_interval_s + if self.imaging { PAUSED_CHECK_EXTRA_S } else { 0.0 };
+        let due = self.rest_since_s.is_some_and(|t0| t_s - t0 >= wait_s);
+        if !due || (self.imaging && toward_rad == 0.0) || self.check_rad <= 0.0 || !self.may_command(t_s) {
             return false;
         }
         let dir = if toward_rad != 0.0 { toward_rad.signum() } else if self.target_rad > 0.0 { -1.0 } else { 1.0 };
         let back = self.target_rad;
         let out = if (back + dir * self.check_rad).abs() <= self.travel_limit_rad { back + dir * self.check_rad } else { back - dir * self.check_rad };
-        self.command(t_s, out, true);
-        self.check_return_rad = Some(back);
+        if self.imaging {
+            self.command(t_s, out, false);
+        } else {
+            self.command(t_s, out, true);
+            self.check_return_rad = Some(back);
+        }
         self.checks_commanded += 1;
         true
     }
@@ -862,13 +878,26 @@ mod tests {
         // Each test move: two triangular 2 deg legs of 2 sqrt(2) s; the next one 30 s after the drive rests.
         assert!((targets[2].0 - targets[0].0 - 30.0 - 4.0 * 2f64.sqrt()).abs() < 0.2, "{targets:?}");
         assert!(theta.abs() < 1e-12 && (moving_s - 2.0 * 4.0 * 2f64.sqrt()).abs() < 0.5, "{theta} {moving_s}");
-        // Held: no test move while moves wait, nor while the payload images.
-        for (hold, paused) in [(true, false), (false, true)] {
-            let mut held = new();
-            (held.held, held.checks_paused) = (hold, paused);
-            for k in 0..=600 {
-                assert!(!held.update(0.1 * k as f64, Some(&sun_at(20.0 * deg)), dark, 0.0).issued);
-            }
+        // Held: no test move while moves wait.
+        let mut held = new();
+        held.held = true;
+        for k in 0..=600 {
+            assert!(!held.update(0.1 * k as f64, Some(&sun_at(20.0 * deg)), dark, 0.0).issued);
+        }
+        // While the payload images: 15 s later, one leg towards the Sun-facing angle, none with that side unknown.
+        let mut imaging = new();
+        imaging.imaging = true;
+        let issued: Vec<(f64, f64)> = (0..=600)
+            .filter_map(|k| {
+                let c = imaging.update(0.1 * k as f64, Some(&sun_at(20.0 * deg)), dark, 0.0);
+                c.issued.then_some((0.1 * k as f64, c.target_rad / deg))
+            })
+            .collect();
+        assert!(issued.len() == 1 && (issued[0].0 - 45.0).abs() < 0.11 && (issued[0].1 - 2.0).abs() < 1e-9, "{issued:?}");
+        let mut blind = new();
+        blind.imaging = true;
+        for k in 0..=600 {
+            assert!(!blind.update(0.1 * k as f64, None, dark, 0.0).issued);
         }
         // Tracking a Sun moving 0.2 deg/s (a step every 20 s): the steps keep the drive busy.
         let mut busy = new();

@@ -636,7 +636,7 @@ impl Fsw {
             let held = self.stagger(j, t_s);
             let ch = &mut self.arrays[j];
             ch.held = held;
-            ch.checks_paused = imaging;
+            ch.imaging = imaging;
             let pose = &self.nominal.poses().bodies[j + 1];
             ch.axis_b = Unit::new_normalize(pose.axis_b);
             let parent = self.nominal.spacecraft().joint(j + 1).parent;
