@@ -3,8 +3,14 @@
 //! * **Wheels**: each wheel's tachometer against its commanded torque. The
 //!   residual `J dw/dt - tau_cmd` (the torque the command does not explain:
 //!   friction, or all of it for a dead motor) is low-pass filtered over
-//!   `wheel_confirm_s`; a wheel whose filtered residual stays above
-//!   `wheel_residual_nm` for `wheel_confirm_s` is declared failed and the
+//!   `wheel_confirm_s`, and so is the wheel's torque gain, the correlation
+//!   of its response `J dw/dt` with the command over the command's own power
+//!   (1 for a working motor, 0 for a dead one: a command that changes sign
+//!   as the loop works averages out of the residual, but not out of the
+//!   gain; a wheel failed in a slew, its command swinging +-20 mN m, went unseen
+//!   for 109 s on the residual alone). A wheel whose filtered residual stays above
+//!   `wheel_residual_nm`, or whose gain stays below one half while its command's
+//!   RMS is above twice that, for `wheel_confirm_s` is declared failed and the
 //!   allocation goes to the others (the flight software then re-derives its
 //!   slew limits and steps its arrays one at a time: two drives' reactions
 //!   at once may exceed what three wheels give about the drive axis). Wheels at their speed limit are not
@@ -234,6 +240,8 @@ pub struct Fdir {
     last_t_ns: Option<i64>,
     wheel_prev_rad_s: Vec<f64>,
     wheel_residual_nm: Vec<f64>,
+    /// Per wheel, low-passed: the command's power `tau^2` [N^2 m^2] and its correlation with the response `J dw/dt tau`.
+    wheel_gain: Vec<(f64, f64)>,
     wheel_over_s: Vec<f64>,
     drive_over_s: Vec<f64>,
     /// Per drive: where its encoder stands still, since when [ns], and the smallest
@@ -262,6 +270,7 @@ impl Fdir {
             last_t_ns: None,
             wheel_prev_rad_s: vec![f64::NAN; n_wheels],
             wheel_residual_nm: vec![0.0; n_wheels],
+            wheel_gain: vec![(0.0, 0.0); n_wheels],
             wheel_over_s: vec![0.0; n_wheels],
             drive_over_s: vec![0.0; n_arrays],
             drive_still: vec![None; n_arrays],
@@ -314,9 +323,13 @@ impl Fdir {
                 self.wheel_over_s[w] = 0.0;
                 continue;
             }
-            let r = inp.wheel_spin_inertia_kg_m2[w] * (speed - prev) / dt - inp.wheel_torque_cmd_nm[w];
-            self.wheel_residual_nm[w] += (r - self.wheel_residual_nm[w]) * a;
-            self.wheel_over_s[w] = if self.wheel_residual_nm[w].abs() > c.wheel_residual_nm { self.wheel_over_s[w] + dt } else { 0.0 };
+            let (response, cmd) = (inp.wheel_spin_inertia_kg_m2[w] * (speed - prev) / dt, inp.wheel_torque_cmd_nm[w]);
+            self.wheel_residual_nm[w] += (response - cmd - self.wheel_residual_nm[w]) * a;
+            let (power, correlation) = &mut self.wheel_gain[w];
+            *power += (cmd * cmd - *power) * a;
+            *correlation += (response * cmd - *correlation) * a;
+            let dead = *power > (2.0 * c.wheel_residual_nm).powi(2) && *correlation < 0.5 * *power;
+            self.wheel_over_s[w] = if self.wheel_residual_nm[w].abs() > c.wheel_residual_nm || dead { self.wheel_over_s[w] + dt } else { 0.0 };
             if self.wheel_over_s[w] >= c.wheel_confirm_s {
                 self.state.wheel_failed[w] = true;
                 self.emit(EventKind::WheelFailed, w, inp.t_ns);
@@ -527,6 +540,33 @@ mod tests {
         assert!(f.state.wheel_failed[1]);
         let e = f.events.iter().find(|e| e.kind == EventKind::WheelFailed).unwrap();
         assert_eq!(e.unit, 1);
+    }
+
+    /// A command swinging +-20 mN m every second (a slew's feedback at work):
+    /// its residual averages out, its gain does not. A working wheel whose
+    /// motor answers with a lag (each cycle's response half the previous
+    /// command, half the one before: residuals of 10 mN m at each swing) is
+    /// never flagged; a dead one is within two confirmation times.
+    #[test]
+    fn a_dead_wheel_under_a_swinging_command_is_found_from_its_gain() {
+        let j = [2e-4, 2e-4];
+        let mut f = Fdir::new(FdirConfig::default(), 2, 0, 0);
+        let (mut w, mut prev_cmd, mut last_cmd) = ([100.0, 100.0], 0.0, 0.0);
+        let dt = 0.1;
+        let mut flagged_at = None;
+        for k in 0..600 {
+            let t = k as f64 * dt;
+            let cmd = if t.floor() as i64 % 2 == 0 { 2e-2 } else { -2e-2 };
+            f.update(&input((t * 1e9) as i64, &w, &[cmd, cmd], &j));
+            w[0] += (0.5 * (last_cmd + prev_cmd) - 2e-4) * dt / j[0];
+            w[1] += -2e-4 * dt / j[1];
+            (prev_cmd, last_cmd) = (last_cmd, cmd);
+            if f.state.wheel_failed[1] && flagged_at.is_none() {
+                flagged_at = Some(t);
+            }
+        }
+        assert!(!f.state.wheel_failed[0], "a working wheel is never flagged");
+        assert!(flagged_at.is_some_and(|t| t <= 2.0 * FdirConfig::default().wheel_confirm_s + 0.5), "{flagged_at:?}");
     }
 
     /// A test move (2 deg out and back, model at 1 deg/s^2): a healthy drive
