@@ -38,7 +38,7 @@
 //!   goes over to the onboard TLE then).
 //! * **Gyro bias**: the filter's bias estimate moved by more than
 //!   `gyro_bias_jump_deg_h` within `gyro_bias_window_s`, judged once the
-//!   filter's own bias 3-sigma is below half that jump (not while it converges).
+//!   filter's own bias 3-sigma is below that jump (not while it converges).
 //! * **Power-safe mode**: from the measured depth of discharge, the net
 //!   power of the sunlit arc (the arrays' estimated output -- cosine of each
 //!   power face's estimated Sun angle at its encoder angle -- less the load,
@@ -404,8 +404,9 @@ impl Fdir {
     }
 
     fn gyro_bias(&mut self, inp: &FdirInput) {
-        // Judged once the filter knows its bias to a sixth of the jump (3-sigma below half of it).
-        let Some(b) = inp.gyro_bias_b_rad_s.filter(|_| inp.gyro_bias_3sigma_rad_s < 0.5 * self.cfg.gyro_bias_jump_rad_s) else {
+        // Judged once the filter knows its bias to a third of the jump (3-sigma below it: with the
+        // star tracker, the filter's stated 2 deg/h/rt-h random walk holds its bias 3-sigma near 1.9 deg/h).
+        let Some(b) = inp.gyro_bias_b_rad_s.filter(|_| inp.gyro_bias_3sigma_rad_s < self.cfg.gyro_bias_jump_rad_s) else {
             self.bias_len = 0;
             return;
         };
