@@ -202,6 +202,23 @@ def test_two_hours_without_star_tracker_keep_an_honest_covariance():
     assert r.faults[0]["detected_s"] is not None
 
 
+@pytest.mark.parametrize("lead_s", [5.0, 20.0])
+def test_a_bias_step_just_before_both_heads_go_blind_keeps_the_fallback_honest(lead_s):
+    # The bias-step monitor needs the tracker: a step it has not flagged yet when both heads go
+    # blind is covered by the bias uncertainty re-opened on falling back ([fsw.nav]
+    # fallback_bias_sigma_deg_h; dispersed campaign seed 1, run 103: 0.975 before).
+    faults = [{"kind": "gyro_bias_step", "target": "gyro", "start_s": 1200.0, "bias_deg_h": [10.0, -5.0, 3.0]},
+              {"kind": "star_tracker_outage", "target": "star_tracker", "start_s": 1200.0 + lead_s, "end_s": 1500.0}]
+    contained = {}
+    for sigma in (10.0, 0.0):
+        s = _with(faults)
+        s["fsw"]["nav"]["fallback_bias_sigma_deg_h"] = sigma
+        tm = mission.run(s, hours=0.45, case="sun_track").telemetry
+        contained[sigma] = tm[(tm.t_s >= 1200.0) & (tm.t_s < 1560.0)].est_3sigma_ok.mean()
+    assert contained[10.0] >= 0.99, contained
+    assert contained[0.0] < 0.9, f"the test must be able to fail: {contained}"
+
+
 def test_sensor_faults_and_a_slipping_drive_are_each_detected(baseline):
     faults = [
         {"kind": "drive_missed_steps", "target": "array_my", "start_s": 600.0, "steps": 100},

@@ -31,6 +31,7 @@
 //! gate_chi2 = 50.0                 # innovation gate (squared Mahalanobis)
 //! star_tracker_reset_after = 5     # restart from the tracker after this many gated in a row
 //! fallback_after_s = 2.0           # Sun+mag updates after this long without a star tracker
+//! fallback_bias_sigma_deg_h = 0.0  # ... and the gyro bias uncertainty re-opened to this then (0: kept)
 //! star_tracker_max_rate_deg_s = 2.0 # the trackers lose track above this body rate (slews stay below)
 //! gps_timeout_s = 60.0             # then the onboard TLE model
 //! encoder_alpha = 0.5              # joint alpha-beta-gamma tracker
@@ -169,6 +170,11 @@ pub struct NavConfig {
     /// least cos 54.7 deg = 0.58, in eclipse they read noise (about 0.01).
     pub css_min_peak: f64,
     pub fallback_after_s: f64,
+    /// On falling back to Sun + magnetometer, the gyro bias uncertainty is
+    /// re-opened to at least this (1 sigma per axis) [rad/s] (0: kept): the
+    /// bias-step monitor goes blind with the star tracker, so a step it has
+    /// not yet flagged would leave the fallback overconfident.
+    pub fallback_bias_sigma_rad_s: f64,
     /// Correlation time of the magnetometer's direction error (bias, scale,
     /// misalignment, field model) [s]: updates closer together than this
     /// are de-weighted so the information per correlation time is one
@@ -252,7 +258,7 @@ impl Default for FswConfig {
         FswConfig {
             cycle_hz: 10.0,
             initial_mode: InitialMode::Schedule,
-            nav: NavConfig { mekf: MekfSettings::default(), star_trackers: Vec::new(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, css_min_peak: 0.3, fallback_after_s: 2.0, magnetometer_correlation_s: 0.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1, encoder_gamma: 0.005, star_tracker_max_rate_rad_s: 2.0 * DEG },
+            nav: NavConfig { mekf: MekfSettings::default(), star_trackers: Vec::new(), css_sigma_rad: 5.0 * DEG, css_threshold: 0.05, css_min_peak: 0.3, fallback_after_s: 2.0, fallback_bias_sigma_rad_s: 0.0, magnetometer_correlation_s: 0.0, gps_timeout_s: 60.0, encoder_alpha: 0.5, encoder_beta: 0.1, encoder_gamma: 0.005, star_tracker_max_rate_rad_s: 2.0 * DEG },
             css_normals_b: Vec::new(),
             control: ControlConfig {
                 gains: Gains { natural_frequency_rad_s: 0.08 * std::f64::consts::TAU, damping: 0.9, integral_rad_s: 0.0 },
@@ -433,6 +439,7 @@ impl FswConfig {
                 css_threshold: num(&mut n, "css_threshold", dn.css_threshold, 1.0, Check::NonNegative, errs),
                 css_min_peak: num(&mut n, "css_min_peak", dn.css_min_peak, 1.0, Check::Fraction, errs),
                 fallback_after_s: num(&mut n, "fallback_after_s", dn.fallback_after_s, 1.0, Check::NonNegative, errs),
+                fallback_bias_sigma_rad_s: num(&mut n, "fallback_bias_sigma_deg_h", dn.fallback_bias_sigma_rad_s, DEG / 3600.0, Check::NonNegative, errs),
                 magnetometer_correlation_s: num(&mut n, "magnetometer_correlation_s", dn.magnetometer_correlation_s, 1.0, Check::NonNegative, errs),
                 gps_timeout_s: num(&mut n, "gps_timeout_s", dn.gps_timeout_s, 1.0, Check::NonNegative, errs),
                 encoder_alpha: num(&mut n, "encoder_alpha", dn.encoder_alpha, 1.0, Check::Fraction, errs),

@@ -223,6 +223,8 @@ pub struct Fsw {
     /// The first cycle's time: the star tracker is awaited from there.
     start_ns: Option<i64>,
     last_st_ns: Option<i64>,
+    /// The filter flies on Sun + magnetometer (no star-tracker sample for `fallback_after_s`).
+    in_fallback: bool,
     field_cache: Option<(i64, Vector3<f64>)>,
     last_omega_dot_cmd: Vector3<f64>,
     /// In eclipse: the predicted sunrise [ns] and when it was predicted.
@@ -374,6 +376,7 @@ impl Fsw {
             last_t_ns: None,
             start_ns: None,
             last_st_ns: None,
+            in_fallback: false,
             field_cache: None,
             last_omega_dot_cmd: Vector3::zeros(),
             sunrise: None,
@@ -567,6 +570,11 @@ impl Fsw {
         });
         // The fallback waits `fallback_after_s` for the tracker from the start too.
         let st_stale = (t_ns - self.last_st_ns.unwrap_or(start_ns)) as f64 * 1e-9 > self.cfg.nav.fallback_after_s;
+        // Falling back: the bias-step monitor (fdir.rs) goes blind with the tracker.
+        if st_stale && !self.in_fallback && self.mekf.is_initialised() && self.cfg.nav.fallback_bias_sigma_rad_s > 0.0 {
+            self.mekf.reopen_bias(self.cfg.nav.fallback_bias_sigma_rad_s);
+        }
+        self.in_fallback = st_stale;
         if st_stale {
             if !self.mekf.is_initialised() {
                 if let (Some((s, sun_sigma)), Some(mag), Some(b_i)) = (sun_meas_b, magnetometer, field_eci) {
