@@ -406,15 +406,18 @@ impl Fdir {
     fn gyro_bias(&mut self, inp: &FdirInput) {
         // Judged once the filter knows its bias to a third of the jump (3-sigma below it: with the
         // star tracker, the filter's stated 2 deg/h/rt-h random walk holds its bias 3-sigma near 1.9 deg/h).
+        // While it does not (converging, or re-learning after a blackout re-opened it) the window
+        // keeps the samples from before: a step inside a blackout shows once the filter has re-learned.
         let Some(b) = inp.gyro_bias_b_rad_s.filter(|_| inp.gyro_bias_3sigma_rad_s < self.cfg.gyro_bias_jump_rad_s) else {
-            self.bias_len = 0;
             return;
         };
         let slot_ns = (self.cfg.gyro_bias_window_s * 1e8) as i64;
         let n = self.bias_ring.len();
         if self.bias_len > 0 && inp.t_ns - self.bias_ring[self.bias_len - 1].0 < slot_ns {
-            // Between slots: compare with the oldest kept sample.
-            if self.bias_len == n && (b - self.bias_ring[0].1).norm() > self.cfg.gyro_bias_jump_rad_s {
+            // Between slots: compare with the oldest kept sample, once one slot old (a blackout
+            // re-opens the bias and restarts the window: waiting for a full window after each
+            // left the monitor blind through most passes).
+            if self.bias_len >= 2 && (b - self.bias_ring[0].1).norm() > self.cfg.gyro_bias_jump_rad_s {
                 self.emit(EventKind::GyroBiasStep, 0, inp.t_ns);
                 // One report per step: restart the window from here.
                 self.bias_len = 0;

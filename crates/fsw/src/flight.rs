@@ -223,8 +223,8 @@ pub struct Fsw {
     /// The first cycle's time: the star tracker is awaited from there.
     start_ns: Option<i64>,
     last_st_ns: Option<i64>,
-    /// The filter flies on Sun + magnetometer (no star-tracker sample for `fallback_after_s`).
-    in_fallback: bool,
+    /// No star-tracker sample for `BLACKOUT_S`.
+    in_blackout: bool,
     field_cache: Option<(i64, Vector3<f64>)>,
     last_omega_dot_cmd: Vector3<f64>,
     /// In eclipse: the predicted sunrise [ns] and when it was predicted.
@@ -253,6 +253,10 @@ fn feedback_authority_rad_s2(alloc: &WheelAllocator, nominal: &Nominal) -> f64 {
 const SUNRISE_HORIZON_S: f64 = 7200.0;
 /// The sunrise prediction is refreshed this often in eclipse (the orbit estimate moves) [s].
 const SUNRISE_REFRESH_S: f64 = 60.0;
+/// A star-tracker silence this long [s] is a blackout: the gyro bias
+/// uncertainty is re-opened to `fallback_bias_sigma_deg_h` (an unflagged
+/// 10 deg/h step drifts 0.08 deg in it, about the fallback's own 3-sigma).
+const BLACKOUT_S: f64 = 30.0;
 
 impl Fsw {
     /// Builds the flight software for the nominal spacecraft `sc`.
@@ -376,7 +380,7 @@ impl Fsw {
             last_t_ns: None,
             start_ns: None,
             last_st_ns: None,
-            in_fallback: false,
+            in_blackout: false,
             field_cache: None,
             last_omega_dot_cmd: Vector3::zeros(),
             sunrise: None,
@@ -570,11 +574,13 @@ impl Fsw {
         });
         // The fallback waits `fallback_after_s` for the tracker from the start too.
         let st_stale = (t_ns - self.last_st_ns.unwrap_or(start_ns)) as f64 * 1e-9 > self.cfg.nav.fallback_after_s;
-        // Falling back: the bias-step monitor (fdir.rs) goes blind with the tracker.
-        if st_stale && !self.in_fallback && self.mekf.is_initialised() && self.cfg.nav.fallback_bias_sigma_rad_s > 0.0 {
+        // A blackout: the bias-step monitor (fdir.rs) is blind without the tracker. Short gaps
+        // (head hand-overs, a few seconds) are left alone: an unflagged step drifts little in them.
+        let blackout = (t_ns - self.last_st_ns.unwrap_or(start_ns)) as f64 * 1e-9 > BLACKOUT_S;
+        if blackout && !self.in_blackout && self.mekf.is_initialised() && self.cfg.nav.fallback_bias_sigma_rad_s > 0.0 {
             self.mekf.reopen_bias(self.cfg.nav.fallback_bias_sigma_rad_s);
         }
-        self.in_fallback = st_stale;
+        self.in_blackout = blackout;
         if st_stale {
             if !self.mekf.is_initialised() {
                 if let (Some((s, sun_sigma)), Some(mag), Some(b_i)) = (sun_meas_b, magnetometer, field_eci) {
