@@ -36,7 +36,7 @@ pub use magnetorquer::{MagnetorquerSpec, Magnetorquers};
 pub use payload::PayloadSpec;
 pub use rng::Stream;
 pub use star_tracker::{StarTracker, StarTrackerMeasurement, StarTrackerSpec, StarTrackerStatus, StarTrackerTruth};
-pub use stepper::{ArrayDrive, ArrayDriveSpec, DriveMode, DriveModel, RigidMotion, StepperOutput};
+pub use stepper::{ArrayDrive, ArrayDriveSpec, DriveMode, DriveModel, FieldSpan, RigidMotion, StepperOutput};
 pub use suite::{Hw, HwSpec};
 pub use sun_sensor::{CoarseSunMeasurement, CoarseSunSensors, CoarseSunSpec, FineSunMeasurement, FineSunSensor, FineSunSpec};
 pub use wheel::{ReactionWheel, WheelSpec, WheelTorque};

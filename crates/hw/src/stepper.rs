@@ -330,6 +330,27 @@ struct Move {
     profile: Profile,
 }
 
+/// A drive's field through an interval without commands ([`ArrayDrive::field_through`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldSpan(Span);
+
+impl FieldSpan {
+    /// Whether the field is held (no move in progress) through the interval.
+    pub fn is_held(&self) -> bool {
+        matches!(self.0, Span::Held(_))
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Span {
+    /// The field angle, held [rad].
+    Held(f64),
+    /// On `mv`'s smooth profile, less the microsteps lost before `miss` [rad].
+    Moving { mv: Move, miss: f64 },
+    /// A move ends or a burst is consumed within the interval.
+    General,
+}
+
 /// One drive evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepperOutput {
@@ -640,18 +661,34 @@ impl ArrayDrive {
         self.torque_given(theta_e, rate, theta_rad, theta_dot_rad_s)
     }
 
-    /// The field angle held from `t_ns` until the next command, if no move
-    /// is in progress at `t_ns` (a move starts only by a command, so the
-    /// field then stays put) [rad]; `None` while moving.
-    pub fn held_field_rad(&self, t_ns: i64) -> Option<f64> {
-        let d = self.driver_at(t_ns);
-        d.active.is_none().then(|| d.n as f64 * self.d_m - self.missed_n(d.n) as f64 * self.d_m)
+    /// The field over `[t0_ns, t1_ns]`, an interval in which the driver
+    /// takes no command, for the smooth torque at many instants of it
+    /// ([`Self::torque_in`]): held (no move in progress at `t0_ns`: a move
+    /// starts only by a command), on one move's profile (a move in progress
+    /// past `t1_ns` and no missed-step burst being consumed), or else
+    /// re-derived at each instant.
+    pub fn field_through(&self, t0_ns: i64, t1_ns: i64) -> FieldSpan {
+        let d = self.driver_at(t0_ns);
+        FieldSpan(match d.active {
+            None => Span::Held(d.n as f64 * self.d_m - self.missed_n(d.n) as f64 * self.d_m),
+            Some(mv) if mv.end_ns > t1_ns && self.burst.is_none() => Span::Moving { mv, miss: self.lost_n as f64 * self.d_m },
+            Some(_) => Span::General,
+        })
     }
 
-    /// [`Self::torque_at_smooth`] while the field is held at `theta_e_rad`
-    /// ([`Self::held_field_rad`]): the same torque, the field not re-derived.
-    pub fn torque_held(&self, theta_e_rad: f64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
-        self.torque_given(theta_e_rad, 0.0, theta_rad, theta_dot_rad_s)
+    /// [`Self::torque_at_smooth`] at `t_ns` within the interval of `span`
+    /// ([`Self::field_through`]): the same torque to the bit, the field not
+    /// re-derived from the driver [N m].
+    pub fn torque_in(&self, span: &FieldSpan, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
+        match span.0 {
+            Span::Held(theta_e) => self.torque_given(theta_e, 0.0, theta_rad, theta_dot_rad_s),
+            Span::Moving { mv, miss } => {
+                let (p, v) = mv.profile.at(spec::ns_to_s(t_ns - mv.start_ns));
+                let dir = mv.dir as f64;
+                self.torque_given(mv.n0 as f64 * self.d_m + dir * p - miss, dir * v, theta_rad, theta_dot_rad_s)
+            }
+            Span::General => self.torque_at_smooth(t_ns, theta_rad, theta_dot_rad_s),
+        }
     }
 
     fn torque_given(&self, theta_e: f64, rate: f64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {

@@ -24,7 +24,7 @@
 
 use heliotrope_dynamics::substep::{FastJoints, JointMotion};
 use heliotrope_dynamics::{DynamicsError, JointCoupling};
-use heliotrope_hw::{ArrayDrive, DriveModel};
+use heliotrope_hw::{ArrayDrive, DriveModel, FieldSpan};
 use heliotrope_model::Spacecraft;
 
 /// Largest `omega h` per sub-step for the resolved modes.
@@ -60,8 +60,8 @@ pub struct Joints {
     theta_dot0: Vec<f64>,
     motions: Vec<JointMotion>,
     pub profile: Vec<Option<(f64, f64)>>,
-    /// Each drive's field through the step when held ([`ArrayDrive::held_field_rad`]).
-    held_field: Vec<Option<f64>>,
+    /// Each drive's field through the step ([`ArrayDrive::field_through`]).
+    fields: Vec<FieldSpan>,
     /// Largest |drive torque| over the sub-steps of the last step, per drive [N m].
     pub drive_torque_peak_nm: Vec<f64>,
     /// Base steps and sub-steps since the start.
@@ -91,7 +91,7 @@ impl Joints {
             theta_dot0: Vec::with_capacity(n),
             motions: vec![JointMotion::default(); n],
             profile: vec![None; n],
-            held_field: vec![None; drive_joints.len()],
+            fields: Vec::with_capacity(drive_joints.len()),
             drive_torque_peak_nm: vec![0.0; drive_joints.len()],
             steps_total: 0,
             substeps_total: 0,
@@ -165,19 +165,18 @@ impl Joints {
         for p in self.drive_torque_peak_nm.iter_mut() {
             *p = 0.0;
         }
-        for (held, (_, drive)) in self.held_field.iter_mut().zip(drives) {
-            *held = drive.held_field_rad(t_ns);
-        }
-        let (fast_idx, drive_of, held_field, peaks) = (&self.fast_idx, &self.drive_of, &self.held_field, &mut self.drive_torque_peak_nm);
+        let t_end_ns = t_ns + (dt_s * 1e9).round() as i64;
+        self.fields.clear();
+        self.fields.extend(drives.iter().map(|(_, drive)| drive.field_through(t_ns, t_end_ns)));
+        let all_held = self.fields.iter().all(FieldSpan::is_held);
+        let (fast_idx, drive_of, fields, peaks) = (&self.fast_idx, &self.drive_of, &self.fields, &mut self.drive_torque_peak_nm);
         let mut torque = |t: f64, th: &[f64], thd: &[f64], out: &mut [f64]| {
+            let at_ns = if all_held { t_ns } else { t_ns + (t * 1e9).round() as i64 };
             for (a, &j) in fast_idx.iter().enumerate() {
                 let mut tau = sc.joint(j + 1).spring_torque_nm(th[a], thd[a]);
                 if let Some(d) = drive_of[j] {
                     let drive = &drives[d].1;
-                    let td = match held_field[d] {
-                        Some(theta_e) => drive.torque_held(theta_e, th[a], thd[a]),
-                        None => drive.torque_at_smooth(t_ns + (t * 1e9).round() as i64, th[a], thd[a]),
-                    };
+                    let td = drive.torque_in(&fields[d], at_ns, th[a], thd[a]);
                     peaks[d] = peaks[d].max(td.abs());
                     tau += td;
                 }
