@@ -330,14 +330,24 @@ struct Move {
     profile: Profile,
 }
 
-/// A drive's field through an interval without commands ([`ArrayDrive::field_through`]).
+/// A drive's field through an interval without commands ([`ArrayDrive::field_through`]),
+/// and the Coulomb friction at the last joint rate asked ([`ArrayDrive::torque_in`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FieldSpan(Span);
+pub struct FieldSpan {
+    field: Span,
+    /// The rate's bits and its Coulomb friction [N m].
+    coulomb: (u64, f64),
+}
 
 impl FieldSpan {
     /// Whether the field is held (no move in progress) through the interval.
     pub fn is_held(&self) -> bool {
-        matches!(self.0, Span::Held(_))
+        matches!(self.field, Span::Held(_))
+    }
+
+    /// Whether the field follows one move's profile through the interval (neither held nor re-derived).
+    pub fn on_profile(&self) -> bool {
+        matches!(self.field, Span::Moving { .. })
     }
 }
 
@@ -634,11 +644,17 @@ impl ArrayDrive {
         self.chain.torque_nm(d)
     }
 
-    /// Friction and harness torque on the joint [N m].
-    fn passive_torque(&self, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
+    /// Magnitude-signed Coulomb friction at the joint rate (smoothed through
+    /// zero rate), opposing the motion [N m].
+    fn coulomb_nm(&self, theta_dot_rad_s: f64) -> f64 {
         let s = &self.spec;
-        -s.friction_viscous_nm_s_rad * theta_dot_rad_s - s.friction_coulomb_nm * (theta_dot_rad_s / (s.friction_smoothing_deg_s * DEG)).tanh()
-            - s.harness_stiffness_nm_rad * (theta_rad - s.harness_rest_deg * DEG)
+        s.friction_coulomb_nm * (theta_dot_rad_s / (s.friction_smoothing_deg_s * DEG)).tanh()
+    }
+
+    /// Friction and harness torque on the joint, the Coulomb part given ([`Self::coulomb_nm`]) [N m].
+    fn passive_torque(&self, theta_rad: f64, theta_dot_rad_s: f64, coulomb_nm: f64) -> f64 {
+        let s = &self.spec;
+        -s.friction_viscous_nm_s_rad * theta_dot_rad_s - coulomb_nm - s.harness_stiffness_nm_rad * (theta_rad - s.harness_rest_deg * DEG)
     }
 
     /// Torque of the drive assembly on the joint (about +e_j, reaction on
@@ -669,35 +685,47 @@ impl ArrayDrive {
     /// re-derived at each instant.
     pub fn field_through(&self, t0_ns: i64, t1_ns: i64) -> FieldSpan {
         let d = self.driver_at(t0_ns);
-        FieldSpan(match d.active {
+        let field = match d.active {
             None => Span::Held(d.n as f64 * self.d_m - self.missed_n(d.n) as f64 * self.d_m),
             Some(mv) if mv.end_ns > t1_ns && self.burst.is_none() => Span::Moving { mv, miss: self.lost_n as f64 * self.d_m },
             Some(_) => Span::General,
-        })
+        };
+        // NaN's bits: no rate asked yet.
+        FieldSpan { field, coulomb: (f64::NAN.to_bits(), f64::NAN) }
     }
 
     /// [`Self::torque_at_smooth`] at `t_ns` within the interval of `span`
     /// ([`Self::field_through`]): the same torque to the bit, the field not
-    /// re-derived from the driver [N m].
-    pub fn torque_in(&self, span: &FieldSpan, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
-        match span.0 {
-            Span::Held(theta_e) => self.torque_given(theta_e, 0.0, theta_rad, theta_dot_rad_s),
+    /// re-derived from the driver, and the Coulomb friction of the last joint
+    /// rate asked reused (the trapezoidal sub-step asks twice at each rate) [N m].
+    pub fn torque_in(&self, span: &mut FieldSpan, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
+        let (theta_e, rate) = match span.field {
+            Span::Held(theta_e) => (theta_e, 0.0),
             Span::Moving { mv, miss } => {
                 let (p, v) = mv.profile.at(spec::ns_to_s(t_ns - mv.start_ns));
                 let dir = mv.dir as f64;
-                self.torque_given(mv.n0 as f64 * self.d_m + dir * p - miss, dir * v, theta_rad, theta_dot_rad_s)
+                (mv.n0 as f64 * self.d_m + dir * p - miss, dir * v)
             }
-            Span::General => self.torque_at_smooth(t_ns, theta_rad, theta_dot_rad_s),
+            Span::General => self.field_at(t_ns, true),
+        };
+        if span.coulomb.0 != theta_dot_rad_s.to_bits() {
+            span.coulomb = (theta_dot_rad_s.to_bits(), self.coulomb_nm(theta_dot_rad_s));
         }
+        self.torque_with(theta_e, rate, theta_rad, theta_dot_rad_s, span.coulomb.1)
     }
 
     fn torque_given(&self, theta_e: f64, rate: f64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
+        self.torque_with(theta_e, rate, theta_rad, theta_dot_rad_s, self.coulomb_nm(theta_dot_rad_s))
+    }
+
+    /// The drive torque against the field `theta_e` moving at `rate`, the Coulomb friction given [N m].
+    fn torque_with(&self, theta_e: f64, rate: f64, theta_rad: f64, theta_dot_rad_s: f64, coulomb_nm: f64) -> f64 {
         let s = &self.spec;
         let drive = match self.mode {
             DriveMode::Stepping | DriveMode::Locked => self.chain_torque(self.lead(theta_e, theta_rad)) - s.damping_nm_s_rad * (theta_dot_rad_s - rate),
             DriveMode::Unpowered => -s.detent_torque_nm * (std::f64::consts::TAU * theta_rad / self.d_f).sin() - s.damping_nm_s_rad * theta_dot_rad_s,
         };
-        drive + self.passive_torque(theta_rad, theta_dot_rad_s)
+        drive + self.passive_torque(theta_rad, theta_dot_rad_s, coulomb_nm)
     }
 
     /// The joint's lead over the smooth field at `t_ns` as a fraction of the

@@ -220,11 +220,11 @@ fn a_held_field_gives_the_smooth_torque_until_the_next_command() {
     for mode in [DriveMode::Stepping, DriveMode::Locked, DriveMode::Unpowered] {
         drive.set_mode(mode);
         let t0_ns = end_ns + 50_000_000; // past the end of the quantised move
-        let span = drive.field_through(t0_ns, t0_ns + 100_000_000);
+        let mut span = drive.field_through(t0_ns, t0_ns + 100_000_000);
         assert!(span.is_held(), "at rest");
         for (k, (theta, rate)) in [(0.1 + 3.9 * DEG, 0.0), (0.1 + 4.2 * DEG, 0.01), (0.09, -0.2)].into_iter().enumerate() {
             let t_ns = t0_ns + k as i64 * 37_000_000;
-            assert_eq!(drive.torque_in(&span, t_ns, theta, rate), drive.torque_at_smooth(t_ns, theta, rate), "{mode:?} at {theta} rad, {rate} rad/s");
+            assert_eq!(drive.torque_in(&mut span, t_ns, theta, rate), drive.torque_at_smooth(t_ns, theta, rate), "{mode:?} at {theta} rad, {rate} rad/s");
         }
     }
 }
@@ -235,7 +235,8 @@ fn a_span_through_a_move_gives_the_smooth_torque_at_every_instant() {
     // microsteps lost before it (the span on the profile, or re-derived where
     // a move ends inside it), and while a missed-step burst is consumed (re-derived),
     // the torque in the span is the smooth torque to the bit at every
-    // millisecond, on and off the profile.
+    // millisecond, on and off the profile, also asked twice at one rate (the
+    // Coulomb friction reused) as the trapezoidal sub-step does.
     let spec = ArrayDriveSpec { gear_stiffness_nm_rad: 3700.0, microsteps: 16, friction_coulomb_nm: 0.05, friction_viscous_nm_s_rad: 0.1, harness_stiffness_nm_rad: 0.02, ..ArrayDriveSpec::default() };
     for burst_at_ns in [None, Some(1_500_000_000)] {
         let mut drive = ArrayDrive::new(spec.clone(), 0.1);
@@ -252,13 +253,15 @@ fn a_span_through_a_move_gives_the_smooth_torque_at_every_instant() {
         let (dt_ns, mut t0_ns) = (100_000_000, first_ns + 1);
         let mut on_profile = 0;
         while t0_ns < first_ns + 2 * first_ns {
-            let span = drive.field_through(t0_ns, t0_ns + dt_ns);
-            on_profile += usize::from(format!("{span:?}").contains("Moving"));
+            let mut span = drive.field_through(t0_ns, t0_ns + dt_ns);
+            on_profile += usize::from(span.on_profile());
             for k in 0..=100 {
                 let t_ns = t0_ns + k * dt_ns / 100;
                 let theta = 0.1 + 4.0 * DEG * (t_ns - first_ns) as f64 / first_ns as f64 + 1e-4 * (k as f64).sin();
                 let rate = 0.02 * (k as f64).cos();
-                assert_eq!(drive.torque_in(&span, t_ns, theta, rate), drive.torque_at_smooth(t_ns, theta, rate), "{t_ns} ns");
+                for theta in [theta, theta + 1e-5] {
+                    assert_eq!(drive.torque_in(&mut span, t_ns, theta, rate), drive.torque_at_smooth(t_ns, theta, rate), "{t_ns} ns");
+                }
             }
             t0_ns += dt_ns;
             drive.commit(t0_ns, 0.1 + 4.0 * DEG * (t0_ns - first_ns) as f64 / first_ns as f64);

@@ -169,14 +169,14 @@ impl Joints {
         self.fields.clear();
         self.fields.extend(drives.iter().map(|(_, drive)| drive.field_through(t_ns, t_end_ns)));
         let all_held = self.fields.iter().all(FieldSpan::is_held);
-        let (fast_idx, drive_of, fields, peaks) = (&self.fast_idx, &self.drive_of, &self.fields, &mut self.drive_torque_peak_nm);
+        let (fast_idx, drive_of, fields, peaks) = (&self.fast_idx, &self.drive_of, &mut self.fields, &mut self.drive_torque_peak_nm);
         let mut torque = |t: f64, th: &[f64], thd: &[f64], out: &mut [f64]| {
             let at_ns = if all_held { t_ns } else { t_ns + (t * 1e9).round() as i64 };
             for (a, &j) in fast_idx.iter().enumerate() {
                 let mut tau = sc.joint(j + 1).spring_torque_nm(th[a], thd[a]);
                 if let Some(d) = drive_of[j] {
                     let drive = &drives[d].1;
-                    let td = drive.torque_in(&fields[d], at_ns, th[a], thd[a]);
+                    let td = drive.torque_in(&mut fields[d], at_ns, th[a], thd[a]);
                     peaks[d] = peaks[d].max(td.abs());
                     tau += td;
                 }
