@@ -141,7 +141,7 @@ impl FastJoints {
         n_sub: usize,
         stiffness: &[f64],
         damping: &[f64],
-        torque: &mut dyn FnMut(f64, &[f64], &[f64], &mut [f64]),
+        torque: &mut impl FnMut(f64, &[f64], &[f64], &mut [f64]),
         out: &mut [JointMotion],
     ) -> Result<(), DynamicsError> {
         let nf = self.fast.len();
@@ -160,21 +160,22 @@ impl FastJoints {
             return Err(DynamicsError::SingularMassMatrix);
         }
         let (q, v) = self.x.split_at_mut(nf);
+        let (tau, acc, tmp, g, m_inv) = (&mut self.tau[..nf], &mut self.acc[..nf], &mut self.tmp[..nf], &self.g[..nf], &self.m_inv[..nf * nf]);
         q.copy_from_slice(theta0);
         v.copy_from_slice(theta_dot0);
         for step in 0..n_sub {
             let t0 = step as f64 * dt;
-            torque(t0, q, v, &mut self.tau[..nf]);
+            torque(t0, q, v, tau);
             for a in 0..nf {
-                self.acc[a] = 2.0 * self.g[a] + self.tau[a];
-                self.tmp[a] = q[a] + dt * v[a];
+                acc[a] = 2.0 * g[a] + tau[a];
+                tmp[a] = q[a] + dt * v[a];
             }
-            torque(t0 + dt, &self.tmp[..nf], v, &mut self.tau[..nf]);
-            for a in 0..nf {
-                self.acc[a] += self.tau[a];
+            torque(t0 + dt, tmp, v, tau);
+            for (x, t) in acc.iter_mut().zip(tau.iter()) {
+                *x += t;
             }
-            for a in 0..nf {
-                let dv: f64 = 0.5 * dt * (0..nf).map(|b| self.m_inv[a * nf + b] * self.acc[b]).sum::<f64>();
+            for (a, row) in m_inv.chunks_exact(nf).enumerate() {
+                let dv: f64 = 0.5 * dt * row.iter().zip(acc.iter()).map(|(m, x)| m * x).sum::<f64>();
                 q[a] += dt * (v[a] + 0.5 * dv);
                 v[a] += dv;
             }

@@ -632,6 +632,7 @@ impl ArrayDrive {
 
     /// Lead of the joint over the rotor's stable equilibrium, less half the
     /// backlash (0 inside it) [rad].
+    #[inline]
     fn lead(&self, theta_e: f64, theta_rad: f64) -> f64 {
         let d = theta_rad - theta_e - 4.0 * self.d_f * self.well as f64;
         let half = 0.5 * self.spec.backlash_deg * DEG;
@@ -640,18 +641,21 @@ impl ArrayDrive {
 
     /// Torque of the magnet-gear chain on the joint for a lead `d` [N m]
     /// (quasi-static rotor: [`crate::chain`]).
+    #[inline]
     fn chain_torque(&self, d: f64) -> f64 {
         self.chain.torque_nm(d)
     }
 
     /// Magnitude-signed Coulomb friction at the joint rate (smoothed through
     /// zero rate), opposing the motion [N m].
+    #[inline]
     fn coulomb_nm(&self, theta_dot_rad_s: f64) -> f64 {
         let s = &self.spec;
         s.friction_coulomb_nm * (theta_dot_rad_s / (s.friction_smoothing_deg_s * DEG)).tanh()
     }
 
     /// Friction and harness torque on the joint, the Coulomb part given ([`Self::coulomb_nm`]) [N m].
+    #[inline]
     fn passive_torque(&self, theta_rad: f64, theta_dot_rad_s: f64, coulomb_nm: f64) -> f64 {
         let s = &self.spec;
         -s.friction_viscous_nm_s_rad * theta_dot_rad_s - coulomb_nm - s.harness_stiffness_nm_rad * (theta_rad - s.harness_rest_deg * DEG)
@@ -698,6 +702,7 @@ impl ArrayDrive {
     /// ([`Self::field_through`]): the same torque to the bit, the field not
     /// re-derived from the driver, and the Coulomb friction of the last joint
     /// rate asked reused (the trapezoidal sub-step asks twice at each rate) [N m].
+    #[inline]
     pub fn torque_in(&self, span: &mut FieldSpan, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
         let (theta_e, rate) = match span.field {
             Span::Held(theta_e) => (theta_e, 0.0),
@@ -719,6 +724,7 @@ impl ArrayDrive {
     }
 
     /// The drive torque against the field `theta_e` moving at `rate`, the Coulomb friction given [N m].
+    #[inline]
     fn torque_with(&self, theta_e: f64, rate: f64, theta_rad: f64, theta_dot_rad_s: f64, coulomb_nm: f64) -> f64 {
         let s = &self.spec;
         let drive = match self.mode {

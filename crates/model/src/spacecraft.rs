@@ -136,6 +136,7 @@ impl Spacecraft {
     }
 
     /// The joint of body `k` (k >= 1).
+    #[inline]
     pub fn joint(&self, k: usize) -> &Joint {
         self.bodies[k].joint.as_ref().expect("bodies after the bus always have a joint")
     }
