@@ -367,14 +367,8 @@ impl References {
     /// A source's reference at `t_ns` (orbit state `o` at that time).
     pub fn eval(&self, s: &Source, t_ns: i64, sky: &Sky, o: &Rva) -> AttitudeReference {
         match *s {
-            Source::Target { index, roll } => {
-                let los = self.los_jet(index, t_ns, sky, o);
-                let fallback = o.orbit_normal_jet();
-                match roll {
-                    Roll::Sun => self.track.reference(&los, &sky.sun_jet(t_ns), &fallback),
-                    Roll::Frozen(d) => self.track_frozen.reference(&los, &Jet3::constant(d), &fallback),
-                }
-            }
+            Source::Target { index, roll: Roll::Sun } => self.sun_roll(index, t_ns, sky, o).0,
+            Source::Target { index, roll: Roll::Frozen(d) } => self.track_frozen.reference(&self.los_jet(index, t_ns, sky, o), &Jet3::constant(d), &o.orbit_normal_jet()),
             Source::SunSafe => self.safe.reference(&sky.sun_jet(t_ns), &o.orbit_normal_jet(), &Jet3::constant(-o.r)),
             Source::Inertial { q_bi, omega_b, t0_ns } => AttitudeReference {
                 q_ri: quat::propagate(&q_bi, &omega_b, (t_ns - t0_ns) as f64 * 1e-9),
@@ -382,6 +376,13 @@ impl References {
                 omega_dot_r_rad_s2: Vector3::zeros(),
             },
         }
+    }
+
+    /// Target `k`'s Sun-roll reference at `t_ns` ([`Roll::Sun`]), with the
+    /// line-of-sight and Sun jets (ECI) it was built from.
+    fn sun_roll(&self, k: usize, t_ns: i64, sky: &Sky, o: &Rva) -> (AttitudeReference, Jet3, Jet3) {
+        let (los, sun) = (self.los_jet(k, t_ns, sky, o), sky.sun_jet(t_ns));
+        (self.track.reference(&los, &sun, &o.orbit_normal_jet()), los, sun)
     }
 
     /// The blended attitude of a transition at `t_ns` (value only).
@@ -826,6 +827,7 @@ impl Guidance {
         }
         // Target logic while pointing.
         let mut visible = false;
+        let mut sun_roll_now = None;
         if let Phase::Point(src) = self.phase {
             match src {
                 Source::Target { .. } if self.power_safe => self.start(inp, src, Source::SunSafe, TransitionKind::Slew),
@@ -841,7 +843,7 @@ impl Guidance {
                         let to = self.next_source();
                         self.start(inp, src, to, TransitionKind::Slew);
                     } else {
-                        self.manage_roll(inp, index, roll);
+                        sun_roll_now = self.manage_roll(inp, index, roll);
                     }
                 }
                 Source::SunSafe if self.power_safe => {
@@ -868,7 +870,8 @@ impl Guidance {
         }
         let (reference, mode, target, roll_frozen) = match self.phase {
             Phase::Point(src) => {
-                let r = self.refs.eval(&src, t, inp.sky, &inp.orbit_now);
+                // The Sun-roll reference manage_roll has just evaluated for this same source and instant.
+                let r = sun_roll_now.unwrap_or_else(|| self.refs.eval(&src, t, inp.sky, &inp.orbit_now));
                 match src {
                     Source::Target { index, roll } => (r, Mode::Target, Some(index), matches!(roll, Roll::Frozen(_))),
                     _ => (r, Mode::SunSafe, None, false),
@@ -892,8 +895,10 @@ impl Guidance {
     }
 
     /// Freezes the roll when the Sun-constrained reference is (about to be)
-    /// unflyable, and returns to it when it is flyable again.
-    fn manage_roll(&mut self, inp: &GuidanceInput, index: usize, roll: Roll) {
+    /// unflyable, and returns to it when it is flyable again. Returns the
+    /// Sun-roll reference now while the roll stays on the Sun (what this
+    /// cycle then flies), None otherwise.
+    fn manage_roll(&mut self, inp: &GuidanceInput, index: usize, roll: Roll) -> Option<AttitudeReference> {
         let st = self.refs.settings;
         let t = inp.t_ns;
         let sun_src = Source::Target { index, roll: Roll::Sun };
@@ -901,24 +906,23 @@ impl Guidance {
         let mut pred = *inp.orbit;
         let o_ahead = rva_at(&mut pred, ahead_ns);
         let check = |tt: i64, o: &Rva| {
-            let r = self.refs.eval(&sun_src, tt, inp.sky, o);
-            let los = self.refs.los_jet(index, tt, inp.sky, o).v.normalize();
-            let s = inp.sky.sun_jet(tt).v;
+            let (r, los_jet, sun) = self.refs.sun_roll(index, tt, inp.sky, o);
+            let (los, s) = (los_jet.v.normalize(), sun.v);
             // Angle to the Sun or the anti-Sun, whichever is nearer: both are degenerate.
             let ang = los.cross(&s).norm().atan2(los.dot(&s).abs());
-            (r.omega_r_rad_s.norm(), ang)
+            (r, los_jet, ang)
         };
-        let (w_now, a_now) = check(t, &inp.orbit_now);
-        let (w_ahead, a_ahead) = check(ahead_ns, &o_ahead);
+        let (r_now, los_now, a_now) = check(t, &inp.orbit_now);
+        let (r_ahead, _, a_ahead) = check(ahead_ns, &o_ahead);
+        let (w_now, w_ahead) = (r_now.omega_r_rad_s.norm(), r_ahead.omega_r_rad_s.norm());
         let limit = st.slew_rate_max_rad_s * st.roll_rate_fraction;
         match roll {
             Roll::Sun => {
                 if w_now.max(w_ahead) > limit || a_now.min(a_ahead) < st.degenerate_angle_rad {
                     // Freeze with the frozen axis on the normal of the plane the
                     // line of sight sweeps, signed nearest the present attitude.
-                    let r = self.refs.eval(&sun_src, t, inp.sky, &inp.orbit_now);
-                    let x_now = dcm_from_quat(&r.q_ri).transpose() * st.sun_axis_b.cross(&st.payload_axis_b).normalize();
-                    let los = self.refs.los_jet(index, t, inp.sky, &inp.orbit_now);
+                    let x_now = dcm_from_quat(&r_now.q_ri).transpose() * st.sun_axis_b.cross(&st.payload_axis_b).normalize();
+                    let los = los_now;
                     let n = los.v.cross(&los.d1);
                     let d = match n.try_normalize(1e-12 * los.v.norm_squared()) {
                         Some(n) if n.dot(&x_now) < 0.0 => -n,
@@ -926,12 +930,16 @@ impl Guidance {
                         None => x_now,
                     };
                     self.start(inp, sun_src, Source::Target { index, roll: Roll::Frozen(d) }, TransitionKind::RollSwitch);
+                    None
+                } else {
+                    Some(r_now)
                 }
             }
             Roll::Frozen(_) => {
                 if w_now.max(w_ahead) < 0.5 * limit && a_now.min(a_ahead) > 2.0 * st.degenerate_angle_rad {
                     self.start(inp, Source::Target { index, roll }, sun_src, TransitionKind::RollSwitch);
                 }
+                None
             }
         }
     }

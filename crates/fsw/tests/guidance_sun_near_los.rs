@@ -34,7 +34,7 @@ fn roll_freezes_near_the_sun_and_rates_stay_within_the_limit() {
     let limit = cfg.guidance.slew_rate_max_rad_s;
     let (mut q, mut w) = (nalgebra::Vector4::new(0.0, 0.0, 0.0, 1.0), Vector3::zeros());
     let (mut max_ref, mut max_sun_ref, mut worst_los): (f64, f64, f64) = (0.0, 0.0, 0.0);
-    let mut frozen_cycles = 0;
+    let (mut frozen_cycles, mut sun_roll_cycles) = (0, 0);
     let dt_ns = 100_000_000i64;
     for k in 0..9000 {
         let t_ns = 300_000_000_000 + k * dt_ns;
@@ -57,6 +57,11 @@ fn roll_freezes_near_the_sun_and_rates_stay_within_the_limit() {
             worst_los = worst_los.max((dcm_from_quat(&q) * l - cfg.guidance.payload_axis_b).norm());
             if out.roll_frozen {
                 frozen_cycles += 1;
+            } else if !out.blending {
+                // Tracking on the Sun roll: the reference flown is the one the
+                // roll check evaluated, to the bit the source's own.
+                assert_eq!(out.reference, sun_only, "at {t} s");
+                sun_roll_cycles += 1;
             }
         }
     }
@@ -73,4 +78,5 @@ fn roll_freezes_near_the_sun_and_rates_stay_within_the_limit() {
     assert!(max_ref <= limit);
     assert!(g.roll_switches >= 2);
     assert!(worst_los < 1e-9);
+    assert!(sun_roll_cycles > 100, "{sun_roll_cycles} cycles on the Sun roll");
 }
