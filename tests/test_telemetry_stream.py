@@ -170,3 +170,37 @@ def test_a_run_streamed_elsewhere_writes_its_whole_file_into_the_output_director
     mission.write_case(r, tmp_path / "out")
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "out" / "telemetry_sun_track.parquet"),
                                   pd.read_parquet(tmp_path / "elsewhere.parquet"))
+
+
+def test_the_writer_thread_writes_the_file_written_in_line(tmp_path):
+    # Chunks written on the stream's thread: the same bytes as the same row groups written in the
+    # caller's thread, one after the other.
+    chunks = []
+    native.run_case(mission.default_scenario(), hours=HOURS, telemetry_sink=chunks.append, chunk_rows=50)
+    stream = telemetry_file.ParquetStream(tmp_path / "thread.parquet")
+    for c in chunks:
+        stream(c)
+    stream.flush()
+    assert stream.rows == 181
+    stream.close()
+    tables = [telemetry_file.arrow_table(telemetry_file.typed(c)) for c in chunks]
+    with pq.ParquetWriter(tmp_path / "inline.parquet", tables[0].schema) as writer:
+        for t in tables:
+            writer.write_table(t)
+    assert (tmp_path / "thread.parquet").read_bytes() == (tmp_path / "inline.parquet").read_bytes()
+
+
+def test_a_writer_error_is_raised_by_the_next_call_and_the_file_still_closes(tmp_path):
+    stream = telemetry_file.ParquetStream(tmp_path / "bad.parquet")
+    good = {"t_s": np.arange(3.0), "payload_op": np.array([0.0, 1.0, 0.0])}
+    stream(good)
+    stream({"t_s": np.array(["a", "b"])})  # handed over: the writer thread fails on it
+    with pytest.raises(TypeError, match="t_s"):
+        stream(good)  # raises before taking its chunk (the run then stops)
+    stream.close()
+    stream.close()  # once closed, nothing more (no empty table over the file)
+    assert len(pd.read_parquet(tmp_path / "bad.parquet")) == 3
+    stream = telemetry_file.ParquetStream(tmp_path / "bad2.parquet")
+    stream({"t_s": np.array(["a"])})
+    with pytest.raises(TypeError, match="t_s"):
+        stream.close()

@@ -179,16 +179,24 @@ def run(scenario: dict | None = None, *, hours: float | None = None, case: str |
         raise _config_error("case", f"expected \"fixed\" or \"sun_track\", found {case!r}")
     stream = None if telemetry_path is None else telemetry_file.ParquetStream(telemetry_path, keep_channels)
     t0 = time.perf_counter()
+
+    def loop_s() -> float:
+        """The loop's wall time so far, its telemetry all written (the stream writes on a thread)."""
+        if stream is not None:
+            stream.flush()
+        return time.perf_counter() - t0
+
     try:
         out = _mission.run_case(scenario, hours=hours, case=case, seed=seed, progress=progress, telemetry_sink=stream)
+        wall_s = loop_s()
     except DivergenceError as e:
-        e.result = _result(e.output, time.perf_counter() - t0, divergence=str(e), stream=stream)
+        e.result = _result(e.output, loop_s(), divergence=str(e), stream=stream)
         raise
     except BaseException:
         if stream is not None:
             stream.close()
         raise
-    return _result(out, time.perf_counter() - t0, stream=stream)
+    return _result(out, wall_s, stream=stream)
 
 
 def _hours_arg(hours) -> float | None:

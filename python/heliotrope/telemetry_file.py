@@ -15,6 +15,7 @@ chosen channels chunk by chunk (a file's row groups), :meth:`Telemetry.at` picks
 
 from __future__ import annotations
 
+import concurrent.futures
 import functools
 import json
 import os
@@ -145,7 +146,13 @@ def num_rows(table: Any) -> int:
 class ParquetStream:
     """A telemetry sink for ``run_case(telemetry_sink=...)``: each chunk becomes a row group of
     ``path``, and the channels for which ``keep(name)`` is true are kept for :meth:`kept`;
-    :meth:`close` finishes the file (also on error, leaving what was written readable)."""
+    :meth:`close` finishes the file (also on error, leaving what was written readable).
+
+    Each chunk is encoded and written on a writer thread while the run records the next one (the
+    native loop runs without the GIL): one chunk in flight at most, each call first waits for the
+    previous one, so the row groups are written in order and memory holds two chunks at most.
+    :meth:`flush` waits for the last one; a writer's error is raised by the next call,
+    :meth:`flush` or :meth:`close`."""
 
     def __init__(self, path: str | pathlib.Path, keep: Callable[[str], bool] | None = None):
         self.path = pathlib.Path(path)
@@ -153,8 +160,20 @@ class ParquetStream:
         self._writer = None
         self._keep = keep
         self._parts: dict[str, list[np.ndarray]] = {}
+        self._thread: concurrent.futures.ThreadPoolExecutor | None = None
+        self._in_flight: concurrent.futures.Future | None = None
+        self._closed = False
 
     def __call__(self, chunk: Mapping[str, np.ndarray]) -> None:
+        self.flush()
+        if self._thread is None:
+            self._thread = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="parquet-stream")
+        self._in_flight = self._thread.submit(self._write, chunk)
+        for c in chunk:
+            if self._keep is not None and self._keep(c):
+                self._parts.setdefault(c, []).append(chunk[c])
+
+    def _write(self, chunk: Mapping[str, np.ndarray]) -> None:
         import pyarrow.parquet as pq
 
         table = arrow_table(typed(chunk))
@@ -162,9 +181,12 @@ class ParquetStream:
             self._writer = pq.ParquetWriter(self.path, table.schema)
         self._writer.write_table(table)
         self.rows += table.num_rows
-        for c in chunk:
-            if self._keep is not None and self._keep(c):
-                self._parts.setdefault(c, []).append(chunk[c])
+
+    def flush(self) -> None:
+        """Waits until every chunk handed over is written; raises the writer's error, if any."""
+        in_flight, self._in_flight = self._in_flight, None
+        if in_flight is not None:
+            in_flight.result()
 
     def kept(self) -> dict[str, np.ndarray] | None:
         """The kept channels of every chunk so far (the chunks are released), typed as the
@@ -174,12 +196,23 @@ class ParquetStream:
         return typed({c: np.concatenate(self._parts.pop(c)) for c in list(self._parts)})
 
     def close(self, channels: Iterable[str] = ()) -> None:
-        """Closes the file; with no chunk received, writes the empty table of ``channels``."""
-        if self._writer is None:
-            write_table(self.path, typed({c: np.zeros(0) for c in channels}))
-        else:
-            self._writer.close()
-            self._writer = None
+        """Waits for the last chunk (:meth:`flush`: its error, if any, is raised once the file is
+        closed) and closes the file; with no chunk written, writes the empty table of ``channels``.
+        Later calls do nothing."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.flush()
+        finally:
+            if self._thread is not None:
+                self._thread.shutdown()
+                self._thread = None
+            if self._writer is None:
+                write_table(self.path, typed({c: np.zeros(0) for c in channels}))
+            else:
+                self._writer.close()
+                self._writer = None
 
 
 def read(path: str | pathlib.Path, channels: Iterable[str] | None = None):
