@@ -31,13 +31,24 @@ pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
 
 /// Solves `L L^T x = b` for the factor from [`cholesky_in_place`], leaving `x` in `b`.
 pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
+    forward_substitute(l, n, b, 0);
+    backward_substitute(l, n, b);
+}
+
+/// Solves `L y = b` in place for `b` zero above row `first`: those rows stay zero and their
+/// terms, all zero, are not subtracted (the same numbers as from row 0).
+fn forward_substitute(l: &[f64], n: usize, b: &mut [f64], first: usize) {
+    for i in first..n {
         let mut s = b[i];
-        for p in 0..i {
+        for p in first..i {
             s -= l[p * n + i] * b[p];
         }
         b[i] = s / l[i * n + i];
     }
+}
+
+/// Solves `L^T x = y` in place.
+fn backward_substitute(l: &[f64], n: usize, b: &mut [f64]) {
     for i in (0..n).rev() {
         let mut s = b[i];
         for p in i + 1..n {
@@ -66,7 +77,8 @@ pub fn spd_inverse(a: &mut [f64], inv: &mut [f64], n: usize) -> bool {
         let col = &mut inv[c * n..(c + 1) * n];
         col.fill(0.0);
         col[c] = 1.0;
-        cholesky_solve(a, n, col);
+        forward_substitute(a, n, col, c);
+        backward_substitute(a, n, col);
     }
     true
 }
@@ -93,5 +105,30 @@ mod tests {
             assert!((p - [1.0, 2.0, 3.0][r]).abs() < 1e-14);
         }
         assert!(!spd_solve_in_place(&mut [1.0, 2.0, 2.0, 1.0], &mut [1.0, 1.0]));
+    }
+
+    #[test]
+    fn the_inverse_is_the_solve_of_each_unit_column_to_the_bit() {
+        // spd_inverse skips the forward substitution's leading zeros: the same numbers as
+        // cholesky_solve of each unit vector, on SPD matrices of sizes 1 to 8 (A = B B^T + I).
+        let mut x: u64 = 13;
+        let mut next = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in 1..=8 {
+            let b: Vec<f64> = (0..n * n).map(|_| next()).collect();
+            let m: Vec<f64> = (0..n * n).map(|k| (0..n).map(|p| b[(k / n) * n + p] * b[(k % n) * n + p]).sum::<f64>() + if k / n == k % n { 1.0 } else { 0.0 }).collect();
+            let (mut a, mut inv) = (m.clone(), vec![0.0; n * n]);
+            assert!(spd_inverse(&mut a, &mut inv, n));
+            let mut l = m.clone();
+            assert!(cholesky_in_place(&mut l, n));
+            for c in 0..n {
+                let mut e = vec![0.0; n];
+                e[c] = 1.0;
+                cholesky_solve(&l, n, &mut e);
+                assert_eq!(inv[c * n..(c + 1) * n].iter().map(|v| v.to_bits()).collect::<Vec<_>>(), e.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), "n {n}, column {c}");
+            }
+        }
     }
 }
