@@ -246,7 +246,7 @@ fn a_span_through_a_move_gives_the_smooth_torque_at_every_instant() {
         // Past the burst: microsteps lost before the move.
         drive.commit(first_ns + 1, 0.1);
         assert!(drive.command_step(first_ns + 1, 4.0 * DEG));
-        assert!(drive.command_step(first_ns + 2, -1.0 * DEG), "queued behind the move");
+        assert!(drive.command_step(first_ns + 2, -DEG), "queued behind the move");
         if let Some(t) = burst_at_ns {
             drive.miss_steps(first_ns + t, 3);
         }
