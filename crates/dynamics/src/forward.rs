@@ -114,6 +114,8 @@ pub struct Multibody {
     /// Parent index of every body (the bus is its own).
     parent: Vec<usize>,
     poses: Poses,
+    /// The joint angles `poses` were computed for (None: not computed yet).
+    poses_theta: Option<Vec<f64>>,
     omega: Vec<Vector3<f64>>,
     alpha: Vec<Vector3<f64>>,
     acc: Vec<Vector3<f64>>,
@@ -147,6 +149,7 @@ impl Multibody {
         Multibody {
             parent: (0..nb).map(|k| sc.bodies[k].joint.as_ref().map_or(0, |j| j.parent)).collect(),
             poses: Poses::new(&sc),
+            poses_theta: None,
             omega: vec![Vector3::zeros(); nb],
             alpha: vec![Vector3::zeros(); nb],
             acc: vec![Vector3::zeros(); nb],
@@ -174,15 +177,31 @@ impl Multibody {
         &self.sc
     }
 
-    /// Body poses at the angles of the last evaluation.
+    /// Body poses at the angles of the last evaluation (or [`Self::update_poses`]).
     pub fn poses(&self) -> &Poses {
+        &self.poses
+    }
+
+    /// The body poses for joint angles `theta_rad`, computed unless they are
+    /// already those of these angles (bit for bit): a caller that needs the
+    /// poses of the state about to be evaluated (the recorder, the
+    /// disturbances) shares them with that evaluation.
+    pub fn update_poses(&mut self, theta_rad: &[f64]) -> &Poses {
+        let same = self.poses_theta.as_ref().is_some_and(|t| t.len() == theta_rad.len() && t.iter().zip(theta_rad).all(|(a, b)| a.to_bits() == b.to_bits()));
+        if !same {
+            self.coupling_assembled = false;
+            self.poses.update(&self.sc, theta_rad);
+            let t = self.poses_theta.get_or_insert_with(Vec::new);
+            t.clear();
+            t.extend_from_slice(theta_rad);
+        }
         &self.poses
     }
 
     /// Refreshes poses and body angular velocities (in B) for `state`.
     fn kinematics(&mut self, state: &State) {
         self.coupling_assembled = false;
-        self.poses.update(&self.sc, &state.theta);
+        self.update_poses(&state.theta);
         self.omega[0] = state.omega_b;
         for k in 1..self.sc.bodies.len() {
             let p = self.parent[k];
@@ -525,7 +544,7 @@ impl Multibody {
     /// The mass matrix H in nu order (`v_i` inertial), dense.
     pub fn mass_matrix(&mut self, q_bi: &nalgebra::Vector4<f64>, theta: &[f64]) -> DMatrix<f64> {
         self.coupling_assembled = false;
-        self.poses.update(&self.sc, theta);
+        self.update_poses(theta);
         self.composite_inertias();
         let (nb, nw) = (self.sc.bodies.len(), self.sc.n_wheels());
         let n = 6 + (nb - 1) + nw;

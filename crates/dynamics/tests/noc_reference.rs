@@ -123,3 +123,27 @@ fn bus_only_solve_with_every_joint_prescribed_matches_the_general_one() {
         }
     }
 }
+
+#[test]
+fn poses_shared_ahead_of_an_evaluation_give_it_the_same_numbers() {
+    // Multibody::update_poses computes the poses of the angles asked (those of Poses::at), keeps
+    // them for an evaluation at the same angles, and recomputes for others: the joint coupling and
+    // the forward dynamics after it are those of a Multibody that shared nothing, to the bit.
+    for name in ["reference", "deep_tree"] {
+        let sc = load(name);
+        let (mut shared, mut plain) = (Multibody::new(sc.clone()), Multibody::new(sc.clone()));
+        let (mut c_shared, mut c_plain) = (heliotrope_dynamics::JointCoupling::default(), heliotrope_dynamics::JointCoupling::default());
+        let mut rng = Rng(31);
+        for k in 0..10 {
+            let state = random_state(&sc, &mut rng);
+            let loads = random_loads(&sc, &mut rng);
+            let ahead = if k % 2 == 0 { state.theta.clone() } else { random_state(&sc, &mut rng).theta };
+            assert_eq!(shared.update_poses(&ahead).bodies, heliotrope_model::Poses::at(&sc, &ahead).bodies, "{name}");
+            shared.joint_coupling(&state, &loads, &mut c_shared).unwrap();
+            plain.joint_coupling(&state, &loads, &mut c_plain).unwrap();
+            assert_eq!(c_shared, c_plain, "{name}, {k}");
+            assert_eq!(shared.poses().bodies, heliotrope_model::Poses::at(&sc, &state.theta).bodies, "{name}, {k}");
+            assert_eq!(shared.forward_dynamics(&state, &loads).unwrap(), plain.forward_dynamics(&state, &loads).unwrap(), "{name}, {k}");
+        }
+    }
+}

@@ -23,7 +23,7 @@ use heliotrope_env::time::{add_seconds, EarthOrientation};
 use heliotrope_env::{atmosphere, EnvError, Epoch};
 use heliotrope_hw::Hw;
 use heliotrope_model::attitude::dcm_from_quat;
-use heliotrope_model::{Poses, Spacecraft};
+use heliotrope_model::Spacecraft;
 
 use crate::joints::Joints;
 use crate::orbit_track::OrbitTrack;
@@ -109,8 +109,6 @@ pub struct Truth {
     pub r_gcrf_m: Vector3<f64>,
     pub v_gcrf_m_s: Vector3<f64>,
     pub hw: Hw,
-    /// Scratch poses for the disturbance wrenches (refreshed in place).
-    poses: Poses,
     /// Disturbance torque on the bus about its CoM and on each appendage (B) [N m].
     pub disturbance_b_nm: Vector3<f64>,
     /// The joints' integration state.
@@ -155,7 +153,6 @@ impl Truth {
             r_gcrf_m: Vector3::zeros(),
             v_gcrf_m_s: Vector3::zeros(),
             disturbance_b_nm: Vector3::zeros(),
-            poses: Poses::new(&sc),
             joints,
             drive_missed_steps: 0,
             drive_slip: vec![0; hw.array_drives.len()],
@@ -211,8 +208,7 @@ impl Truth {
     /// Gravity gradient, drag and SRP on every body, into the held loads.
     fn disturbances(&mut self) {
         let c_bi = dcm_from_quat(&self.state.q_bi);
-        self.poses.update(&self.sc, &self.state.theta);
-        let poses = &self.poses;
+        let poses = self.mb.update_poses(&self.state.theta);
         let ambient = Ambient {
             sun_gcrf_m: self.env.sun_gcrf_m,
             illumination: self.env.illumination,

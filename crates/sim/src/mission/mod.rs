@@ -161,7 +161,7 @@ pub fn run_streamed(scenario: &Scenario, duration_s: Option<f64>, progress: &mut
             diverged = Some(d);
             break;
         }
-        let gen_w = rec.observe(t_ns, &truth, &geo, &fsw, &plan, battery.dod, &sensing.st_head_valid);
+        let gen_w = rec.observe(t_ns, &mut truth, &geo, &fsw, &plan, battery.dod, &sensing.st_head_valid);
         if let Some(st) = stream.as_mut().filter(|st| rec.telemetry.len() >= st.chunk_rows.max(1)) {
             let more = (st.sink)(&rec.telemetry);
             rec.telemetry.clear();

@@ -6,7 +6,7 @@ use heliotrope_env::geodetic::Geodetic;
 use heliotrope_fsw::flight::{Fsw, NavMode};
 use heliotrope_fsw::guidance::Mode;
 use heliotrope_model::attitude::error_rotation_vector;
-use heliotrope_model::{Poses, Spacecraft};
+use heliotrope_model::Spacecraft;
 use nalgebra::Vector3;
 
 use super::build::Plan;
@@ -99,7 +99,6 @@ struct Metrics {
 pub struct Recorder {
     sc: Spacecraft,
     arrays: Arrays,
-    poses: Poses,
     p_max_w: f64,
     mask_rad: f64,
     /// The first orbit's end [ns] (DoD after it is the design's steady state).
@@ -126,7 +125,6 @@ impl Recorder {
         let whole_run = (duration_s / (telemetry_ns as f64 * 1e-9)) as usize + 2;
         let capacity = chunk_rows.map_or(whole_run, |c| c.min(whole_run));
         Recorder {
-            poses: Poses::new(sc),
             sc: sc.clone(),
             arrays: arrays.clone(),
             p_max_w,
@@ -144,7 +142,7 @@ impl Recorder {
     /// Records the instant `t_ns` (before the step); `st_valid` is each
     /// star-tracker head's latest validity. Returns the array power generated [W].
     #[allow(clippy::too_many_arguments)]
-    pub fn observe(&mut self, t_ns: i64, truth: &Truth, geo: &Geometry, fsw: &Fsw, plan: &Plan, dod: f64, st_valid: &[bool]) -> f64 {
+    pub fn observe(&mut self, t_ns: i64, truth: &mut Truth, geo: &Geometry, fsw: &Fsw, plan: &Plan, dod: f64, st_valid: &[bool]) -> f64 {
         let m = &mut self.metrics;
         let fsw_tm = fsw.output().telemetry;
         let rate_deg_s = truth.state.omega_b.norm().to_degrees();
@@ -154,13 +152,15 @@ impl Recorder {
             m.max_slew_rate = m.max_slew_rate.max(rate_deg_s);
         }
         // Power: the Kelly cosine of each array's true incidence angle.
-        self.poses.update(&self.sc, &truth.state.theta);
+        // The truth's poses of this state, shared with the step's joint coupling that follows
+        // (the truth spacecraft's geometry is the scenario's).
+        let poses = truth.mb.update_poses(&truth.state.theta);
         let nj = self.arrays.len();
         let sunlit = truth.env.illumination > 0.0;
         let (mut gen_w, mut coeff_sum) = (0.0, 0.0);
         let tm_joint0 = HEAD.len();
         for j in 0..nj {
-            let normal_b = self.poses.bodies[self.arrays.arrays[j].panel_body].c_bk * Vector3::z();
+            let normal_b = poses.bodies[self.arrays.arrays[j].panel_body].c_bk * Vector3::z();
             let beta = normal_b.angle(&geo.sun_b);
             // gamma(beta) is the arrays' pointing (paper Eq. 27); the penumbra scales the power, not gamma.
             let g = kelly_cosine(beta);
