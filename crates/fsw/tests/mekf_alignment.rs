@@ -58,19 +58,9 @@ fn run(seed: u64, true_sigma_rad: f64, stated_sigma_rad: f64) -> Vec<(Vector3<f6
     out
 }
 
-/// Over `runs` seeds: the fraction of samples with every axis inside 3 sigma,
-/// and the fraction of axis-samples inside 1 sigma.
+/// Over `runs` seeds: [`common::pooled_containment`].
 fn pooled(runs: u64, true_sigma_rad: f64, stated_sigma_rad: f64) -> (f64, f64, f64) {
-    let (mut in3, mut in1, mut n, mut worst_run) = (0usize, 0usize, 0usize, 1.0_f64);
-    for seed in 0..runs {
-        let r = run(seed + 100, true_sigma_rad, stated_sigma_rad);
-        let inside = r.iter().filter(|(e, s)| (0..3).all(|i| e[i].abs() <= s[i])).count();
-        worst_run = worst_run.min(inside as f64 / r.len() as f64);
-        in3 += inside;
-        in1 += r.iter().map(|(e, s)| (0..3).filter(|&i| e[i].abs() <= s[i] / 3.0).count()).sum::<usize>();
-        n += r.len();
-    }
-    (in3 as f64 / n as f64, in1 as f64 / (3 * n) as f64, worst_run)
+    common::pooled_containment((0..runs).map(|seed| run(seed + 100, true_sigma_rad, stated_sigma_rad)))
 }
 
 #[test]

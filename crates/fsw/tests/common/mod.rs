@@ -38,6 +38,21 @@ pub fn quantile(x: &[f64], p: f64) -> f64 {
     v[((v.len() - 1) as f64 * p).round() as usize]
 }
 
+/// Per-sample (attitude error, 3-sigma bound) runs of a filter, pooled: the
+/// fraction of samples with every axis inside 3 sigma, the fraction of
+/// axis-samples inside 1 sigma (0.683 when honest), and the worst run's 3-sigma fraction.
+pub fn pooled_containment(runs: impl IntoIterator<Item = Vec<(Vector3<f64>, Vector3<f64>)>>) -> (f64, f64, f64) {
+    let (mut in3, mut in1, mut n, mut worst_run) = (0usize, 0usize, 0usize, 1.0_f64);
+    for r in runs {
+        let inside = r.iter().filter(|(e, s)| (0..3).all(|i| e[i].abs() <= s[i])).count();
+        worst_run = worst_run.min(inside as f64 / r.len() as f64);
+        in3 += inside;
+        in1 += r.iter().map(|(e, s)| (0..3).filter(|&i| e[i].abs() <= s[i] / 3.0).count()).sum::<usize>();
+        n += r.len();
+    }
+    (in3 as f64 / n as f64, in1 as f64 / (3 * n) as f64, worst_run)
+}
+
 /// The analytic ephemeris with the Sun held at a chosen direction.
 pub struct FixedSun {
     pub sun: Vector3<f64>,
