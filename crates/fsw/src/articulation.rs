@@ -617,8 +617,12 @@ impl ArrayChannel {
                         // Only the steady steps wait: a catch-up (an error past twice the threshold) goes at once.
                         let due = e.abs() >= if leading { thr - lead } else { thr };
                         let held = !self.may_command(t_s);
+                        // Waiting only while the step is due and held (a step no longer due, the
+                        // desired angle turned back, must not keep the other drives waiting).
                         if due && held {
                             self.waiting_since_s.get_or_insert(t_s);
+                        } else if !due {
+                            self.waiting_since_s = None;
                         }
                         if !held && due {
                             self.desired_at_step = Some(d);
@@ -630,7 +634,7 @@ impl ArrayChannel {
                     }
                     None => {
                         holding = true;
-                        self.last_desired = None;
+                        (self.last_desired, self.waiting_since_s) = (None, None);
                         self.target_rad
                     }
                 };
@@ -803,6 +807,14 @@ mod tests {
             let c = ch.update(1.2, Some(&sun_at(error + 10.0 * deg)), Light::Sunlit, 0.0);
             assert!(c.issued && ch.is_moving_at(1.2), "queued behind the move");
         }
+        // A held step that is no longer due (the Sun turned back) stops waiting.
+        let mut back = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
+        back.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
+        back.held = true;
+        back.update(1.0, Some(&sun_at(5.0 * deg)), Light::Sunlit, 0.0);
+        assert_eq!(back.waiting_since_s, Some(1.0));
+        back.update(1.1, Some(&sun_at(1.0 * deg)), Light::Sunlit, 0.0);
+        assert_eq!(back.waiting_since_s, None, "no longer due, no longer waiting");
     }
 
     /// A move's ramps: acceleration `[start, start + tr]`, deceleration
