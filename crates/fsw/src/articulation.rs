@@ -56,7 +56,7 @@ use crate::drive_id::DriveIdentifier;
 /// `check_interval_s` [s]: the tracking steps usually come first, and a
 /// stuck drive is still flagged within a minute of the fault (30 + 15 s of
 /// rest, a few seconds of move).
-const PAUSED_CHECK_EXTRA_S: f64 = 15.0;
+const IMAGING_CHECK_EXTRA_S: f64 = 15.0;
 
 /// Time constant of the desired angle's rate estimate [s] (a few FSW cycles:
 /// a slew's Sun sweep shows within a second, the step's own noise does not).
@@ -410,11 +410,11 @@ impl ArrayChannel {
 
     /// The test move's outward leg when one is due at `t_s`, `toward_rad`
     /// the way it should go (the Sun-facing angle's side; 0: unknown). While
-    /// the payload images (`imaging`) the test waits `PAUSED_CHECK_EXTRA_S`
+    /// the payload images (`imaging`) the test waits `IMAGING_CHECK_EXTRA_S`
     /// longer and is one leg only, a step of `check_rad` towards the Sun-facing
     /// angle (the tracking step it brings forward), never without that side known.
     fn check_move(&mut self, t_s: f64, toward_rad: f64) -> bool {
-        let wait_s = self.check_interval_s + if self.imaging { PAUSED_CHECK_EXTRA_S } else { 0.0 };
+        let wait_s = self.check_interval_s + if self.imaging { IMAGING_CHECK_EXTRA_S } else { 0.0 };
         let due = self.rest_since_s.is_some_and(|t0| t_s - t0 >= wait_s);
         if !due || (self.imaging && toward_rad == 0.0) || self.check_rad <= 0.0 || !self.may_command(t_s) {
             return false;
