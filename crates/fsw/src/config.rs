@@ -31,7 +31,7 @@
 //! gate_chi2 = 50.0                 # innovation gate (squared Mahalanobis)
 //! star_tracker_reset_after = 5     # restart from the tracker after this many gated in a row
 //! fallback_after_s = 2.0           # Sun+mag updates after this long without a star tracker
-//! fallback_bias_sigma_deg_h = 0.0  # ... and the gyro bias uncertainty re-opened to this then (0: kept)
+//! fallback_bias_sigma_deg_h = 0.0  # gyro bias uncertainty re-opened to this on a 30 s tracker blackout (0: kept)
 //! star_tracker_max_rate_deg_s = 2.0 # the trackers lose track above this body rate (slews stay below)
 //! gps_timeout_s = 60.0             # then the onboard TLE model
 //! encoder_alpha = 0.5              # joint alpha-beta-gamma tracker
@@ -170,10 +170,10 @@ pub struct NavConfig {
     /// least cos 54.7 deg = 0.58, in eclipse they read noise (about 0.01).
     pub css_min_peak: f64,
     pub fallback_after_s: f64,
-    /// On falling back to Sun + magnetometer, the gyro bias uncertainty is
-    /// re-opened to at least this (1 sigma per axis) [rad/s] (0: kept): the
-    /// bias-step monitor goes blind with the star tracker, so a step it has
-    /// not yet flagged would leave the fallback overconfident.
+    /// On a star-tracker blackout (no sample for `flight::BLACKOUT_S`), the
+    /// gyro bias uncertainty is re-opened to at least this (1 sigma per axis)
+    /// [rad/s] (0: kept): the bias-step monitor is blind without the tracker,
+    /// so a step it has not yet flagged would leave the fallback overconfident.
     pub fallback_bias_sigma_rad_s: f64,
     /// Correlation time of the magnetometer's direction error (bias, scale,
     /// misalignment, field model) [s]: updates closer together than this

@@ -414,9 +414,8 @@ impl Fdir {
         let slot_ns = (self.cfg.gyro_bias_window_s * 1e8) as i64;
         let n = self.bias_ring.len();
         if self.bias_len > 0 && inp.t_ns - self.bias_ring[self.bias_len - 1].0 < slot_ns {
-            // Between slots: compare with the oldest kept sample, once one slot old (a blackout
-            // re-opens the bias and restarts the window: waiting for a full window after each
-            // left the monitor blind through most passes).
+            // Between slots: compare with the oldest kept sample, once one slot old (after a
+            // reported step the window restarts: waiting for it to fill would delay the next report).
             if self.bias_len >= 2 && (b - self.bias_ring[0].1).norm() > self.cfg.gyro_bias_jump_rad_s {
                 self.emit(EventKind::GyroBiasStep, 0, inp.t_ns);
                 // One report per step: restart the window from here.

@@ -573,10 +573,11 @@ impl Fsw {
             }
         });
         // The fallback waits `fallback_after_s` for the tracker from the start too.
-        let st_stale = (t_ns - self.last_st_ns.unwrap_or(start_ns)) as f64 * 1e-9 > self.cfg.nav.fallback_after_s;
+        let st_silent_s = (t_ns - self.last_st_ns.unwrap_or(start_ns)) as f64 * 1e-9;
+        let st_stale = st_silent_s > self.cfg.nav.fallback_after_s;
         // A blackout: the bias-step monitor (fdir.rs) is blind without the tracker. Short gaps
         // (head hand-overs, a few seconds) are left alone: an unflagged step drifts little in them.
-        let blackout = (t_ns - self.last_st_ns.unwrap_or(start_ns)) as f64 * 1e-9 > BLACKOUT_S;
+        let blackout = st_silent_s > BLACKOUT_S;
         if blackout && !self.in_blackout && self.mekf.is_initialised() && self.cfg.nav.fallback_bias_sigma_rad_s > 0.0 {
             self.mekf.reopen_bias(self.cfg.nav.fallback_bias_sigma_rad_s);
         }
