@@ -28,6 +28,15 @@ pub mod suite;
 pub mod sun_sensor;
 pub mod wheel;
 
+/// `tanh(x)`, the smoothed sign of the friction models, from one `exp` (about
+/// three times cheaper than `f64::tanh`, whose `expm1` saves and restores the
+/// rounding mode); within 3e-16 of `tanh` in absolute value everywhere.
+#[inline]
+pub fn smooth_sign(x: f64) -> f64 {
+    let e = (-2.0 * x.abs()).exp();
+    ((1.0 - e) / (1.0 + e)).copysign(x)
+}
+
 pub use encoder::{Encoder, EncoderMeasurement, EncoderSpec};
 pub use gps::{Gps, GpsMeasurement, GpsSpec};
 pub use gyro::{Gyro, GyroMeasurement, GyroSpec};
@@ -40,3 +49,20 @@ pub use stepper::{ArrayDrive, ArrayDriveSpec, DriveMode, DriveModel, FieldSpan, 
 pub use suite::{Hw, HwSpec};
 pub use sun_sensor::{CoarseSunMeasurement, CoarseSunSensors, CoarseSunSpec, FineSunMeasurement, FineSunSensor, FineSunSpec};
 pub use wheel::{ReactionWheel, WheelSpec, WheelTorque};
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn smooth_sign_is_tanh() {
+        let mut worst = 0.0_f64;
+        for i in -200_000..=200_000 {
+            let x = i as f64 * 1e-4 * (1.0 + 1e-3 * (i % 7) as f64);
+            worst = worst.max((super::smooth_sign(x) - x.tanh()).abs());
+        }
+        for x in [0.0, 1e-300, -1e-12, 1e-8, 40.0, -800.0, f64::INFINITY, f64::NEG_INFINITY] {
+            worst = worst.max((super::smooth_sign(x) - x.tanh()).abs());
+        }
+        assert!(worst <= 3e-16, "{worst:e}");
+        assert_eq!(super::smooth_sign(-0.0).to_bits(), (-0.0f64).to_bits());
+    }
+}

@@ -651,7 +651,7 @@ impl ArrayDrive {
     #[inline]
     fn coulomb_nm(&self, theta_dot_rad_s: f64) -> f64 {
         let s = &self.spec;
-        s.friction_coulomb_nm * (theta_dot_rad_s / (s.friction_smoothing_deg_s * DEG)).tanh()
+        s.friction_coulomb_nm * crate::smooth_sign(theta_dot_rad_s / (s.friction_smoothing_deg_s * DEG))
     }
 
     /// Friction and harness torque on the joint, the Coulomb part given ([`Self::coulomb_nm`]) [N m].

@@ -141,7 +141,7 @@ impl ReactionWheel {
 
     /// Friction torque on the rotor at relative speed `omega` [N m].
     pub fn friction_nm(&self, omega_rad_s: f64) -> f64 {
-        -(self.spec.viscous_friction_nm_s_rad * omega_rad_s + self.spec.coulomb_friction_nm * (omega_rad_s / self.spec.coulomb_smoothing_rad_s).tanh())
+        -(self.spec.viscous_friction_nm_s_rad * omega_rad_s + self.spec.coulomb_friction_nm * crate::smooth_sign(omega_rad_s / self.spec.coulomb_smoothing_rad_s))
     }
 
     /// Advances the motor lag to `t_ns` under the previously held command,
