@@ -99,8 +99,7 @@ def _fly(scenario: dict, cases, out: pathlib.Path, hours: Optional[float], force
 
     outdir.check(out, force=force)
     outdir.prepare(out, force=force, patterns=outdir.MISSION_OUTPUTS)
-    if figures:
-        run_outputs.warm_up_figures()              # overlaps the simulation, which releases the GIL
+    run_outputs.warm_up(figures)                   # overlaps the simulation, which releases the GIL
     results = _run_cases(scenario, cases, hours, out, seed)
     report = run_outputs.write(out, results, scenario, figures)
     _print_summary(results)

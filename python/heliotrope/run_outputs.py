@@ -3,8 +3,8 @@ Parquet telemetry, ``summary.json``, the figures, ``report.html``, the 3D ``repl
 per case, the orbit and attitude as CCSDS OEM/AEM and CZML.
 
 Figures are rendered only when asked, and their fixed cost is overlapped with other work rather
-than added to it: ``warm_up_figures`` imports matplotlib (and warms its font cache) in a thread
-while the simulation runs (the native loop releases the GIL), and ``write`` writes the Parquet
+than added to it: ``warm_up`` imports the output writers and, with figures, matplotlib (and warms
+its font cache) in a thread while the simulation runs (the native loop releases the GIL), and ``write`` writes the Parquet
 files in a thread (pyarrow releases the GIL) while this thread renders the figures.
 
 ``heliotrope run`` and ``compare`` stream each case's telemetry to its Parquet file as the case runs
@@ -57,21 +57,26 @@ def summaries(results: dict[str, Any]) -> dict[str, dict]:
     return out
 
 
-def _warm_up() -> None:
+def _warm_up(figures: bool) -> None:
+    import heliotrope.interchange  # noqa: F401  (the output writers: 0.05 s of a 1 h run otherwise)
+    import heliotrope.replay  # noqa: F401
+    import heliotrope.report  # noqa: F401
+
+    if not figures:
+        return
     import io
 
     from matplotlib.figure import Figure
-
-    import heliotrope.report  # noqa: F401  (the figure functions)
 
     fig = Figure(figsize=(1, 1))
     fig.subplots().set_title("warm-up")
     fig.savefig(io.BytesIO(), format="png")
 
 
-def warm_up_figures() -> threading.Thread:
-    """Starts importing the plotting stack and drawing a first tiny figure in a daemon thread."""
-    thread = threading.Thread(target=_warm_up, name="heliotrope-figures-warm-up", daemon=True)
+def warm_up(figures: bool) -> threading.Thread:
+    """Starts importing the output writers, and with ``figures`` the plotting stack and drawing a
+    first tiny figure, in a daemon thread."""
+    thread = threading.Thread(target=_warm_up, args=(figures,), name="heliotrope-outputs-warm-up", daemon=True)
     thread.start()
     return thread
 
@@ -137,4 +142,4 @@ def write(out: Path, results: dict[str, Any], scenario: dict, figures: bool,
     return report.write_report(out, summaries(results), paths, scenario, notes=notes, figures_note=note)
 
 
-__all__ = ["FailedCase", "failed_case", "status", "summaries", "telemetry_source", "warm_up_figures", "write"]
+__all__ = ["FailedCase", "failed_case", "status", "summaries", "telemetry_source", "warm_up", "write"]
