@@ -77,7 +77,7 @@ def compare(reference: dict, summary: dict) -> list[str]:
 
 def _commit() -> str:
     out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=HERE, capture_output=True, text=True)
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "crates"], cwd=HERE,
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ":/crates"], cwd=HERE,
                            capture_output=True, text=True).stdout.strip()
     return out.stdout.strip() + ("-dirty" if dirty else "")
 

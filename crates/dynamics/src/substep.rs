@@ -127,8 +127,10 @@ impl FastJoints {
 
     /// Sub-steps the fast joints from `theta0`, `theta_dot0` (fast-joint
     /// order) over `h_s` in `n_sub` trapezoidal steps. `torque(t, theta,
-    /// theta_dot, out)` writes each fast joint's own torque at `t` seconds
-    /// into the step; `stiffness` and `damping` are its slopes
+    /// theta_dot, out, own)` writes each fast joint's own torque at `t` seconds
+    /// into the step, `own` true at the integration's own states (each
+    /// sub-step's start) and false at the trapezoidal predictor `(q0 + h v0,
+    /// v0)`, which is no state of the motion; `stiffness` and `damping` are its slopes
     /// `-d tau / d theta`, `-d tau / d theta_dot` (fast-joint order, >= 0).
     /// Writes each joint's motion into `out`. `Err` if the implicit matrix
     /// is not positive definite.
@@ -141,7 +143,7 @@ impl FastJoints {
         n_sub: usize,
         stiffness: &[f64],
         damping: &[f64],
-        torque: &mut impl FnMut(f64, &[f64], &[f64], &mut [f64]),
+        torque: &mut impl FnMut(f64, &[f64], &[f64], &mut [f64], bool),
         out: &mut [JointMotion],
     ) -> Result<(), DynamicsError> {
         let nf = self.fast.len();
@@ -165,12 +167,12 @@ impl FastJoints {
         v.copy_from_slice(theta_dot0);
         for step in 0..n_sub {
             let t0 = step as f64 * dt;
-            torque(t0, q, v, tau);
+            torque(t0, q, v, tau, true);
             for a in 0..nf {
                 acc[a] = 2.0 * g[a] + tau[a];
                 tmp[a] = q[a] + dt * v[a];
             }
-            torque(t0 + dt, tmp, v, tau);
+            torque(t0 + dt, tmp, v, tau, false);
             for (x, t) in acc.iter_mut().zip(tau.iter()) {
                 *x += t;
             }
@@ -190,6 +192,33 @@ impl FastJoints {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn own_states_are_the_sub_steps_starts() {
+        // One joint on a spring: the torque is asked at each sub-step's own
+        // state, then at its predictor (the same rate, the angle advanced).
+        let c = JointCoupling { s: vec![2.0], h: vec![0.0], ..Default::default() };
+        let mut fj = FastJoints::default();
+        fj.freeze(&c, &[0], &[0.0]).unwrap();
+        let (k, n_sub, h) = (50.0, 4, 0.1);
+        let mut calls = Vec::new();
+        let mut torque = |t: f64, q: &[f64], v: &[f64], out: &mut [f64], own: bool| {
+            calls.push((t, q[0], v[0], own));
+            out[0] = -k * q[0];
+        };
+        let mut out = [JointMotion::default()];
+        fj.integrate(&[0.01], &[0.0], h, n_sub, &[k], &[0.0], &mut torque, &mut out).unwrap();
+        assert_eq!(calls.len(), 2 * n_sub);
+        let dt = h / n_sub as f64;
+        for (i, pair) in calls.chunks(2).enumerate() {
+            let ((t0, q0, v0, own0), (t1, q1, v1, own1)) = (pair[0], pair[1]);
+            assert!(own0 && !own1);
+            assert!((t0 - i as f64 * dt).abs() < 1e-15 && (t1 - t0 - dt).abs() < 1e-15);
+            assert!(v1 == v0 && (q1 - (q0 + dt * v0)).abs() < 1e-18);
+        }
+        // The next own state is where the sub-step ended.
+        assert!(calls[2].1 != calls[0].1 && calls[2].3);
+    }
 
     #[test]
     fn the_fit_reproduces_the_increments() {

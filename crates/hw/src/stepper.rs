@@ -513,10 +513,13 @@ impl ArrayDrive {
         0.1 / self.natural_frequency_rad_s(joint_inertia_kg_m2)
     }
 
-    /// Settling time after a move for a joint inertia: the ringing envelope
-    /// `exp(-c t / 2J)` falls to `exp(-4)` (1.8 %) in `8 J / c` [s].
-    pub fn settle_time_s(&self, joint_inertia_kg_m2: f64) -> f64 {
-        8.0 * joint_inertia_kg_m2 / self.spec.damping_slope_nm_s_rad(0.0)
+    /// Settling time of the holding mode for a joint inertia, the joint
+    /// moving at `theta_dot_rad_s` (0 after a move): the ringing envelope
+    /// `exp(-c t / 2J)` falls to `exp(-4)` (1.8 %) in `8 J / c` [s], `c` the
+    /// damping slope at that rate (the smoothed Coulomb friction damps only
+    /// near zero rate: in the sample drive 54 N m s/rad at rest, 25 moving).
+    pub fn settle_time_s(&self, joint_inertia_kg_m2: f64, theta_dot_rad_s: f64) -> f64 {
+        8.0 * joint_inertia_kg_m2 / self.spec.damping_slope_nm_s_rad(theta_dot_rad_s)
     }
 
     /// Adds the reflected rotor inertia `N^2 J_r e e^T` to the driven

@@ -85,7 +85,7 @@ fn four_degree_step_in_specified_time_with_momentum_conserved() {
     let mut worst: f64 = 0.0;
     let mut min_wx = wx0;
     // The specified time: the profile's duration plus the settling time.
-    let t_spec = t_move + rig.drives[0].settle_time_s(rig.j_axis);
+    let t_spec = t_move + rig.drives[0].settle_time_s(rig.j_axis, 0.0);
     let end_ns = s_to_ns(t_spec + 1.0);
     let (mut err_at_t_move, mut err_at_t_spec) = (f64::NAN, f64::NAN);
     while rig.t_ns < end_ns {

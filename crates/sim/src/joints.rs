@@ -20,7 +20,10 @@
 //! carries the drive's reaction on the bus at a move's corners; an idle,
 //! settled drive's chain mode (tens of rad/s, damped by its driver to about
 //! 30 % of critical) is left to the implicit step, which keeps it bounded
-//! and damped.
+//! and damped. The drive's peak torque ([`Joints::drive_torque_peak_nm`]) is
+//! taken over the sub-steps' own states, not the trapezoidal predictor's
+//! points (which carry `k h` times the chain's velocity, growing with the
+//! sub-step).
 
 use heliotrope_dynamics::substep::{FastJoints, JointMotion};
 use heliotrope_dynamics::{DynamicsError, JointCoupling};
@@ -62,7 +65,7 @@ pub struct Joints {
     pub profile: Vec<Option<(f64, f64)>>,
     /// Each drive's field through the step ([`ArrayDrive::field_through`]).
     fields: Vec<FieldSpan>,
-    /// Largest |drive torque| over the sub-steps of the last step, per drive [N m].
+    /// Largest |drive torque| at the sub-steps' states of the last step, per drive [N m].
     pub drive_torque_peak_nm: Vec<f64>,
     /// Base steps and sub-steps since the start.
     pub steps_total: u64,
@@ -146,7 +149,7 @@ impl Joints {
                 c += spec.damping_slope_nm_s_rad(theta_dot[j]);
                 resolve += spec.harness_stiffness_nm_rad;
                 let s_jj = self.coupling.s[j * self.coupling.h.len() + j];
-                let settle_ns = (drive.settle_time_s(s_jj) * 1e9) as i64;
+                let settle_ns = (drive.settle_time_s(s_jj, 0.0) * 1e9) as i64;
                 let ringing = drive.idle_since_ns().map_or(drive.is_moving(), |t| t_ns - t < settle_ns);
                 if ringing || drive.lead_fraction(t_ns, theta[j]) > NONLINEAR_LEAD {
                     resolve += chain;
@@ -170,14 +173,16 @@ impl Joints {
         self.fields.extend(drives.iter().map(|(_, drive)| drive.field_through(t_ns, t_end_ns)));
         let all_held = self.fields.iter().all(FieldSpan::is_held);
         let (fast_idx, drive_of, fields, peaks) = (&self.fast_idx, &self.drive_of, &mut self.fields, &mut self.drive_torque_peak_nm);
-        let mut torque = |t: f64, th: &[f64], thd: &[f64], out: &mut [f64]| {
+        let mut torque = |t: f64, th: &[f64], thd: &[f64], out: &mut [f64], own: bool| {
             let at_ns = if all_held { t_ns } else { t_ns + (t * 1e9).round() as i64 };
             for (a, &j) in fast_idx.iter().enumerate() {
                 let mut tau = sc.joint(j + 1).spring_torque_nm(th[a], thd[a]);
                 if let Some(d) = drive_of[j] {
                     let drive = &drives[d].1;
                     let td = drive.torque_in(&mut fields[d], at_ns, th[a], thd[a]);
-                    peaks[d] = peaks[d].max(td.abs());
+                    if own {
+                        peaks[d] = peaks[d].max(td.abs());
+                    }
                     tau += td;
                 }
                 out[a] = tau;
