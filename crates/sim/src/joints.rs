@@ -13,17 +13,22 @@
 //! The sub-steps (linearly implicit trapezoidal rule) resolve the modes that
 //! matter for the bus: `omega h / n <= 0.3` (period error under 0.8 %) for a
 //! bound on the fastest mode of the joint springs and harnesses (Gershgorin
-//! on `S^-1 K`), and on a drive chain's own mode too while the drive is
-//! active: moving, ringing after a move (for its settling time `8 S / c`),
-//! or leading its field by more than half its pull-out distance (where the
-//! torque-angle curve bends and steps may be missed). The chain's transient
-//! carries the drive's reaction on the bus at a move's corners; an idle,
-//! settled drive's chain mode (tens of rad/s, damped by its driver to about
-//! 30 % of critical) is left to the implicit step, which keeps it bounded
-//! and damped. The drive's peak torque ([`Joints::drive_torque_peak_nm`]) is
-//! taken over the sub-steps' own states, not the trapezoidal predictor's
-//! points (which carry `k h` times the chain's velocity, growing with the
-//! sub-step).
+//! on `S^-1 K`), and a drive chain's own mode too while it rings: within
+//! [`CORNER_SETTLE_TIMES`] settling times `8 S / c` (`c` the chain's damping
+//! while moving, its least) of a corner of the field's profile (a move's
+//! start, the ends of its acceleration phases, its end:
+//! [`ArrayDrive::corner_near`]), or while the drive leads its field by more
+//! than half its pull-out distance (where the torque-angle curve bends and
+//! steps may be missed). The chain's transient carries the drive's reaction
+//! on the bus at a move's corners; between them the field's acceleration is
+//! constant and the chain follows it quasi-statically. Its mode (tens of
+//! rad/s, damped by driver and friction to about 30 % of critical moving,
+//! 65 % at rest) is otherwise left to the implicit step, which keeps it
+//! bounded and damped; a corner's transient is down to
+//! `exp(-4 CORNER_SETTLE_TIMES)` when the resolution stops. The drive's peak
+//! torque ([`Joints::drive_torque_peak_nm`]) is taken over the sub-steps' own
+//! states, not the trapezoidal predictor's points (which carry `k h` times
+//! the chain's velocity, growing with the sub-step).
 
 use heliotrope_dynamics::substep::{FastJoints, JointMotion};
 use heliotrope_dynamics::{DynamicsError, JointCoupling};
@@ -37,6 +42,9 @@ pub const OMEGA_H_MAX: f64 = 0.3;
 pub const MAX_SUBSTEPS: usize = 2000;
 /// A drive's chain mode is resolved while its lead passes this fraction of its pull-out distance.
 const NONLINEAR_LEAD: f64 = 0.5;
+/// A drive's chain mode is resolved for this many settling times `8 S / c`
+/// after each corner of its field's profile (amplitude `e^-8` by then).
+pub const CORNER_SETTLE_TIMES: f64 = 2.0;
 
 /// How a joint moves through the coming step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -135,6 +143,7 @@ impl Joints {
             }
         }
         self.fast.freeze(&self.coupling, &self.fast_idx, &self.theta_ddot_other)?;
+        let t_end_ns = t_ns + (dt_s * 1e9).round() as i64;
         // Each fast joint's torque slopes, and the stiffness of the modes to resolve.
         self.stiffness.clear();
         self.damping.clear();
@@ -149,9 +158,10 @@ impl Joints {
                 c += spec.damping_slope_nm_s_rad(theta_dot[j]);
                 resolve += spec.harness_stiffness_nm_rad;
                 let s_jj = self.coupling.s[j * self.coupling.h.len() + j];
-                let settle_ns = (drive.settle_time_s(s_jj, 0.0) * 1e9) as i64;
-                let ringing = drive.idle_since_ns().map_or(drive.is_moving(), |t| t_ns - t < settle_ns);
-                if ringing || drive.lead_fraction(t_ns, theta[j]) > NONLINEAR_LEAD {
+                // The settling time at the drive's top rate: its chain is least damped moving.
+                let settle_ns = (CORNER_SETTLE_TIMES * drive.settle_time_s(s_jj, spec.max_rate_deg_s.to_radians()) * 1e9) as i64;
+                let after_end = drive.idle_since_ns().is_some_and(|t| t_ns - t < settle_ns);
+                if after_end || drive.corner_near(t_ns, settle_ns, t_end_ns) || drive.lead_fraction(t_ns, theta[j]) > NONLINEAR_LEAD {
                     resolve += chain;
                 }
             }
@@ -168,7 +178,6 @@ impl Joints {
         for p in self.drive_torque_peak_nm.iter_mut() {
             *p = 0.0;
         }
-        let t_end_ns = t_ns + (dt_s * 1e9).round() as i64;
         self.fields.clear();
         self.fields.extend(drives.iter().map(|(_, drive)| drive.field_through(t_ns, t_end_ns)));
         let all_held = self.fields.iter().all(FieldSpan::is_held);

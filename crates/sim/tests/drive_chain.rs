@@ -25,8 +25,10 @@
 //!   within 2 microsteps, bus rate within 1 % and its increments within 3 %
 //!   of their peaks, panel angle within 5 % of its peak: the coupling is
 //!   frozen over each base step (the angles move by up to 0.35 deg in it),
-//!   the sub-steps resolve the panel and the moving chain at
-//!   `omega h <= 0.3`;
+//!   the sub-steps resolve the panel, and the chain near the corners of
+//!   its move, at `omega h <= 0.3` (measured: bus rate 0.14 %, increments
+//!   1.3 %, panel 1.3 %, envelope 0.4 %; resolving the chain through the
+//!   whole move gave 0.08 %, 0.8 %, 0.5 %, 1.3 % for 15 % more sub-steps);
 //! * against the staircase reference: drive angle within 3 microsteps (the
 //!   staircase lags its mean by half a microstep, up to one), bus rate 2 %,
 //!   increments 12 %, panel 12 %: the staircase's microsteps ring the chain
