@@ -495,17 +495,17 @@ impl ArrayDrive {
 
     /// Whether the field's acceleration jumps within `[t_ns - before_ns,
     /// t1_ns]` for the move in progress at `t_ns`: its start, the ends of its
-    /// acceleration phases, its end (where a queued move starts), or whether a
-    /// missed-step burst is being consumed (the field stalls and resumes).
+    /// acceleration phases, its end (where a queued move starts), or whether it
+    /// consumes a missed-step burst (the field stalls and resumes).
     /// These are the instants that excite the drive chain's own mode; between
     /// them the field's acceleration is constant and the chain follows it
     /// quasi-statically. A move ended before `t_ns` is not seen
     /// ([`Self::idle_since_ns`] is its end).
     pub fn corner_near(&self, t_ns: i64, before_ns: i64, t1_ns: i64) -> bool {
+        let Some(mv) = self.driver_at(t_ns).active else { return false };
         if self.burst.is_some() {
             return true;
         }
-        let Some(mv) = self.driver_at(t_ns).active else { return false };
         let t_acc_ns = spec::s_to_ns(mv.profile.t_acc);
         let near = |c: i64| c >= t_ns - before_ns && c <= t1_ns;
         near(mv.start_ns) || near(mv.end_ns) || (mv.profile.a > 0.0 && (near(mv.start_ns + t_acc_ns) || near(mv.end_ns - t_acc_ns)))

@@ -269,3 +269,31 @@ fn a_span_through_a_move_gives_the_smooth_torque_at_every_instant() {
         assert!(on_profile > 10, "{on_profile} spans on the profile");
     }
 }
+
+#[test]
+fn corners_are_the_jumps_of_the_field_acceleration() {
+    // 4 deg at 1 deg/s with 2 deg/s^2 ramps: acceleration jumps at 0, 0.5,
+    // 4.0 and 4.5 s; none in between, none once the move is over (its end is
+    // `idle_since_ns`); a move consuming a missed-step burst is one throughout.
+    let spec = ArrayDriveSpec { max_rate_deg_s: 1.0, accel_deg_s2: 2.0, microsteps: 16, ..ArrayDriveSpec::default() };
+    let mut drive = ArrayDrive::new(spec.clone(), 0.0);
+    assert!(drive.command_step(0, 4.0 * DEG));
+    let end_ns = s_to_ns(spec.move_duration_s(4.0 * DEG));
+    assert!((end_ns as f64 * 1e-9 - 4.5).abs() < 1e-3, "{end_ns}");
+    let ms = 1_000_000;
+    let near = |drive: &ArrayDrive, t_ms: i64, before_ms: i64| drive.corner_near(t_ms * ms, before_ms * ms, (t_ms + 100) * ms);
+    for t_ms in [0, 450, 3950, 4450] {
+        assert!(near(&drive, t_ms, 0), "a corner within [{t_ms}, {t_ms} + 100] ms");
+    }
+    for t_ms in [100, 1000, 2000, 3800] {
+        assert!(!near(&drive, t_ms, 0), "no corner within [{t_ms}, {t_ms} + 100] ms");
+    }
+    assert!(near(&drive, 700, 300) && !near(&drive, 900, 300), "the window reaches back 300 ms");
+    drive.commit(end_ns + 2 * ms, 0.0);
+    assert!(!near(&drive, end_ns / ms + 2, 1000), "the move is over");
+    assert!(drive.idle_since_ns().is_some_and(|t| (t - end_ns).abs() < ms), "ended at {:?}", drive.idle_since_ns());
+    drive.miss_steps(end_ns + 2 * ms, 2);
+    assert!(!near(&drive, end_ns / ms + 2, 0), "a burst waits for a move");
+    assert!(drive.command_step(end_ns + 2 * ms, 4.0 * DEG));
+    assert!(near(&drive, end_ns / ms + 2 + 2000, 0), "a move consuming a burst is a corner throughout");
+}
