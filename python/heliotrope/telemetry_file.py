@@ -143,6 +143,10 @@ def num_rows(table: Any) -> int:
     return len(next(iter(table.values()))) if len(table) else 0
 
 
+def _import_parquet() -> None:
+    import pyarrow.parquet  # noqa: F401
+
+
 class ParquetStream:
     """A telemetry sink for ``run_case(telemetry_sink=...)``: each chunk becomes a row group of
     ``path``, and the channels for which ``keep(name)`` is true are kept for :meth:`kept`;
@@ -160,14 +164,13 @@ class ParquetStream:
         self._writer = None
         self._keep = keep
         self._parts: dict[str, list[np.ndarray]] = {}
-        self._thread: concurrent.futures.ThreadPoolExecutor | None = None
-        self._in_flight: concurrent.futures.Future | None = None
+        self._thread = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="parquet-stream")
+        # pyarrow imported while the run records its first chunk (0.1 s, all of a 1 h run's chunk time).
+        self._in_flight: concurrent.futures.Future | None = self._thread.submit(_import_parquet)
         self._closed = False
 
     def __call__(self, chunk: Mapping[str, np.ndarray]) -> None:
         self.flush()
-        if self._thread is None:
-            self._thread = concurrent.futures.ThreadPoolExecutor(max_workers=1, thread_name_prefix="parquet-stream")
         self._in_flight = self._thread.submit(self._write, chunk)
         for c in chunk:
             if self._keep is not None and self._keep(c):
@@ -205,9 +208,7 @@ class ParquetStream:
         try:
             self.flush()
         finally:
-            if self._thread is not None:
-                self._thread.shutdown()
-                self._thread = None
+            self._thread.shutdown()
             if self._writer is None:
                 write_table(self.path, typed({c: np.zeros(0) for c in channels}))
             else:
