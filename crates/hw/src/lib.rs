@@ -30,9 +30,14 @@ pub mod wheel;
 
 /// `tanh(x)`, the smoothed sign of the friction models, from one `exp` (about
 /// three times cheaper than `f64::tanh`, whose `expm1` saves and restores the
-/// rounding mode); within 3e-16 of `tanh` in absolute value everywhere.
+/// rounding mode); within 3e-16 of `tanh` in absolute value everywhere, and
+/// exactly +-1 where `tanh` rounds to it (|x| > 19.1; `exp` would take its
+/// slow underflow path far beyond, as for a spinning wheel's friction).
 #[inline]
 pub fn smooth_sign(x: f64) -> f64 {
+    if x.abs() > 19.1 {
+        return 1.0_f64.copysign(x);
+    }
     let e = (-2.0 * x.abs()).exp();
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }
@@ -59,10 +64,14 @@ mod tests {
             let x = i as f64 * 1e-4 * (1.0 + 1e-3 * (i % 7) as f64);
             worst = worst.max((super::smooth_sign(x) - x.tanh()).abs());
         }
-        for x in [0.0, 1e-300, -1e-12, 1e-8, 40.0, -800.0, f64::INFINITY, f64::NEG_INFINITY] {
+        for x in [0.0, 1e-300, -1e-12, 1e-8, 19.0, 19.1, 19.2, -19.2, 40.0, -800.0, f64::INFINITY, f64::NEG_INFINITY] {
             worst = worst.max((super::smooth_sign(x) - x.tanh()).abs());
         }
         assert!(worst <= 3e-16, "{worst:e}");
         assert_eq!(super::smooth_sign(-0.0).to_bits(), (-0.0f64).to_bits());
+        for x in [19.1001, 25.0, 1e6] {
+            assert_eq!((super::smooth_sign(x), super::smooth_sign(-x)), (x.tanh(), (-x).tanh()));
+        }
+        assert!(super::smooth_sign(f64::NAN).is_nan());
     }
 }

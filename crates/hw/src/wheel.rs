@@ -155,8 +155,9 @@ impl ReactionWheel {
             self.last_dt_s = dt;
         }
         let tau = self.spec.motor_time_constant_s;
+        let decay = if tau > 0.0 { (-dt / tau).exp() } else { 0.0 };
         if tau > 0.0 {
-            self.motor_nm += (self.held_command_nm - self.motor_nm) * (1.0 - (-dt / tau).exp());
+            self.motor_nm += (self.held_command_nm - self.motor_nm) * (1.0 - decay);
         }
         let command = self.quantise(command_nm);
         self.held_command_nm = command;
@@ -166,7 +167,9 @@ impl ReactionWheel {
         } else if self.last_dt_s > 0.0 {
             // (1/h) \int_0^h [c + (m - c) e^{-t/tau}] dt
             let h = self.last_dt_s;
-            command + (self.motor_nm - command) * tau / h * (1.0 - (-h / tau).exp())
+            // h is this call's interval dt, unless dt is zero (h is then the last non-zero one).
+            let decay_h = if h == dt { decay } else { (-h / tau).exp() };
+            command + (self.motor_nm - command) * tau / h * (1.0 - decay_h)
         } else {
             self.motor_nm
         };
