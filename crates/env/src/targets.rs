@@ -2,7 +2,7 @@
 //! spacecraft and the windows when it is above an elevation mask.
 
 use hifitime::Epoch;
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{finite, finite3, EnvError};
 use crate::frames::c_itrf_gcrf;
@@ -22,6 +22,7 @@ pub struct Look {
 pub struct Target {
     pub site: Geodetic,
     r_itrf_m: Vector3<f64>,
+    c_ned_itrf: Matrix3<f64>,
 }
 
 impl Target {
@@ -36,7 +37,7 @@ impl Target {
         if site.alt_m < -12e3 {
             return Err(EnvError::input("alt", format!("must be above -12 km, found {} m", site.alt_m)));
         }
-        Ok(Target { site, r_itrf_m: site.to_itrf_m() })
+        Ok(Target { site, r_itrf_m: site.to_itrf_m(), c_ned_itrf: site.c_ned_itrf() })
     }
 
     /// Look angles to a spacecraft at `r_gcrf_m` at `epoch` (the station-to-spacecraft
@@ -48,16 +49,19 @@ impl Target {
 
     /// Look angles to a spacecraft at the Earth-fixed position `r_itrf_m`.
     pub fn look_itrf(&self, r_itrf_m: &Vector3<f64>) -> Result<Look, EnvError> {
-        let rho_ned = self.site.c_ned_itrf() * (r_itrf_m - self.r_itrf_m);
+        let (rho_ned, range_m, elevation_rad) = self.elevation_itrf(r_itrf_m)?;
+        Ok(Look { elevation_rad, azimuth_rad: rho_ned.y.atan2(rho_ned.x).rem_euclid(std::f64::consts::TAU), range_m })
+    }
+
+    /// The line of sight to `r_itrf_m` in the local NED axes, its length [m]
+    /// and its elevation [rad] (what the window search needs, without the azimuth).
+    fn elevation_itrf(&self, r_itrf_m: &Vector3<f64>) -> Result<(Vector3<f64>, f64, f64), EnvError> {
+        let rho_ned = self.c_ned_itrf * (r_itrf_m - self.r_itrf_m);
         let range_m = rho_ned.norm();
         if range_m == 0.0 {
             return Err(EnvError::input("r_gcrf_m", "coincides with the target"));
         }
-        Ok(Look {
-            elevation_rad: (-rho_ned.z / range_m).asin(),
-            azimuth_rad: rho_ned.y.atan2(rho_ned.x).rem_euclid(std::f64::consts::TAU),
-            range_m,
-        })
+        Ok((rho_ned, range_m, (-rho_ned.z / range_m).asin()))
     }
 
     /// Intervals `(rise, set)` in `[start, start + duration_s]` when the
@@ -88,7 +92,7 @@ impl Target {
         finite("mask", mask_rad)?;
         let mut above = |t: f64| -> Result<bool, EnvError> {
             let e = add_seconds(start, t);
-            Ok(self.look_itrf(&r_itrf_m(e)?)?.elevation_rad > mask_rad)
+            Ok(self.elevation_itrf(&r_itrf_m(e)?)?.2 > mask_rad)
         };
         let mut windows = Vec::new();
         let mut rise = if above(0.0)? { Some(0.0) } else { None };
