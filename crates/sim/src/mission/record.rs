@@ -181,31 +181,34 @@ impl Recorder {
         }
         // Pointing: the payload axis against the true direction to the current target.
         let target = fsw_tm.target;
-        let (pointing_deg, visible) = match target {
+        let los = match target {
             Some(k) if k < plan.pass_sites_itrf_m.len() => {
                 let site = truth.env.c_itrf_gcrf.transpose() * plan.pass_sites_itrf_m[k];
                 let los = site - truth.r_gcrf_m;
                 // Elevation of the spacecraft seen from the site (spherical
                 // up): the site-to-spacecraft direction is -los.
                 let elevation = (-los.normalize().dot(&site.normalize())).asin();
-                ((geo.c_bi.transpose() * self.payload_axis_b).angle(&los).to_degrees(), elevation >= self.mask_rad)
+                Some((los, elevation >= self.mask_rad))
             }
-            _ => (f64::NAN, false),
+            _ => None,
         };
+        let visible = los.is_some_and(|(_, v)| v);
         let payload_op = fsw_tm.payload_operation && visible;
         m.payload_steps += u64::from(payload_op);
         if let Some(&peak) = truth.joints.drive_torque_peak_nm.iter().max_by(|a, b| a.total_cmp(b)) {
             m.drive_torque_max_nm = m.drive_torque_max_nm.max(peak);
         }
-        let err_b = error_rotation_vector(&fsw_tm.q_bi_est, &truth.state.q_bi);
-        let knowledge_deg = err_b.norm().to_degrees();
-        let contained = (0..3).all(|i| err_b[i].abs() <= fsw_tm.attitude_3sigma_b_rad[i]);
         let h_wheel = fsw_tm.wheel_momentum_b_nms.norm();
         m.h_wheel_max = m.h_wheel_max.max(h_wheel);
         m.steps += 1;
         if t_ns % self.telemetry_ns != 0 {
             return gen_w;
         }
+        // The samples at the telemetry rate.
+        let pointing_deg = los.map_or(f64::NAN, |(los, _)| (geo.c_bi.transpose() * self.payload_axis_b).angle(&los).to_degrees());
+        let err_b = error_rotation_vector(&fsw_tm.q_bi_est, &truth.state.q_bi);
+        let knowledge_deg = err_b.norm().to_degrees();
+        let contained = (0..3).all(|i| err_b[i].abs() <= fsw_tm.attitude_3sigma_b_rad[i]);
         if payload_op {
             m.pointing_ops_deg.push(pointing_deg);
             if sunlit { &mut m.pointing_sunlit_deg } else { &mut m.pointing_eclipse_deg }.push(pointing_deg);
