@@ -28,9 +28,11 @@ pub mod suite;
 pub mod sun_sensor;
 pub mod wheel;
 
-/// `tanh(x)`, the smoothed sign of the friction models, from one `exp` (about
-/// three times cheaper than `f64::tanh`, whose `expm1` saves and restores the
-/// rounding mode); within 3e-16 of `tanh` in absolute value everywhere, and
+/// `tanh(x)`, the smoothed sign of the friction models, from one `exp` (half
+/// the time of `f64::tanh` for |x| of order one, the same near zero: glibc's
+/// `tanh` goes through `expm1`, which saves and restores the rounding mode;
+/// the profile of the 2 h default put `tanh` at 5 % of the loop, `exp` at 1.3 %
+/// after); within 3e-16 of `tanh` in absolute value everywhere, and
 /// exactly +-1 where `tanh` rounds to it (|x| > 19.1; `exp` would take its
 /// slow underflow path far beyond, as for a spinning wheel's friction).
 #[inline]
