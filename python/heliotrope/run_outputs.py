@@ -4,8 +4,9 @@ per case, the orbit and attitude as CCSDS OEM/AEM and CZML.
 
 Figures are rendered only when asked, and their fixed cost is overlapped with other work rather
 than added to it: ``warm_up`` imports the output writers and, with figures, matplotlib (and warms
-its font cache) in a thread while the simulation runs (the native loop releases the GIL), and ``write`` writes the Parquet
-files in a thread (pyarrow releases the GIL) while this thread renders the figures.
+its font cache) in a thread while the simulation runs (the native loop releases the GIL), and
+``write`` writes the Parquet files in a thread (pyarrow releases the GIL) while this thread
+renders the figures.
 
 ``heliotrope run`` and ``compare`` stream each case's telemetry to its Parquet file as the case runs
 (``mission.run(telemetry_path=...)``), keeping none of it in memory: the replay and the OEM/AEM/CZML
