@@ -7,15 +7,15 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, Criterion};
 use heliotrope_fsw::align::AlignConstrain;
 use heliotrope_fsw::flight::{GyroSample, MagnetometerSample, StarTrackerSample};
-use heliotrope_fsw::guidance::Target;
+use heliotrope_fsw::guidance::{References, Roll, Rva, Sky, Source, Target, Transition, TransitionKind};
 use heliotrope_fsw::jet::Jet3;
 use heliotrope_fsw::models::{AnalyticEphemeris, CircularOrbit, OnboardEphemeris};
-use heliotrope_fsw::nav::{GpsFix, Mekf, MekfSettings};
+use heliotrope_fsw::nav::{GpsFix, Mekf, MekfSettings, OrbitEstimator};
 use heliotrope_fsw::nominal::Nominal;
 use heliotrope_fsw::{earth, Fsw, FswConfig, Measurements};
 use heliotrope_model::attitude::dcm_from_quat;
 use heliotrope_model::Spacecraft;
-use nalgebra::{Vector3, Vector4};
+use nalgebra::{Matrix3, Vector3, Vector4};
 
 fn reference() -> Spacecraft {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/spacecraft/reference.toml");
@@ -90,7 +90,45 @@ impl Loop {
     }
 }
 
+/// A target-to-target slew (Sun-aware or plain, as planned) between two
+/// targets under the ground track, with what evaluating its reference needs
+/// at its middle instant.
+fn slew(sun_aware: bool) -> (References, Transition, Sky, Rva) {
+    let (eph, orbit) = (AnalyticEphemeris::default(), orbit());
+    let mut cfg = FswConfig::default();
+    cfg.guidance.sun_aware_slew = sun_aware;
+    let targets = [(-60.0, 0.0), (240.0, 250e3)]
+        .iter()
+        .enumerate()
+        .map(|(i, &(t, off))| {
+            let (r, v, _) = orbit.rva(t);
+            let p = (r.normalize() + r.cross(&v).normalize() * (off / earth::R_EARTH_M)).normalize();
+            let pe = eph.c_ecef_eci((t * 1e9) as i64) * p;
+            Target::from_geodetic(format!("t{i}"), pe.z.asin(), pe.y.atan2(pe.x), 0.0)
+        })
+        .collect();
+    let refs = References::new(targets, cfg.guidance).unwrap();
+    let t_ns = 0;
+    let (r, v, _) = orbit.rva(0.0);
+    let c = eph.c_ecef_eci(t_ns);
+    let re = c * r;
+    let mut est = OrbitEstimator::new(60.0);
+    est.update(t_ns, Some(&GpsFix { t_ns, r_ecef_m: re, v_ecef_m_s: c * v - Vector3::new(0.0, 0.0, earth::OMEGA_EARTH_RAD_S).cross(&re) }), &eph, None);
+    let sky = Sky::new(t_ns, &eph);
+    let (from, to) = (Source::Target { index: 0, roll: Roll::Sun }, Source::Target { index: 1, roll: Roll::Sun });
+    let tr = refs.plan(from, to, TransitionKind::Slew, t_ns, &sky, &est.predictor(), &(Matrix3::identity() * 8.0), &Vector3::zeros(), &Vector3::zeros());
+    assert_eq!(tr.sun_aware, sun_aware, "the bench's slew should be planned {}", if sun_aware { "Sun-aware" } else { "plain" });
+    let t_mid = (tr.t0_ns + tr.end_ns()) / 2;
+    let (r, v, a) = est.predictor().at(t_mid);
+    (refs, tr, Sky::new(t_mid, &eph), Rva { r, v, a })
+}
+
 fn bench(c: &mut Criterion) {
+    for (name, sun_aware) in [("fsw_parts/slew_reference_sun_aware", true), ("fsw_parts/slew_reference_plain", false)] {
+        let (refs, tr, sky, o) = slew(sun_aware);
+        c.bench_function(name, |b| b.iter(|| refs.eval_transition(black_box(&tr), black_box(sky.t0_ns), &sky, black_box(&o))));
+    }
+
     let mut l = Loop::new();
     c.bench_function("fsw_cycle/reference_craft_tracking", |b| b.iter(|| l.cycle()));
 

@@ -24,6 +24,8 @@
 
 use heliotrope_model::attitude::quat_from_dcm;
 use heliotrope_model::attitude::least_aligned_axis;
+use std::ops::{Add, Sub};
+
 use nalgebra::{Matrix3, Vector3, Vector4};
 
 use crate::jet::{rates_from_dcm_jet, Jet1, Jet3};
@@ -105,36 +107,177 @@ impl AlignConstrain {
     /// be unit; their derivatives are those of the given vectors). `fallback_i`
     /// is used only near the parallel case.
     pub fn reference(&self, primary_i: &Jet3, secondary_i: &Jet3, fallback_i: &Jet3) -> AttitudeReference {
+        self.solve(primary_i, secondary_i, fallback_i)
+    }
+
+    /// The reference attitude alone (inertial-to-reference quaternion, scalar
+    /// last) for inertial directions given as plain vectors (need not be
+    /// unit): bit for bit the `q_ri` of [`Self::reference`] for jets with
+    /// these values, without their derivatives.
+    pub fn attitude(&self, primary_i: &Vector3<f64>, secondary_i: &Vector3<f64>, fallback_i: &Vector3<f64>) -> Vector4<f64> {
+        self.solve(primary_i, secondary_i, fallback_i)
+    }
+
+    /// The construction for inertial directions as plain vectors (the
+    /// attitude) or as jets (the attitude with its rate and acceleration).
+    pub fn solve<V: AlignVector>(&self, primary_i: &V, secondary_i: &V, fallback_i: &V) -> V::Attitude {
         let p = primary_i.normalize();
         let s = secondary_i.normalize();
         let mut n = p.cross(&s);
-        let x = n.norm_squared().scale_div(self.sin_degenerate * self.sin_degenerate);
-        if x.v < 1.0 {
-            let (w, dw, ddw) = blend_weight(x.v);
+        let x = n.dot(&n).div(self.sin_degenerate * self.sin_degenerate);
+        if x.value() < 1.0 {
+            let (w, dw, ddw) = blend_weight(x.value());
             let w = x.compose(w, dw, ddw);
             let mut f = p.cross(&fallback_i.normalize());
-            if f.v.norm() < 0.1 {
+            if f.value().norm() < 0.1 {
                 // The fallback is itself near the primary: use a fixed axis.
-                f = p.cross(&Jet3::constant(least_aligned_axis(&p.v)));
+                f = p.cross(&V::constant(least_aligned_axis(p.value())));
             }
-            n = n + f.normalize().scale(Jet1 { v: w.v * self.sin_degenerate, d1: w.d1 * self.sin_degenerate, d2: w.d2 * self.sin_degenerate });
+            n = n + f.normalize().scale(w.mul(self.sin_degenerate));
         }
         // Re-project on the plane normal to p: near the parallel case the cross
         // products carry rounding errors comparable to their size.
         let n = (n - p.scale(p.dot(&n))).normalize();
         let t3 = p.cross(&n);
-        let t = Matrix3::from_columns(&[p.v, n.v, t3.v]);
-        let t1 = Matrix3::from_columns(&[p.d1, n.d1, t3.d1]);
-        let t2 = Matrix3::from_columns(&[p.d2, n.d2, t3.d2]);
-        let c = self.b * t.transpose();
-        let (w, wd) = rates_from_dcm_jet(&c, &(self.b * t1.transpose()), &(self.b * t2.transpose()));
-        AttitudeReference { q_ri: quat_from_dcm(&c), omega_r_rad_s: w, omega_dot_r_rad_s2: wd }
+        V::attitude(&self.b, [p, n, t3])
     }
 }
 
-impl Jet1 {
-    fn scale_div(self, d: f64) -> Jet1 {
+/// A scalar of the align-constrain construction: a plain value (`f64`) or a
+/// value with its first two time derivatives ([`Jet1`]).
+pub trait AlignScalar: Copy {
+    fn value(&self) -> f64;
+    /// `f(self)` for a scalar function with value `f0` and derivatives `f1`, `f2` at `self.value()`.
+    fn compose(self, f0: f64, f1: f64, f2: f64) -> Self;
+    /// `self * k` for a constant `k`.
+    fn mul(self, k: f64) -> Self;
+    /// `self / d` for a constant `d`.
+    fn div(self, d: f64) -> Self;
+}
+
+impl AlignScalar for f64 {
+    fn value(&self) -> f64 {
+        *self
+    }
+    fn compose(self, f0: f64, _f1: f64, _f2: f64) -> f64 {
+        f0
+    }
+    fn mul(self, k: f64) -> f64 {
+        self * k
+    }
+    fn div(self, d: f64) -> f64 {
+        self / d
+    }
+}
+
+impl AlignScalar for Jet1 {
+    fn value(&self) -> f64 {
+        self.v
+    }
+    fn compose(self, f0: f64, f1: f64, f2: f64) -> Jet1 {
+        Jet1::compose(self, f0, f1, f2)
+    }
+    fn mul(self, k: f64) -> Jet1 {
+        Jet1 { v: self.v * k, d1: self.d1 * k, d2: self.d2 * k }
+    }
+    fn div(self, d: f64) -> Jet1 {
         Jet1 { v: self.v / d, d1: self.d1 / d, d2: self.d2 / d }
+    }
+}
+
+/// An inertial direction fed to [`AlignConstrain::solve`]: its value alone
+/// (`Vector3`, which gives the attitude) or with its first two time
+/// derivatives ([`Jet3`], which gives the attitude with its exact rate and
+/// acceleration). The value operations of both are the same floating-point
+/// operations, so the attitude of a `Vector3` is bit for bit the `q_ri` of a
+/// `Jet3` with that value.
+pub trait AlignVector: Copy + Add<Output = Self> + Sub<Output = Self> {
+    type Scalar: AlignScalar;
+    /// What the construction yields: [`Vector4`] (`q_ri`) or [`AttitudeReference`].
+    type Attitude;
+    /// A jet as this kind of direction (its value, or itself).
+    fn from_jet(j: Jet3) -> Self;
+    /// A constant direction.
+    fn constant(v: Vector3<f64>) -> Self;
+    fn value(&self) -> &Vector3<f64>;
+    fn dot(&self, o: &Self) -> Self::Scalar;
+    fn cross(&self, o: &Self) -> Self;
+    fn scale(&self, s: Self::Scalar) -> Self;
+    /// `self * (1 / sqrt(self . self))`.
+    fn normalize(&self) -> Self;
+    /// The attitude `C_RI = B T^T` for body triad `b` and inertial triad `t` (columns).
+    fn attitude(b: &Matrix3<f64>, t: [Self; 3]) -> Self::Attitude;
+    /// A reference given outright, as this kind's result.
+    fn from_reference(r: AttitudeReference) -> Self::Attitude;
+}
+
+impl AlignVector for Vector3<f64> {
+    type Scalar = f64;
+    type Attitude = Vector4<f64>;
+    fn from_jet(j: Jet3) -> Self {
+        j.v
+    }
+    fn constant(v: Vector3<f64>) -> Self {
+        v
+    }
+    fn value(&self) -> &Vector3<f64> {
+        self
+    }
+    fn dot(&self, o: &Self) -> f64 {
+        Vector3::dot(self, o)
+    }
+    fn cross(&self, o: &Self) -> Self {
+        Vector3::cross(self, o)
+    }
+    fn scale(&self, s: f64) -> Self {
+        self * s
+    }
+    fn normalize(&self) -> Self {
+        // As Jet3::normalize's value: scaled by the reciprocal norm (nalgebra's normalize divides).
+        self * (1.0 / Vector3::dot(self, self).sqrt())
+    }
+    fn attitude(b: &Matrix3<f64>, t: [Self; 3]) -> Vector4<f64> {
+        quat_from_dcm(&(b * Matrix3::from_columns(&t).transpose()))
+    }
+    fn from_reference(r: AttitudeReference) -> Vector4<f64> {
+        r.q_ri
+    }
+}
+
+impl AlignVector for Jet3 {
+    type Scalar = Jet1;
+    type Attitude = AttitudeReference;
+    fn from_jet(j: Jet3) -> Self {
+        j
+    }
+    fn constant(v: Vector3<f64>) -> Self {
+        Jet3::constant(v)
+    }
+    fn value(&self) -> &Vector3<f64> {
+        &self.v
+    }
+    fn dot(&self, o: &Self) -> Jet1 {
+        Jet3::dot(self, o)
+    }
+    fn cross(&self, o: &Self) -> Self {
+        Jet3::cross(self, o)
+    }
+    fn scale(&self, s: Jet1) -> Self {
+        Jet3::scale(self, s)
+    }
+    fn normalize(&self) -> Self {
+        Jet3::normalize(self)
+    }
+    fn attitude(b: &Matrix3<f64>, [p, n, t3]: [Self; 3]) -> AttitudeReference {
+        let t = Matrix3::from_columns(&[p.v, n.v, t3.v]);
+        let t1 = Matrix3::from_columns(&[p.d1, n.d1, t3.d1]);
+        let t2 = Matrix3::from_columns(&[p.d2, n.d2, t3.d2]);
+        let c = b * t.transpose();
+        let (w, wd) = rates_from_dcm_jet(&c, &(b * t1.transpose()), &(b * t2.transpose()));
+        AttitudeReference { q_ri: quat_from_dcm(&c), omega_r_rad_s: w, omega_dot_r_rad_s2: wd }
+    }
+    fn from_reference(r: AttitudeReference) -> AttitudeReference {
+        r
     }
 }
 
@@ -147,7 +290,7 @@ pub fn align_constrain(primary_b: &Vector3<f64>, primary_target_i: &Vector3<f64>
     let p = unit(primary_target_i, "primary_target_i")?;
     let s = unit(secondary_target_i, "secondary_target_i")?;
     let f = least_aligned_axis(&p);
-    Ok(ac.reference(&Jet3::constant(p), &Jet3::constant(s), &Jet3::constant(f)).q_ri)
+    Ok(ac.attitude(&p, &s, &f))
 }
 
 #[cfg(test)]
@@ -166,5 +309,37 @@ mod tests {
         }
         assert_eq!(blend_weight(1.0), (0.0, 0.0, 0.0));
         assert_eq!(blend_weight(-1.0).0, 1.0);
+    }
+
+    /// The value-only attitude is bit for bit the jets' `q_ri`: generic
+    /// directions, the secondary inside the fallback blend zone (down to
+    /// exactly parallel and anti-parallel), and a fallback near the primary.
+    #[test]
+    fn attitude_is_the_reference_quaternion_bit_for_bit() {
+        let ac = AlignConstrain::new(&Vector3::new(0.1, -0.2, 1.0), &Vector3::new(0.0, 1.0, 0.3), 1e-2).unwrap();
+        // A deterministic spread of directions (a rotated lattice).
+        let dir = |k: usize| {
+            let a = k as f64 * 2.399_963;
+            let z = 1.0 - 2.0 * ((k as f64 * 0.618_034) % 1.0);
+            let r = (1.0 - z * z).sqrt();
+            Vector3::new(r * a.cos(), r * a.sin(), z)
+        };
+        let mut cases = 0;
+        for k in 0..200 {
+            let p = dir(k) * (1.0 + k as f64 * 7.3e4);
+            let u = p.normalize();
+            let side = u.cross(&dir(k + 500)).normalize();
+            // The secondary at angles from generic to inside the blend zone (1e-2 rad) and parallel.
+            for ang in [1.2, 0.3, 2e-2, 9e-3, 5e-3, 1e-3, 1e-6, 0.0, std::f64::consts::PI - 4e-3] {
+                let s = u * ang.cos() + side * ang.sin();
+                for f in [dir(k + 900), u + side * 0.05] {
+                    let (pj, sj, fj) = (Jet3::new(p, dir(k + 1) * 7e3, dir(k + 2)), Jet3::new(s, dir(k + 3) * 1e-3, dir(k + 4) * 1e-6), Jet3::new(f, dir(k + 5) * 1e-3, Vector3::zeros()));
+                    let r = ac.reference(&pj, &sj, &fj);
+                    assert_eq!(ac.attitude(&p, &s, &f).map(f64::to_bits), r.q_ri.map(f64::to_bits), "k {k}, angle {ang}");
+                    cases += 1;
+                }
+            }
+        }
+        assert_eq!(cases, 3600);
     }
 }

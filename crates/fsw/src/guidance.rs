@@ -46,7 +46,9 @@
 use heliotrope_model::attitude::dcm_from_quat;
 use nalgebra::{Matrix3, Vector3, Vector4};
 
-use crate::align::{AlignConstrain, AttitudeReference};
+use std::cell::OnceCell;
+
+use crate::align::{AlignConstrain, AlignVector, AttitudeReference};
 use crate::earth;
 use crate::jet::Jet3;
 use crate::models::OnboardEphemeris;
@@ -160,6 +162,8 @@ pub struct Sky {
     pub t0_ns: i64,
     c_ei0: Matrix3<f64>,
     w_e_ecef: Vector3<f64>,
+    /// The same Earth rate in ECI [rad/s].
+    w_e_eci: Vector3<f64>,
     sun0: Vector3<f64>,
 }
 
@@ -168,7 +172,8 @@ const SUN_RATE_RAD_S: f64 = std::f64::consts::TAU / (365.256_363 * 86400.0);
 
 impl Sky {
     pub fn new(t_ns: i64, eph: &dyn OnboardEphemeris) -> Self {
-        Sky { t0_ns: t_ns, c_ei0: eph.c_ecef_eci(t_ns), w_e_ecef: eph.earth_rate_ecef_rad_s(t_ns), sun0: eph.sun_dir_eci(t_ns) }
+        let (c_ei0, w_e_ecef) = (eph.c_ecef_eci(t_ns), eph.earth_rate_ecef_rad_s(t_ns));
+        Sky { t0_ns: t_ns, c_ei0, w_e_ecef, w_e_eci: c_ei0.transpose() * w_e_ecef, sun0: eph.sun_dir_eci(t_ns) }
     }
 
     fn dt(&self, t_ns: i64) -> f64 {
@@ -184,9 +189,9 @@ impl Sky {
         heliotrope_model::attitude::frame_rotation(&nalgebra::Unit::new_unchecked(self.w_e_ecef / w), w * self.dt(t_ns)) * self.c_ei0
     }
 
-    /// Earth rate in ECI.
+    /// Earth rate in ECI [rad/s].
     pub fn w_e_eci(&self) -> Vector3<f64> {
-        self.c_ei0.transpose() * self.w_e_ecef
+        self.w_e_eci
     }
 
     /// Sun direction jet (rotation about the ecliptic pole, obliquity 23.44 deg).
@@ -201,6 +206,37 @@ impl Sky {
 
     pub fn sun_eci(&self) -> Vector3<f64> {
         self.sun0
+    }
+}
+
+/// One instant's geometry for the references: each part computed on first
+/// use and shared by every reference evaluated at that instant.
+struct At<'a> {
+    t_ns: i64,
+    sky: &'a Sky,
+    o: &'a Rva,
+    /// ECI -> ECEF at `t_ns`.
+    c_ei: OnceCell<Matrix3<f64>>,
+    /// Sun direction (ECI, unit) and orbit normal `r x v` (ECI) jets at `t_ns`.
+    sun: OnceCell<Jet3>,
+    normal: OnceCell<Jet3>,
+}
+
+impl<'a> At<'a> {
+    fn new(t_ns: i64, sky: &'a Sky, o: &'a Rva) -> Self {
+        At { t_ns, sky, o, c_ei: OnceCell::new(), sun: OnceCell::new(), normal: OnceCell::new() }
+    }
+
+    fn c_ei(&self) -> &Matrix3<f64> {
+        self.c_ei.get_or_init(|| self.sky.c_ecef_eci(self.t_ns))
+    }
+
+    fn sun(&self) -> Jet3 {
+        *self.sun.get_or_init(|| self.sky.sun_jet(self.t_ns))
+    }
+
+    fn normal(&self) -> Jet3 {
+        *self.normal.get_or_init(|| self.o.orbit_normal_jet())
     }
 }
 
@@ -348,13 +384,13 @@ impl References {
         }
     }
 
-    /// Line of sight from the spacecraft to target `k`, ECI, with derivatives.
-    pub fn los_jet(&self, k: usize, t_ns: i64, sky: &Sky, o: &Rva) -> Jet3 {
-        let c_ie = sky.c_ecef_eci(t_ns).transpose();
-        let w = sky.w_e_eci();
+    /// Line of sight from the spacecraft to target `k`, ECI [m], with derivatives.
+    fn los_jet(&self, k: usize, at: &At) -> Jet3 {
+        let c_ie = at.c_ei().transpose();
+        let w = at.sky.w_e_eci();
         let rt = c_ie * self.targets[k].r_ecef_m;
         let vt = w.cross(&rt);
-        Jet3::new(rt - o.r, vt - o.v, w.cross(&vt) - o.a)
+        Jet3::new(rt - at.o.r, vt - at.o.v, w.cross(&vt) - at.o.a)
     }
 
     /// Elevation of the spacecraft above target `k`'s horizon [rad].
@@ -366,59 +402,58 @@ impl References {
 
     /// A source's reference at `t_ns` (orbit state `o` at that time).
     pub fn eval(&self, s: &Source, t_ns: i64, sky: &Sky, o: &Rva) -> AttitudeReference {
+        self.eval_at::<Jet3>(s, &At::new(t_ns, sky, o))
+    }
+
+    /// A source's reference at one instant: with jets ([`Jet3`]) the
+    /// reference with its rate and acceleration, with plain vectors
+    /// ([`Vector3`]) its attitude `q_ri` alone (bit for bit the same).
+    fn eval_at<V: AlignVector>(&self, s: &Source, at: &At) -> V::Attitude {
         match *s {
-            Source::Target { index, roll: Roll::Sun } => self.sun_roll(index, t_ns, sky, o).0,
-            Source::Target { index, roll: Roll::Frozen(d) } => self.track_frozen.reference(&self.los_jet(index, t_ns, sky, o), &Jet3::constant(d), &o.orbit_normal_jet()),
-            Source::SunSafe => self.safe.reference(&sky.sun_jet(t_ns), &o.orbit_normal_jet(), &Jet3::constant(-o.r)),
-            Source::Inertial { q_bi, omega_b, t0_ns } => AttitudeReference {
-                q_ri: quat::propagate(&q_bi, &omega_b, (t_ns - t0_ns) as f64 * 1e-9),
+            Source::Target { index, roll: Roll::Sun } => self.track.solve(&V::from_jet(self.los_jet(index, at)), &V::from_jet(at.sun()), &V::from_jet(at.normal())),
+            Source::Target { index, roll: Roll::Frozen(d) } => self.track_frozen.solve(&V::from_jet(self.los_jet(index, at)), &V::constant(d), &V::from_jet(at.normal())),
+            Source::SunSafe => self.safe.solve(&V::from_jet(at.sun()), &V::from_jet(at.normal()), &V::constant(-at.o.r)),
+            Source::Inertial { q_bi, omega_b, t0_ns } => V::from_reference(AttitudeReference {
+                q_ri: quat::propagate(&q_bi, &omega_b, (at.t_ns - t0_ns) as f64 * 1e-9),
                 omega_r_rad_s: omega_b,
                 omega_dot_r_rad_s2: Vector3::zeros(),
-            },
+            }),
         }
     }
 
     /// Target `k`'s Sun-roll reference at `t_ns` ([`Roll::Sun`]), with the
     /// line-of-sight and Sun jets (ECI) it was built from.
     fn sun_roll(&self, k: usize, t_ns: i64, sky: &Sky, o: &Rva) -> (AttitudeReference, Jet3, Jet3) {
-        let (los, sun) = (self.los_jet(k, t_ns, sky, o), sky.sun_jet(t_ns));
-        (self.track.reference(&los, &sun, &o.orbit_normal_jet()), los, sun)
+        let at = At::new(t_ns, sky, o);
+        let (los, sun) = (self.los_jet(k, &at), at.sun());
+        (self.track.reference(&los, &sun, &at.normal()), los, sun)
     }
 
-    /// The blended attitude of a transition at `t_ns` (value only).
+    /// The blended attitude of a transition at `t_ns` (value only: the
+    /// references' attitudes without their jets).
     fn blend_q(&self, tr: &Transition, t_ns: i64, sky: &Sky, o: &Rva) -> Vector4<f64> {
         let (sigma, _, _) = tr.profile.sigma((t_ns - tr.t0_ns) as f64 * 1e-9);
+        let at = At::new(t_ns, sky, o);
         if tr.sun_aware {
             if let (Source::Target { index: a, .. }, Source::Target { index: b, .. }) = (tr.from, tr.to) {
                 // Along the great circle of lines of sight with the Sun-constrained
                 // roll; the rotations from that path's ends to the two references
                 // (a frozen roll at either end) blended out and in, so the
                 // blend starts and ends exactly on them.
-                let along = |s: f64| self.track.reference(&Jet3::constant(self.sun_aware_los(a, b, s, t_ns, sky, o)), &sky.sun_jet(t_ns), &o.orbit_normal_jet()).q_ri;
-                let qa = self.eval(&tr.from, t_ns, sky, o).q_ri;
-                let qb = self.eval(&tr.to, t_ns, sky, o).q_ri;
+                let (la, lb) = (self.los_jet(a, &at).v.normalize(), self.los_jet(b, &at).v.normalize());
+                let (sun, normal) = (at.sun().v, at.normal().v);
+                let along = |s: f64| self.track.attitude(&great_circle(&la, &lb, s), &sun, &normal);
+                let qa = self.eval_at::<Vector3<f64>>(&tr.from, &at);
+                let qb = self.eval_at::<Vector3<f64>>(&tr.to, &at);
                 let ra = quat::error_rotation_vector(&qa, &along(0.0));
                 let rb = quat::error_rotation_vector(&qb, &along(1.0));
                 return quat::mul(&quat::from_rotation_vector(&(ra * (1.0 - sigma) + rb * sigma)), &along(sigma));
             }
         }
-        let qa = self.eval(&tr.from, t_ns, sky, o).q_ri;
-        let qb = self.eval(&tr.to, t_ns, sky, o).q_ri;
+        let qa = self.eval_at::<Vector3<f64>>(&tr.from, &at);
+        let qb = self.eval_at::<Vector3<f64>>(&tr.to, &at);
         let phi = branch_near(quat::error_rotation_vector(&qb, &qa), &tr.phi_ref);
         quat::mul(&quat::from_rotation_vector(&(phi * sigma)), &qa)
-    }
-
-    /// The line of sight a fraction `sigma` along the great circle from target
-    /// `a`'s to target `b`'s at `t_ns` (ECI, unit).
-    fn sun_aware_los(&self, a: usize, b: usize, sigma: f64, t_ns: i64, sky: &Sky, o: &Rva) -> Vector3<f64> {
-        let la = self.los_jet(a, t_ns, sky, o).v.normalize();
-        let lb = self.los_jet(b, t_ns, sky, o).v.normalize();
-        let ang = la.cross(&lb).norm().atan2(la.dot(&lb));
-        if ang < 1e-9 {
-            la
-        } else {
-            (la * ((1.0 - sigma) * ang).sin() + lb * (sigma * ang).sin()).normalize()
-        }
     }
 
     /// Smallest angle between the Sun-aware path's line of sight and the Sun
@@ -429,10 +464,11 @@ impl References {
         let t_mid = tr.t0_ns + (tr.end_ns() - tr.t0_ns) / 2;
         let mut pred = *orbit;
         let o = rva_at(&mut pred, t_mid);
-        let sun = sky.sun_jet(t_mid).v;
+        let at = At::new(t_mid, sky, &o);
+        let (la, lb, sun) = (self.los_jet(a, &at).v.normalize(), self.los_jet(b, &at).v.normalize(), at.sun().v);
         (0..=32)
             .map(|k| {
-                let los = self.sun_aware_los(a, b, k as f64 / 32.0, t_mid, sky, &o);
+                let los = great_circle(&la, &lb, k as f64 / 32.0);
                 los.cross(&sun).norm().atan2(los.dot(&sun).abs())
             })
             .fold(f64::INFINITY, f64::min)
@@ -592,6 +628,17 @@ fn branch_near(phi: Vector3<f64>, reference: &Vector3<f64>) -> Vector3<f64> {
         alt
     } else {
         phi
+    }
+}
+
+/// The line of sight a fraction `sigma` along the great circle from unit
+/// vector `la` to unit vector `lb` (unit; `la` when they coincide).
+fn great_circle(la: &Vector3<f64>, lb: &Vector3<f64>, sigma: f64) -> Vector3<f64> {
+    let ang = la.cross(lb).norm().atan2(la.dot(lb));
+    if ang < 1e-9 {
+        *la
+    } else {
+        (la * ((1.0 - sigma) * ang).sin() + lb * (sigma * ang).sin()).normalize()
     }
 }
 
@@ -948,6 +995,35 @@ impl Guidance {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::models::AnalyticEphemeris;
+
+    /// The value-only evaluation of every kind of source is bit for bit the
+    /// `q_ri` of the evaluation with jets, at instants spread over an orbit.
+    #[test]
+    fn value_only_sources_are_the_references_quaternions() {
+        let eph = AnalyticEphemeris::default();
+        let targets = vec![Target::from_geodetic("a", 0.3, 1.0, 0.0), Target::from_geodetic("b", -0.8, -2.5, 100.0)];
+        let refs = References::new(targets, GuidanceSettings::default()).unwrap();
+        let sources = [
+            Source::Target { index: 0, roll: Roll::Sun },
+            Source::Target { index: 1, roll: Roll::Sun },
+            Source::Target { index: 0, roll: Roll::Frozen(Vector3::new(0.3, -0.9, 0.2).normalize()) },
+            Source::SunSafe,
+            Source::Inertial { q_bi: Vector4::new(0.1, -0.5, 0.3, 0.8).normalize(), omega_b: Vector3::new(1e-3, 2e-3, -4e-3), t0_ns: 5_000_000_000 },
+        ];
+        let (r0, w) = (earth::R_EARTH_M + 525e3, (earth::MU_EARTH_M3_S2 / (earth::R_EARTH_M + 525e3).powi(3)).sqrt());
+        for k in 0..60 {
+            let t_ns = k * 97_300_000_000;
+            let u = w * t_ns as f64 * 1e-9;
+            let (c, s) = u.sin_cos();
+            let o = Rva { r: Vector3::new(r0 * c, 0.1 * r0 * s, r0 * s), v: Vector3::new(-s, 0.1 * c, c) * (r0 * w), a: Vector3::new(-c, -0.1 * s, -s) * (r0 * w * w) };
+            let sky = Sky::new(t_ns - 400_000_000, &eph);
+            for src in &sources {
+                let q = refs.eval_at::<Vector3<f64>>(src, &At::new(t_ns, &sky, &o));
+                assert_eq!(q.map(f64::to_bits), refs.eval(src, t_ns, &sky, &o).q_ri.map(f64::to_bits), "{src:?} at {t_ns} ns");
+            }
+        }
+    }
 
     #[test]
     fn slew_profile_is_c2_and_reaches_one() {
