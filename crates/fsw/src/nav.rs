@@ -296,10 +296,11 @@ impl Mekf {
         } else {
             (Matrix3::identity() - wx * dt, -Matrix3::identity() * dt + wx * (0.5 * dt * dt))
         };
-        let mut phi = Matrix6::identity();
-        phi.fixed_view_mut::<3, 3>(0, 0).copy_from(&phi11);
+        // The transition matrix is [top; [0 I]] with top = [phi11, phi12] (phi12 with the gyro only).
+        let mut top = SMatrix::<f64, 3, 6>::zeros();
+        top.fixed_view_mut::<3, 3>(0, 0).copy_from(&phi11);
         if gyro {
-            phi.fixed_view_mut::<3, 3>(0, 3).copy_from(&phi12);
+            top.fixed_view_mut::<3, 3>(0, 3).copy_from(&phi12);
         }
         let (sv2, su2) = (self.settings.arw_rad_rt_s.powi(2), self.settings.rrw_rad_s_rt_s.powi(2));
         let q11 = if gyro { sv2 * dt + su2 * dt * dt * dt / 3.0 } else { 0.0 };
@@ -312,9 +313,11 @@ impl Mekf {
             q[(i + 3, i)] = q12;
             q[(i + 3, i + 3)] = q22;
         }
-        self.p = phi * self.p * phi.transpose() + q;
+        // phi P phi^T = (phi (phi P)^T)^T, phi's identity rows skipped (the same values as the dense products).
+        let phi_p = with_identity_rows(&top, &self.p);
+        self.p = with_identity_rows(&top, &phi_p.transpose()).transpose() + q;
         for c in &mut self.considered {
-            c.cross = phi * c.cross;
+            c.cross = with_identity_rows(&top, &c.cross);
         }
         self.q_bi = quat::propagate(&self.q_bi, w, dt);
         self.t_ns = t_ns;
@@ -325,16 +328,17 @@ impl Mekf {
     /// covariance `r` and, for `consider = Some((i, G))`, the considered error
     /// `p` of index `i` (Schmidt-Kalman: the gain and every covariance account
     /// for it, `p` itself is not updated). Returns false if gated out.
+    /// The products with `H` and `I - K H` skip `H`'s zero block and the
+    /// identity columns of `I - K H`: the same sums as the dense products less
+    /// their zero terms, so the same values.
     fn update3(&mut self, y: &Vector3<f64>, h_att: &Matrix3<f64>, r: &Matrix3<f64>, consider: Option<(usize, Matrix3<f64>)>) -> bool {
-        let mut h = SMatrix::<f64, 3, 6>::zeros();
-        h.fixed_view_mut::<3, 3>(0, 0).copy_from(h_att);
         // The considered error's cross-covariance with the state and its covariance, as the measurement sees them.
         let p_yp = consider.map(|(i, g)| (self.considered[i].cross * g.transpose(), g * self.considered[i].cov * g.transpose()));
-        // Cross-covariance of the state with the measurement error, and the innovation covariance.
-        let mut ph = self.p * h.transpose();
-        let mut s = h * ph + r;
+        // Cross-covariance of the state with the measurement error (P H^T), and the innovation covariance.
+        let mut ph = self.p.fixed_columns::<3>(0) * h_att.transpose();
+        let mut s = h_att * ph.fixed_rows::<3>(0) + r;
         if let Some((c, a)) = &p_yp {
-            let hc = h * c;
+            let hc = h_att * c.fixed_rows::<3>(0);
             ph += c;
             s += hc + hc.transpose() + a;
         }
@@ -348,16 +352,18 @@ impl Mekf {
         }
         let k = ph * s_inv;
         let dx = k * y;
-        // Joseph form with the considered error: x+ = (I - K H) x - K (G p + v).
-        let ikh = Matrix6::identity() - k * h;
-        let mut p = ikh * self.p * ikh.transpose() + k * r * k.transpose();
+        // Joseph form with the considered error: x+ = (I - K H) x - K (G p + v),
+        // with I - K H = [ikh_left | [0; I]].
+        let ikh_left = Matrix6::<f64>::identity().fixed_columns::<3>(0) - k * h_att;
+        let ikh_p = with_identity_cols(&ikh_left, &self.p);
+        let mut p = with_identity_cols(&ikh_left, &ikh_p.transpose()).transpose() + k * r * k.transpose();
         if let Some((c, a)) = &p_yp {
-            let cross = ikh * c * k.transpose();
+            let cross = with_identity_cols(&ikh_left, c) * k.transpose();
             p += k * a * k.transpose() - cross - cross.transpose();
         }
         self.p = (p + p.transpose()) * 0.5;
         for (j, c) in self.considered.iter_mut().enumerate() {
-            c.cross = ikh * c.cross;
+            c.cross = with_identity_cols(&ikh_left, &c.cross);
             if let Some((_, g)) = consider.filter(|(i, _)| *i == j) {
                 c.cross -= k * g * c.cov;
             }
@@ -433,6 +439,26 @@ impl Mekf {
         let consider = bias.then(|| (self.heads.len(), (Matrix3::identity() - m * m.transpose()) / meas_b.norm()));
         self.update3(&y, &skew(&pred), &rcov, consider)
     }
+}
+
+/// `[left | [0; I]] x` for a 6x6 matrix whose last three columns are those of
+/// the identity, given its first three (`left`): `left x_top`, plus `x`'s
+/// last three rows on its last three rows. The dense product's sums less
+/// their zero terms (in the same order), so the same values.
+fn with_identity_cols<const N: usize>(left: &SMatrix<f64, 6, 3>, x: &SMatrix<f64, 6, N>) -> SMatrix<f64, 6, N> {
+    let mut y = left * x.fixed_rows::<3>(0);
+    let bottom = y.fixed_rows::<3>(3) + x.fixed_rows::<3>(3);
+    y.fixed_rows_mut::<3>(3).copy_from(&bottom);
+    y
+}
+
+/// `[top; [0 I]] x` for a 6x6 matrix whose last three rows are those of the
+/// identity, given its first three (`top`): `top x` on the first three rows,
+/// `x`'s last three rows as they are. The same values as the dense product.
+fn with_identity_rows<const N: usize>(top: &SMatrix<f64, 3, 6>, x: &SMatrix<f64, 6, N>) -> SMatrix<f64, 6, N> {
+    let mut y = *x;
+    y.fixed_rows_mut::<3>(0).copy_from(&(top * x));
+    y
 }
 
 /// A star-tracker head's attitude noise covariance in B: `cross_rad` (1 sigma)
@@ -638,6 +664,49 @@ impl JointEstimator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The structured products equal the dense ones they replace, value for
+    /// value (`==`: a zero may differ in sign only), over random matrices
+    /// with exact zeros and ones among their entries.
+    #[test]
+    fn identity_block_products_equal_the_dense_products() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            match seed % 8 {
+                0 => 0.0,
+                1 => 1.0,
+                _ => (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0,
+            }
+        };
+        for _ in 0..2000 {
+            let top = SMatrix::<f64, 3, 6>::from_fn(|_, _| next());
+            let left = SMatrix::<f64, 6, 3>::from_fn(|_, _| next());
+            let x = Matrix6::from_fn(|_, _| next() * 1e-3);
+            let x3 = SMatrix::<f64, 6, 3>::from_fn(|_, _| next());
+            let mut phi = Matrix6::identity();
+            phi.fixed_rows_mut::<3>(0).copy_from(&top);
+            let mut ikh = Matrix6::identity();
+            ikh.fixed_columns_mut::<3>(0).copy_from(&left);
+            assert_eq!(with_identity_rows(&top, &x), phi * x);
+            assert_eq!(with_identity_rows(&top, &x3), phi * x3);
+            assert_eq!(with_identity_rows(&top, &with_identity_rows(&top, &x).transpose()).transpose(), phi * x * phi.transpose());
+            assert_eq!(with_identity_cols(&left, &x), ikh * x);
+            assert_eq!(with_identity_cols(&left, &x3), ikh * x3);
+            assert_eq!(with_identity_cols(&left, &with_identity_cols(&left, &x).transpose()).transpose(), ikh * x * ikh.transpose());
+            // H = [h_att, 0]: P H^T, H X and K H as the update forms them.
+            let h_att = Matrix3::from_fn(|_, _| next());
+            let mut h = SMatrix::<f64, 3, 6>::zeros();
+            h.fixed_columns_mut::<3>(0).copy_from(&h_att);
+            assert_eq!(x.fixed_columns::<3>(0) * h_att.transpose(), x * h.transpose());
+            assert_eq!(h_att * x3.fixed_rows::<3>(0), h * x3);
+            let dense_ikh = Matrix6::identity() - x3 * h;
+            assert_eq!(dense_ikh.fixed_columns::<3>(0), Matrix6::<f64>::identity().fixed_columns::<3>(0) - x3 * h_att);
+            assert_eq!(dense_ikh.fixed_columns::<3>(3), Matrix6::<f64>::identity().fixed_columns::<3>(3));
+        }
+    }
 
     #[test]
     fn css_recovers_the_sun() {
