@@ -192,6 +192,10 @@ impl Nominal {
     /// cross terms between two moving joints, products of their rates, are
     /// second order and left out).
     pub fn coupling_torque_scaled_b(&mut self, omega_b: &Vector3<f64>, omega_dot_b: &Vector3<f64>, theta_dot: &[f64], theta_ddot: &[f64], gain: &[f64]) -> Vector3<f64> {
+        if theta_dot.iter().zip(theta_ddot).all(|(r, a)| *r == 0.0 && *a == 0.0) {
+            // No joint moving: no share, and no sweep to run for it.
+            return Vector3::zeros();
+        }
         let (mut rate, mut acc) = (std::mem::take(&mut self.single_rate), std::mem::take(&mut self.single_acc));
         self.sweep(omega_b, omega_dot_b, &rate, &acc, &Vector3::zeros());
         let rest = self.sub_n[0];

@@ -77,3 +77,26 @@ fn joints_at_rest_reduce_to_lumped_isys() {
         assert!(nom.coupling_torque_b(&w, &wd, &[0.0, 0.0], &[0.0, 0.0]).norm() < 1e-15);
     }
 }
+
+/// The per-joint scaled coupling torque: exactly zero with every joint at
+/// rest (the early return), and with one joint moving that joint's coupling
+/// torque times its gain.
+#[test]
+fn scaled_coupling_is_zero_at_rest_and_each_moving_joints_share() {
+    let sc = common::reference_craft();
+    let mut nom = Nominal::new(sc.clone());
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(13);
+    for _ in 0..200 {
+        let theta = [rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)];
+        nom.set_angles(&theta);
+        let (w, wd) = (v3(&mut rng, 0.1), v3(&mut rng, 0.01));
+        let gain = [rng.random_range(0.5..1.5), rng.random_range(0.5..1.5)];
+        assert_eq!(nom.coupling_torque_scaled_b(&w, &wd, &[0.0, 0.0], &[0.0, 0.0], &gain), Vector3::zeros());
+        let (rate, acc) = (rng.random_range(-0.02..0.02), rng.random_range(-0.05..0.05));
+        for (k, r, a) in [(0, [rate, 0.0], [acc, 0.0]), (1, [0.0, rate], [0.0, 0.0]), (1, [0.0, 0.0], [0.0, acc])] {
+            let one = nom.coupling_torque_b(&w, &wd, &r, &a);
+            assert!(one.norm() > 0.0);
+            assert_eq!(nom.coupling_torque_scaled_b(&w, &wd, &r, &a, &gain), one * gain[k]);
+        }
+    }
+}
