@@ -143,16 +143,22 @@ impl DriveIdentifier {
         }
     }
 
-    /// Residual of sample `k` of the watched move for acceleration `a`, rate
-    /// limit `v`, offset `b` and start delay `tau` [s].
-    fn residual(w: &Window, p: &Vector4<f64>, k: usize) -> f64 {
-        let m = MoveProfile::new(w.t0_s + p[3], w.from_rad, w.to_rad, p[1], p[0]);
-        w.theta[k] - (m.at(w.t[k]).0 - w.from_rad + p[2])
+    /// The watched move's profile for `p = (a, v, b, tau)`: acceleration
+    /// `a`, rate limit `v` and start delay `tau` [s] (the offset `b` enters
+    /// the residual), built once for all of its samples.
+    fn profile(w: &Window, p: &Vector4<f64>) -> MoveProfile {
+        MoveProfile::new(w.t0_s + p[3], w.from_rad, w.to_rad, p[1], p[0])
+    }
+
+    /// Residual of sample `k` of the watched move against profile `m` with offset `b` [rad].
+    fn residual(w: &Window, m: &MoveProfile, b: f64, k: usize) -> f64 {
+        w.theta[k] - (m.at(w.t[k]).0 - w.from_rad + b)
     }
 
     /// Residual sum of squares of the watched move's samples.
     fn rss(w: &Window, p: &Vector4<f64>) -> f64 {
-        (w.first..w.n).map(|k| Self::residual(w, p, k).powi(2)).sum()
+        let m = Self::profile(w, p);
+        (w.first..w.n).map(|k| Self::residual(w, &m, p[2], k).powi(2)).sum()
     }
 
     /// Damped Gauss-Newton over `p = (a, v, b, tau)` (`v` held when
@@ -165,16 +171,21 @@ impl DriveIdentifier {
         for _ in 0..MAX_ITERATIONS {
             jtj = Matrix4::zeros();
             let mut jtr = Vector4::zeros();
+            // The profiles at p and at each parameter's finite-difference step, with their offsets.
+            let m = Self::profile(w, &p);
+            let stepped: [(MoveProfile, f64); 4] = std::array::from_fn(|i| {
+                let mut q = p;
+                q[i] += h[i];
+                (Self::profile(w, &q), q[2])
+            });
             for k in w.first..w.n {
-                let r = Self::residual(w, &p, k);
+                let r = Self::residual(w, &m, p[2], k);
                 let mut j = Vector4::zeros();
-                for i in 0..4 {
+                for (i, (mq, bq)) in stepped.iter().enumerate() {
                     if i == 1 && !with_rate {
                         continue;
                     }
-                    let mut q = p;
-                    q[i] += h[i];
-                    j[i] = -(Self::residual(w, &q, k) - r) / h[i];
+                    j[i] = -(Self::residual(w, mq, *bq, k) - r) / h[i];
                 }
                 jtj += j * j.transpose();
                 jtr += j * r;
