@@ -440,9 +440,9 @@ impl References {
                 // roll; the rotations from that path's ends to the two references
                 // (a frozen roll at either end) blended out and in, so the
                 // blend starts and ends exactly on them.
-                let (la, lb) = (self.los_jet(a, &at).v.normalize(), self.los_jet(b, &at).v.normalize());
+                let path = GreatCircle::new(self.los_jet(a, &at).v.normalize(), self.los_jet(b, &at).v.normalize());
                 let (sun, normal) = (at.sun().v, at.normal().v);
-                let along = |s: f64| self.track.attitude(&great_circle(&la, &lb, s), &sun, &normal);
+                let along = |s: f64| self.track.attitude(&path.at(s), &sun, &normal);
                 let qa = self.eval_at::<Vector3<f64>>(&tr.from, &at);
                 let qb = self.eval_at::<Vector3<f64>>(&tr.to, &at);
                 let ra = quat::error_rotation_vector(&qa, &along(0.0));
@@ -465,10 +465,10 @@ impl References {
         let mut pred = *orbit;
         let o = rva_at(&mut pred, t_mid);
         let at = At::new(t_mid, sky, &o);
-        let (la, lb, sun) = (self.los_jet(a, &at).v.normalize(), self.los_jet(b, &at).v.normalize(), at.sun().v);
+        let (path, sun) = (GreatCircle::new(self.los_jet(a, &at).v.normalize(), self.los_jet(b, &at).v.normalize()), at.sun().v);
         (0..=32)
             .map(|k| {
-                let los = great_circle(&la, &lb, k as f64 / 32.0);
+                let los = path.at(k as f64 / 32.0);
                 los.cross(&sun).norm().atan2(los.dot(&sun).abs())
             })
             .fold(f64::INFINITY, f64::min)
@@ -631,14 +631,27 @@ fn branch_near(phi: Vector3<f64>, reference: &Vector3<f64>) -> Vector3<f64> {
     }
 }
 
-/// The line of sight a fraction `sigma` along the great circle from unit
-/// vector `la` to unit vector `lb` (unit; `la` when they coincide).
-fn great_circle(la: &Vector3<f64>, lb: &Vector3<f64>, sigma: f64) -> Vector3<f64> {
-    let ang = la.cross(lb).norm().atan2(la.dot(lb));
-    if ang < 1e-9 {
-        *la
-    } else {
-        (la * ((1.0 - sigma) * ang).sin() + lb * (sigma * ang).sin()).normalize()
+/// The great circle from unit vector `from` to unit vector `to` (the lines
+/// of sight of a Sun-aware slew's two targets at one instant, ECI).
+struct GreatCircle {
+    from: Vector3<f64>,
+    to: Vector3<f64>,
+    angle_rad: f64,
+}
+
+impl GreatCircle {
+    fn new(from: Vector3<f64>, to: Vector3<f64>) -> Self {
+        GreatCircle { angle_rad: from.cross(&to).norm().atan2(from.dot(&to)), from, to }
+    }
+
+    /// The unit vector a fraction `sigma` along it (`from` when the two coincide).
+    fn at(&self, sigma: f64) -> Vector3<f64> {
+        let ang = self.angle_rad;
+        if ang < 1e-9 {
+            self.from
+        } else {
+            (self.from * ((1.0 - sigma) * ang).sin() + self.to * (sigma * ang).sin()).normalize()
+        }
     }
 }
 
