@@ -14,9 +14,16 @@ use heliotrope_env::{EnvError, Epoch};
 use heliotrope_fsw::models::{OnboardEphemeris, OnboardOrbitModel};
 use nalgebra::{Matrix3, Vector3};
 
-/// Slowly varying quantities are re-evaluated at most this often [ns]; the
-/// Earth rotation over the hold is applied exactly.
-const HOLD_NS: i64 = 1_000_000_000;
+/// The Sun direction is re-evaluated at most this often [ns] (it moves
+/// 2e-7 rad/s: at most 2e-7 rad behind).
+const SUN_HOLD_NS: i64 = 1_000_000_000;
+/// The Earth orientation (precession, nutation, polar motion, rotation
+/// angle) is evaluated at most this often [ns]; the rotation at the uniform
+/// Earth rate is applied over the hold. What the hold leaves out over 10 s:
+/// precession and nutation (below 1e-11 rad/s) and the tilt of the rotation
+/// axis by polar motion (below 1e-6 rad, times the 7e-4 rad turned): below
+/// 1e-9 rad, a millimetre at a target, against star-tracker noise of 3e-5 rad.
+const EARTH_HOLD_NS: i64 = 10_000_000_000;
 
 /// Sun, field and Earth orientation from the env crate's models.
 pub struct EnvEphemeris {
@@ -35,13 +42,13 @@ impl EnvEphemeris {
         Ok(EnvEphemeris { epoch0, eop: EarthOrientation::default(), igrf: Igrf::igrf14().at(epoch0)?, sun: Cell::new(None), earth: Cell::new(None) })
     }
 
-    /// `eval(epoch)` at the last hold point at or before `t_ns`, from `cache`
-    /// or evaluated into it, and the hold point [ns].
-    fn held<T: Copy>(&self, cache: &Cell<Option<(i64, T)>>, t_ns: i64, eval: impl Fn(Epoch) -> T) -> (i64, T) {
+    /// `eval(epoch)` at the last hold point (a multiple of `hold_ns`) at or
+    /// before `t_ns`, from `cache` or evaluated into it, and the hold point [ns].
+    fn held<T: Copy>(&self, cache: &Cell<Option<(i64, T)>>, hold_ns: i64, t_ns: i64, eval: impl Fn(Epoch) -> T) -> (i64, T) {
         match cache.get() {
-            Some(c) if t_ns >= c.0 && t_ns - c.0 < HOLD_NS => c,
+            Some(c) if t_ns >= c.0 && t_ns - c.0 < hold_ns => c,
             _ => {
-                let t0 = t_ns - t_ns.rem_euclid(HOLD_NS);
+                let t0 = t_ns - t_ns.rem_euclid(hold_ns);
                 let c = (t0, eval(add_seconds(self.epoch0, t0 as f64 * 1e-9)));
                 cache.set(Some(c));
                 c
@@ -52,7 +59,7 @@ impl EnvEphemeris {
 
 impl OnboardEphemeris for EnvEphemeris {
     fn sun_dir_eci(&self, t_ns: i64) -> Vector3<f64> {
-        self.held(&self.sun, t_ns, |e| sun_position_gcrf_m(e).normalize()).1
+        self.held(&self.sun, SUN_HOLD_NS, t_ns, |e| sun_position_gcrf_m(e).normalize()).1
     }
 
     fn b_field_eci_t(&self, t_ns: i64, r_eci_m: &Vector3<f64>) -> Vector3<f64> {
@@ -61,7 +68,7 @@ impl OnboardEphemeris for EnvEphemeris {
     }
 
     fn c_ecef_eci(&self, t_ns: i64) -> Matrix3<f64> {
-        let (t0, c0) = self.held(&self.earth, t_ns, |e| c_itrf_gcrf(e, &self.eop));
+        let (t0, c0) = self.held(&self.earth, EARTH_HOLD_NS, t_ns, |e| c_itrf_gcrf(e, &self.eop));
         heliotrope_env::frames::rot3(heliotrope_fsw::earth::OMEGA_EARTH_RAD_S * (t_ns - t0) as f64 * 1e-9) * c0
     }
 }
@@ -84,5 +91,33 @@ impl OnboardOrbitModel for TleOrbit {
     fn rv_eci(&self, t_ns: i64) -> Option<(Vector3<f64>, Vector3<f64>)> {
         let minutes = (add_seconds(self.epoch0, t_ns as f64 * 1e-9) - self.tle.epoch()).to_seconds() / 60.0;
         self.tle.state_teme_m(minutes).ok().map(|(r, v)| (self.c_gcrf_teme * r, self.c_gcrf_teme * v))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Held and re-evaluated at a spread of instants over two minutes (hold
+    /// points included), the Earth orientation stays within 1e-9 rad of the
+    /// full model and the Sun within 3e-7 rad of its position.
+    #[test]
+    fn held_earth_orientation_and_sun_stay_on_the_full_models() {
+        let epoch0 = heliotrope_env::time::parse_epoch("2025-06-21T00:00:00Z").unwrap();
+        let eph = EnvEphemeris::new(epoch0).unwrap();
+        let (mut worst_earth, mut worst_sun): (f64, f64) = (0.0, 0.0);
+        for k in 0..=400 {
+            let t_ns = k * 300_000_000 + (k % 7) * 13_000_000;
+            let e = add_seconds(epoch0, t_ns as f64 * 1e-9);
+            let d = eph.c_ecef_eci(t_ns) * c_itrf_gcrf(e, &EarthOrientation::default()).transpose();
+            // The rotation angle from the skew part (the trace's acos has a 1e-8 floor).
+            let skew = Vector3::new(d[(2, 1)] - d[(1, 2)], d[(0, 2)] - d[(2, 0)], d[(1, 0)] - d[(0, 1)]) * 0.5;
+            worst_earth = worst_earth.max(skew.norm());
+            let s = sun_position_gcrf_m(e).normalize();
+            worst_sun = worst_sun.max(eph.sun_dir_eci(t_ns).cross(&s).norm());
+        }
+        println!("held Earth orientation within {worst_earth:.2e} rad, Sun within {worst_sun:.2e} rad");
+        assert!(worst_earth < 1e-9, "{worst_earth:e}");
+        assert!(worst_sun < 3e-7, "{worst_sun:e}");
     }
 }
