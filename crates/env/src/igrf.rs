@@ -101,6 +101,23 @@ impl Igrf {
     }
 }
 
+/// The constants `[2n - 1, sqrt((n - 1)^2 - m^2), sqrt(n^2 - m^2)]` of the
+/// Schmidt semi-normalised Legendre recursion in degree `n` (index `[n][m]`,
+/// `n > m`; the middle one 0 for `n = m + 1`), computed once.
+fn legendre_recursion() -> &'static [[[f64; 3]; N]; N] {
+    static TABLE: OnceLock<[[[f64; 3]; N]; N]> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = [[[0.0; 3]; N]; N];
+        for (n, row) in t.iter_mut().enumerate() {
+            for (m, k) in row.iter_mut().enumerate().take(n) {
+                let (nf, mf) = (n as f64, m as f64);
+                *k = [2.0 * nf - 1.0, ((nf - 1.0) * (nf - 1.0) - mf * mf).max(0.0).sqrt(), (nf * nf - mf * mf).sqrt()];
+            }
+        }
+        t
+    })
+}
+
 impl IgrfField {
     /// Field at an Earth-fixed position [m], in ITRF [T].
     pub fn b_itrf_t(&self, r_itrf_m: &Vector3<f64>) -> Vector3<f64> {
@@ -110,6 +127,7 @@ impl IgrfField {
         let phi = r_itrf_m.y.atan2(r_itrf_m.x);
         // Schmidt semi-normalised P_n^m(cos theta) and dP/dtheta.
         let (mut p, mut dp) = ([[0.0; N]; N], [[0.0; N]; N]);
+        let recursion = legendre_recursion();
         p[0][0] = 1.0;
         for m in 0..N {
             if m >= 1 {
@@ -118,9 +136,7 @@ impl IgrfField {
                 dp[m][m] = k * (ct * p[m - 1][m - 1] + st * dp[m - 1][m - 1]);
             }
             for n in (m + 1)..N {
-                let a = (2 * n - 1) as f64;
-                let b = (((n - 1) * (n - 1)) as f64 - (m * m) as f64).max(0.0).sqrt();
-                let c = ((n * n - m * m) as f64).sqrt();
+                let [a, b, c] = recursion[n][m];
                 let (p2, dp2) = if n >= 2 { (p[n - 2][m], dp[n - 2][m]) } else { (0.0, 0.0) };
                 p[n][m] = (a * ct * p[n - 1][m] - b * p2) / c;
                 dp[n][m] = (a * (ct * dp[n - 1][m] - st * p[n - 1][m]) - b * dp2) / c;
