@@ -17,9 +17,12 @@ $(STAMP): $(PY) requirements/build.txt requirements/runtime.txt requirements/tes
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements/runtime.txt -r requirements/test.txt
 	touch $(STAMP)
 
-# Builds the extension in release mode into .venv (re-run on every call; cargo is incremental).
+# Builds the extension in release mode into .venv, profile-guided where llvm-profdata is at hand
+# (tools/build_extension.sh; PGO=0 for the plain build). Re-run on every call; cargo is incremental.
+PGO ?= 1
+export PGO
 develop: $(STAMP)
-	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin develop --release --quiet
+	tools/build_extension.sh develop
 
 demo: develop
 	$(PY) -m heliotrope compare --out out/demo --force
@@ -31,9 +34,8 @@ test-python: develop
 	$(PY) -m pytest -q
 
 # The abi3 wheel (one wheel for CPython >= 3.11), into dist/.
-wheel: $(STAMP)
-	rm -rf dist
-	VIRTUAL_ENV=$(abspath $(VENV)) PATH=$(abspath $(VENV))/bin:$$PATH $(VENV)/bin/maturin build --release --quiet --out dist
+wheel: develop
+	tools/build_extension.sh wheel
 
 # The wheel installed into a fresh virtualenv, run from outside the checkout (tests/test_wheel.py).
 test-wheel: wheel
