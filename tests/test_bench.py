@@ -130,3 +130,29 @@ def test_peer_spec_names_what_the_scenario_lacks():
     scenario["spacecraft"]["wheel"] = scenario["spacecraft"]["wheel"][:3]
     with pytest.raises(peers.PeerSpecError, match="four wheels.*3 wheels"):
         peers.peer_spec(scenario, 1.0)
+
+
+def _fidelity():
+    spec = importlib.util.spec_from_file_location("fidelity", ROOT / "bench" / "fidelity.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_fidelity_rigid_panels_keep_the_craft_mass_properties():
+    """bench/fidelity.py's rigid variant merges each flexible panel into its drive output: the craft
+    lumped at zero angles (mass, CoM, inertia) is the as-flown craft's, and no sprung joint is left."""
+    fidelity = _fidelity()
+    scenario = mission.default_scenario()
+    runs = fidelity.variants(scenario)
+    flown = heliotrope.Spacecraft.from_dict(scenario["spacecraft"])
+    rigid = heliotrope.Spacecraft.from_dict(runs["+ rigid panels"]["spacecraft"])
+    assert rigid.n_joints == flown.n_joints - 2
+    for a, b in zip(model.lumped_inertia(flown, [0.0] * flown.n_joints), model.lumped_inertia(rigid, [0.0] * rigid.n_joints)):
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12)
+    bodies = runs["+ rigid panels"]["spacecraft"]["body"]
+    assert not any(b.get("joint", {}).get("stiffness_nm_rad", 0.0) > 0.0 for b in bodies)
+    plates = lambda sc: sum(len(b.get("plate", [])) for b in sc["spacecraft"]["body"])
+    assert plates(runs["+ rigid panels"]) == plates(scenario)
+    assert all(d["drive_model"] == "kinematic" for d in runs["kinematic drives"]["hw"]["array_drive"])
+    assert "drive_model" not in scenario["hw"]["array_drive"][0]          # the scenario is left as it was
