@@ -94,6 +94,56 @@ impl JointCoupling {
     }
 }
 
+/// The craft's momentum as a linear map of its speeds at given joint angles
+/// ([`Multibody::momentum_map`]), all in B: with `h_w` each rotor's axial
+/// momentum `J_w (e_w . omega_b + Omega_w)`, the angular momentum about the
+/// system CoM is `H = K omega_b + sum_j c_j theta_dot_j + sum_w e_w h_w` and
+/// the linear momentum `P = M v_b - s x omega_b + sum_j l_j theta_dot_j`
+/// (`v_b` the bus CoM velocity, `s` the first moment about the bus CoM).
+/// `K` is the bus rows' block of [`Multibody::joint_coupling`]'s reduced
+/// system (the inertia about the system CoM less the rotors' axial inertia)
+/// and `c_j` its bus-joint columns.
+#[derive(Debug, Clone)]
+pub struct MomentumMap {
+    /// `K` [kg m^2] and its Cholesky factor.
+    k_b_kg_m2: Matrix3<f64>,
+    k_chol: nalgebra::Cholesky<f64, nalgebra::U3>,
+    /// `c_j` [kg m^2], `l_j` [kg m], per joint.
+    pub angular: Vec<Vector3<f64>>,
+    pub linear: Vec<Vector3<f64>>,
+    /// First moment about the bus CoM [kg m] and total mass [kg].
+    pub first_moment_b: Vector3<f64>,
+    pub mass_kg: f64,
+    /// Every body's CoM from the bus CoM [m].
+    pub com_b_m: Vec<Vector3<f64>>,
+}
+
+impl MomentumMap {
+    /// Sized for `sc` (values set by [`Multibody::momentum_map_into`]).
+    pub fn new(sc: &Spacecraft) -> Self {
+        let n = sc.n_joints();
+        MomentumMap {
+            k_b_kg_m2: Matrix3::identity(),
+            k_chol: nalgebra::Cholesky::new(Matrix3::identity()).expect("the identity is positive definite"),
+            angular: vec![Vector3::zeros(); n],
+            linear: vec![Vector3::zeros(); n],
+            first_moment_b: Vector3::zeros(),
+            mass_kg: 0.0,
+            com_b_m: vec![Vector3::zeros(); n + 1],
+        }
+    }
+
+    /// `K` [kg m^2].
+    pub fn k_b(&self) -> &Matrix3<f64> {
+        &self.k_b_kg_m2
+    }
+
+    /// `K^-1 x`.
+    pub fn solve_k(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        self.k_chol.solve(x)
+    }
+}
+
 /// Which rows of the reduced system [`Multibody::assemble`] fills.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Rows {
@@ -105,9 +155,9 @@ enum Rows {
 }
 
 /// A spacecraft plus preallocated scratch for repeated evaluations.
-/// Results are returned explicitly; the one thing kept between calls is the
-/// bus rows of the last [`Multibody::joint_coupling`], which
-/// [`Multibody::prescribed_dynamics_into`] may reuse when asked.
+/// Results are returned explicitly; what is kept between calls is the poses
+/// of the last joint angles and their composite inertias, reused by an
+/// evaluation at the same angles.
 #[derive(Debug, Clone)]
 pub struct Multibody {
     sc: Spacecraft,
@@ -137,9 +187,8 @@ pub struct Multibody {
     rhs_free: Vec<f64>,
     free_rows: Vec<usize>,
     x_full: Vec<f64>,
-    /// `k`, `rhs` (bus rows) and the kinematics hold the assembly of the last
-    /// [`Self::joint_coupling`], untouched since.
-    coupling_assembled: bool,
+    /// `sub_a`, `sub_s`, `sub_m`, `s_lin`, `u`, `w` are those of `poses`.
+    composites_current: bool,
 }
 
 impl Multibody {
@@ -168,7 +217,7 @@ impl Multibody {
             rhs_free: Vec::with_capacity(n),
             free_rows: Vec::with_capacity(n),
             x_full: vec![0.0; n],
-            coupling_assembled: false,
+            composites_current: false,
             sc,
         }
     }
@@ -189,7 +238,7 @@ impl Multibody {
     pub fn update_poses(&mut self, theta_rad: &[f64]) -> &Poses {
         let same = self.poses_theta.as_ref().is_some_and(|t| t.len() == theta_rad.len() && t.iter().zip(theta_rad).all(|(a, b)| a.to_bits() == b.to_bits()));
         if !same {
-            self.coupling_assembled = false;
+            self.composites_current = false;
             self.poses.update(&self.sc, theta_rad);
             let t = self.poses_theta.get_or_insert_with(Vec::new);
             t.clear();
@@ -200,7 +249,6 @@ impl Multibody {
 
     /// Refreshes poses and body angular velocities (in B) for `state`.
     fn kinematics(&mut self, state: &State) {
-        self.coupling_assembled = false;
         self.update_poses(&state.theta);
         self.omega[0] = state.omega_b;
         for k in 1..self.sc.bodies.len() {
@@ -274,8 +322,13 @@ impl Multibody {
     }
 
     /// Composite inertias about the bus CoM (in B) of every subtree, without
-    /// the wheel rotors: rotational block `sub_a`, first moment `sub_s`, mass `sub_m`.
+    /// the wheel rotors: rotational block `sub_a`, first moment `sub_s`, mass
+    /// `sub_m` (kept while the poses are unchanged).
     fn composite_inertias(&mut self) {
+        if self.composites_current {
+            return;
+        }
+        self.composites_current = true;
         let nb = self.sc.bodies.len();
         for k in 0..nb {
             let pose = &self.poses.bodies[k];
@@ -338,20 +391,13 @@ impl Multibody {
     /// prescribed (`loads.prescribed_theta_ddot` all `Some`; otherwise it is
     /// that call): only the bus rows are assembled and solved, and
     /// `out.joint_torque` is left at the applied torques (the drive torques
-    /// the prescription takes are not computed). With `after_coupling` the
-    /// caller states that `state` and `loads` (up to the prescription) are
-    /// those of the last [`Self::joint_coupling`], with no other evaluation
-    /// since: its assembly is then reused (springs and the prescription do
-    /// not enter the bus rows), the same numbers without assembling again.
-    pub fn prescribed_dynamics_into(&mut self, state: &State, loads: &Loads, out: &mut Accelerations, after_coupling: bool) -> Result<(), DynamicsError> {
+    /// the prescription takes are not computed).
+    pub fn prescribed_dynamics_into(&mut self, state: &State, loads: &Loads, out: &mut Accelerations) -> Result<(), DynamicsError> {
         let nj = self.sc.n_joints();
         if nj == 0 || loads.prescribed_theta_ddot.len() != nj || loads.prescribed_theta_ddot.iter().any(Option::is_none) {
             return self.forward_dynamics_into(state, loads, out);
         }
-        if !(after_coupling && self.coupling_assembled) {
-            self.assemble(state, loads, Rows::Bus);
-        }
-        self.coupling_assembled = false;
+        self.assemble(state, loads, Rows::Bus);
         out.joint_torque.copy_from_slice(&loads.joint_torque);
         // K_ww x_w = rhs_w - K_wj theta_ddot, in the order of solve_with_prescribed.
         let n = self.rhs.len();
@@ -488,7 +534,32 @@ impl Multibody {
             }
         }
         out.bus_free_omega_dot_b = y;
-        self.coupling_assembled = true;
+        Ok(())
+    }
+
+    /// Writes the momentum map at joint angles `theta_rad` ([`MomentumMap`])
+    /// into `out` (sized by [`MomentumMap::new`] for this craft); the poses are
+    /// shared with an evaluation at the same angles. `Err` if `K` is not
+    /// positive definite.
+    pub fn momentum_map_into(&mut self, theta_rad: &[f64], out: &mut MomentumMap) -> Result<(), DynamicsError> {
+        self.update_poses(theta_rad);
+        self.composite_inertias();
+        let (m, s) = (self.sub_m[0], self.sub_s[0]);
+        let inv_m = 1.0 / m;
+        let s_x = skew(&s);
+        // As in `assemble`: the bus block and the bus-joint columns of the reduced system.
+        let k = self.sub_a[0] + s_x * s_x * inv_m - self.rotor_axial_b;
+        out.k_chol = nalgebra::Cholesky::new(k).ok_or(DynamicsError::SingularMassMatrix)?;
+        out.k_b_kg_m2 = k;
+        for j in 1..self.sc.bodies.len() {
+            out.angular[j - 1] = self.u[j] - s.cross(&self.w[j]) * inv_m;
+            out.linear[j - 1] = self.w[j];
+        }
+        for (c, b) in out.com_b_m.iter_mut().zip(&self.poses.bodies) {
+            *c = b.com_b_m;
+        }
+        out.first_moment_b = s;
+        out.mass_kg = m;
         Ok(())
     }
 
@@ -543,7 +614,6 @@ impl Multibody {
 
     /// The mass matrix H in nu order (`v_i` inertial), dense.
     pub fn mass_matrix(&mut self, q_bi: &nalgebra::Vector4<f64>, theta: &[f64]) -> DMatrix<f64> {
-        self.coupling_assembled = false;
         self.update_poses(theta);
         self.composite_inertias();
         let (nb, nw) = (self.sc.bodies.len(), self.sc.n_wheels());

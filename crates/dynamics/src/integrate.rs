@@ -46,16 +46,15 @@ pub enum IntegrationError {
 /// Steps between two calls of `keep_going` in [`propagate_until`].
 const CALL_EVERY_STEPS: u64 = 1000;
 
-/// Writes the state derivative of packed `y` into `dy`; `after_coupling` as
-/// in [`Multibody::prescribed_dynamics_into`].
-pub(crate) fn derivative(mb: &mut Multibody, loads: &Loads, scratch: &mut (State, Accelerations), y: &[f64], dy: &mut [f64], after_coupling: bool) -> Result<(), DynamicsError> {
+/// Writes the state derivative of packed `y` into `dy`.
+pub(crate) fn derivative(mb: &mut Multibody, loads: &Loads, scratch: &mut (State, Accelerations), y: &[f64], dy: &mut [f64]) -> Result<(), DynamicsError> {
     let (state, acc) = scratch;
     state.unpack_from(y);
     let q_raw = state.q_bi;
     // The DCM needs a unit quaternion; the kinematics use the raw one so that
     // the integrator sees a smooth vector field.
     state.q_bi = q_raw / q_raw.norm();
-    mb.prescribed_dynamics_into(state, loads, acc, after_coupling)?;
+    mb.prescribed_dynamics_into(state, loads, acc)?;
     let n = state.theta.len();
     dy[0..4].copy_from_slice(quat_rate(&q_raw, &state.omega_b).as_slice());
     dy[4..7].copy_from_slice(acc.omega_dot_b.as_slice());
@@ -105,17 +104,6 @@ impl Rk4 {
     /// `Some((a, b))` prescribed `theta_ddot = a + b t` (t from the step's
     /// start; RK4 integrates it exactly); other joints as in `loads`.
     pub fn step_profiled(&mut self, mb: &mut Multibody, loads: &Loads, profile: &[Option<(f64, f64)>], y: &mut [f64], dt_s: f64) -> Result<(), DynamicsError> {
-        self.step_stages(mb, loads, profile, y, dt_s, false)
-    }
-
-    /// As [`Self::step_profiled`] right after [`Multibody::joint_coupling`]
-    /// at `y`'s state under `loads`: the first stage reuses that assembly
-    /// (the same numbers, one assembly fewer per step).
-    pub fn step_profiled_after_coupling(&mut self, mb: &mut Multibody, loads: &Loads, profile: &[Option<(f64, f64)>], y: &mut [f64], dt_s: f64) -> Result<(), DynamicsError> {
-        self.step_stages(mb, loads, profile, y, dt_s, true)
-    }
-
-    fn step_stages(&mut self, mb: &mut Multibody, loads: &Loads, profile: &[Option<(f64, f64)>], y: &mut [f64], dt_s: f64, after_coupling: bool) -> Result<(), DynamicsError> {
         let stage = self.stage_loads.get_or_insert_with(|| loads.clone());
         stage.clone_from(loads);
         if !profile.is_empty() {
@@ -130,21 +118,21 @@ impl Rk4 {
         };
         let [k1, k2, k3, k4] = &mut self.k;
         set(stage, 0.0);
-        derivative(mb, stage, &mut self.scratch, y, k1, after_coupling)?;
+        derivative(mb, stage, &mut self.scratch, y, k1)?;
         set(stage, 0.5 * dt_s);
         for (t, (yi, ki)) in self.tmp.iter_mut().zip(y.iter().zip(k1.iter())) {
             *t = yi + 0.5 * dt_s * ki;
         }
-        derivative(mb, stage, &mut self.scratch, &self.tmp, k2, false)?;
+        derivative(mb, stage, &mut self.scratch, &self.tmp, k2)?;
         for (t, (yi, ki)) in self.tmp.iter_mut().zip(y.iter().zip(k2.iter())) {
             *t = yi + 0.5 * dt_s * ki;
         }
-        derivative(mb, stage, &mut self.scratch, &self.tmp, k3, false)?;
+        derivative(mb, stage, &mut self.scratch, &self.tmp, k3)?;
         set(stage, dt_s);
         for (t, (yi, ki)) in self.tmp.iter_mut().zip(y.iter().zip(k3.iter())) {
             *t = yi + dt_s * ki;
         }
-        derivative(mb, stage, &mut self.scratch, &self.tmp, k4, false)?;
+        derivative(mb, stage, &mut self.scratch, &self.tmp, k4)?;
         for i in 0..y.len() {
             y[i] += dt_s / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
@@ -167,7 +155,7 @@ struct Ode<'a> {
 impl System<f64, DVector<f64>> for Ode<'_> {
     fn system(&self, _t: f64, y: &DVector<f64>, dy: &mut DVector<f64>) {
         let mut mb = self.mb.borrow_mut();
-        if let Err(e) = derivative(&mut mb, self.loads, &mut self.scratch.borrow_mut(), y.as_slice(), dy.as_mut_slice(), false) {
+        if let Err(e) = derivative(&mut mb, self.loads, &mut self.scratch.borrow_mut(), y.as_slice(), dy.as_mut_slice()) {
             dy.fill(0.0);
             self.error.borrow_mut().get_or_insert(e);
         }

@@ -10,12 +10,13 @@ pub mod integrate;
 pub mod loads;
 pub mod momentum;
 pub mod noc;
+pub mod prescribed;
 pub mod state;
 pub mod substep;
 
 mod forward;
 
-pub use forward::{Accelerations, DynamicsError, JointCoupling, JointWrench, Multibody};
+pub use forward::{Accelerations, DynamicsError, JointCoupling, JointWrench, MomentumMap, Multibody};
 pub use integrate::{propagate, propagate_until, IntegrationError, Method, PropagateOptions};
 pub use loads::Loads;
 pub use momentum::{momentum, Momentum};

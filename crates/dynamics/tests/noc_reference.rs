@@ -95,9 +95,10 @@ fn prescribed_joints_reproduce_the_free_solution() {
 
 #[test]
 fn bus_only_solve_with_every_joint_prescribed_matches_the_general_one() {
-    // The RK4's path: every joint prescribed, only the bus rows assembled
-    // (or reused from the joint coupling at the same state); the same
-    // arithmetic as the general solve, so the same numbers to the bit.
+    // The acceleration-form RK4's path: every joint prescribed, only the bus rows assembled
+    // (after another evaluation at the same angles, whose poses and composite inertias it
+    // shares, or at other angles); the same arithmetic as the general solve, so the same numbers
+    // to the bit.
     for name in ["reference", "deep_tree"] {
         let sc = load(name);
         let (mut general, mut bus) = (Multibody::new(sc.clone()), Multibody::new(sc.clone()));
@@ -109,16 +110,15 @@ fn bus_only_solve_with_every_joint_prescribed_matches_the_general_one() {
             loads.prescribed_theta_ddot = rng.vec(sc.n_joints(), 0.3).into_iter().map(Some).collect();
             let want = general.forward_dynamics(&state, &loads).unwrap();
             let mut got = heliotrope_dynamics::Accelerations::zeros(&sc);
-            let reuse = k % 2 == 0;
-            if reuse {
+            let shared = k % 2 == 0;
+            if shared {
                 bus.joint_coupling(&state, &loads, &mut coupling).unwrap();
             } else {
-                // Another evaluation in between: nothing stale may be reused.
                 bus.joint_coupling(&random_state(&sc, &mut rng), &loads, &mut coupling).unwrap();
                 bus.bias_forces(&random_state(&sc, &mut rng));
             }
-            bus.prescribed_dynamics_into(&state, &loads, &mut got, true).unwrap();
-            assert_eq!((got.omega_dot_b, got.a_i, &got.theta_ddot, &got.wheel_accel), (want.omega_dot_b, want.a_i, &want.theta_ddot, &want.wheel_accel), "{name}, reuse {reuse}");
+            bus.prescribed_dynamics_into(&state, &loads, &mut got).unwrap();
+            assert_eq!((got.omega_dot_b, got.a_i, &got.theta_ddot, &got.wheel_accel), (want.omega_dot_b, want.a_i, &want.theta_ddot, &want.wheel_accel), "{name}, shared {shared}");
             assert_eq!(got.joint_torque, loads.joint_torque, "the applied torques, untouched");
         }
     }

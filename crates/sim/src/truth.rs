@@ -9,8 +9,9 @@
 //! chains, flexible hinges) move through each step as [`crate::joints`]
 //! describes.
 
-use heliotrope_dynamics::integrate::Rk4;
-use heliotrope_dynamics::{Accelerations, Loads, Multibody, State};
+use heliotrope_dynamics::prescribed::PrescribedRk4;
+use heliotrope_dynamics::substep::JointMotion;
+use heliotrope_dynamics::{Loads, Multibody, State};
 use heliotrope_env::disturbance::{body_wrench, Ambient, BodyState, Plate};
 use heliotrope_env::eclipse::illumination;
 use heliotrope_env::frames::{c_gcrf_teme, c_itrf_gcrf};
@@ -91,13 +92,15 @@ const DRAG_COEFFICIENT: f64 = 2.2;
 pub struct Truth {
     pub sc: Spacecraft,
     pub mb: Multibody,
-    rk: Rk4,
+    /// The step's integrator: every joint is prescribed over a step (sub-stepped or kinematic).
+    rk: PrescribedRk4,
+    /// Each joint's motion over the step (from [`Joints::integrate`]).
+    motions: Vec<JointMotion>,
     /// Packed multibody state (see [`State::pack`]).
     y: Vec<f64>,
     /// Unpacked view of `y`, refreshed after each step.
     pub state: State,
     pub loads: Loads,
-    pub accel: Accelerations,
     plates: Vec<Vec<Plate>>,
     tle: Tle,
     orbit: OrbitTrack,
@@ -133,13 +136,13 @@ impl Truth {
             .collect::<Result<Vec<_>, _>>()?;
         let mb = Multibody::new(sc.clone());
         let joints = Joints::new(&sc, &hw.array_drives.iter().map(|(j, _)| *j).collect::<Vec<_>>());
-        let rk = Rk4::new(&mb);
+        let rk = PrescribedRk4::new(&mb);
+        let motions = vec![JointMotion::default(); sc.n_joints()];
         let mut y = vec![0.0; State::packed_len(&sc)];
         state.pack(&mut y);
         let igrf = Igrf::igrf14().at(epoch0)?;
         let mut t = Truth {
             loads: Loads::zero(&sc),
-            accel: Accelerations::zeros(&sc),
             plates,
             env: Environment {
                 sun_gcrf_m: Vector3::zeros(),
@@ -159,6 +162,7 @@ impl Truth {
             sc,
             mb,
             rk,
+            motions,
             y,
             state,
             tle,
@@ -272,7 +276,12 @@ impl Truth {
         self.joints.plan(t_ns, dt_ns, &mut self.hw.array_drives);
         self.mb.joint_coupling(&self.state, &self.loads, &mut self.joints.coupling)?;
         self.joints.integrate(t_ns, dt_s, &self.sc, &self.hw.array_drives, &self.state.theta, &self.state.theta_dot)?;
-        self.rk.step_profiled_after_coupling(&mut self.mb, &self.loads, &self.joints.profile, &mut self.y, dt_s)?;
+        for (j, m) in self.motions.iter_mut().enumerate() {
+            let (a, b) = self.joints.profile[j].expect("Joints::integrate prescribes every joint");
+            let (theta_rad, theta_dot_rad_s) = self.joints.end_state(j);
+            *m = JointMotion { theta_rad, theta_dot_rad_s, a, b };
+        }
+        self.rk.step(&mut self.mb, &self.loads, &self.motions, &mut self.y, dt_s)?;
         self.state.unpack_from(&self.y);
         for j in 0..self.sc.n_joints() {
             let (theta, theta_dot) = self.joints.end_state(j);
