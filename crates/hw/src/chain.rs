@@ -32,10 +32,9 @@ pub struct GearChain {
     rigid: bool,
     d_max: f64,
     inv_h: f64,
-    h: f64,
-    /// Torque and slope at each node `i h`, `i = 0..=NODES`.
-    torque: Vec<f64>,
-    slope: Vec<f64>,
+    /// At each node `i h`, `i = 0..=NODES`: the torque [N m] and the slope
+    /// times the grid interval, `h dT/dd` [N m] (the Hermite basis's tangent).
+    nodes: Vec<[f64; 2]>,
 }
 
 impl GearChain {
@@ -45,18 +44,18 @@ impl GearChain {
         let (th, kg) = (holding_torque_nm, gear_stiffness_nm_rad);
         let c = FRAC_PI_2 / full_step_rad;
         if !(kg > 0.0 && th > 0.0) {
-            return GearChain { holding_torque_nm: th, c, rigid: true, d_max: 0.0, inv_h: 0.0, h: 0.0, torque: Vec::new(), slope: Vec::new() };
+            return GearChain { holding_torque_nm: th, c, rigid: true, d_max: 0.0, inv_h: 0.0, nodes: Vec::new() };
         }
         let d_max = full_step_rad + th / kg;
         let h = d_max / NODES as f64;
-        let (mut torque, mut slope) = (Vec::with_capacity(NODES + 1), Vec::with_capacity(NODES + 1));
-        for i in 0..=NODES {
-            let dm = rotor_lead(i as f64 * h, th, c, kg, full_step_rad);
-            let co = (c * dm).cos();
-            torque.push(-th * (c * dm).sin());
-            slope.push(-th * c * co * kg / (th * c * co + kg));
-        }
-        GearChain { holding_torque_nm: th, c, rigid: false, d_max, inv_h: 1.0 / h, h, torque, slope }
+        let nodes = (0..=NODES)
+            .map(|i| {
+                let dm = rotor_lead(i as f64 * h, th, c, kg, full_step_rad);
+                let co = (c * dm).cos();
+                [-th * (c * dm).sin(), -th * c * co * kg / (th * c * co + kg) * h]
+            })
+            .collect();
+        GearChain { holding_torque_nm: th, c, rigid: false, d_max, inv_h: 1.0 / h, nodes }
     }
 
     /// Torque of the chain on the joint for a lead `d` [rad] [N m].
@@ -72,8 +71,7 @@ impl GearChain {
         let s = x * self.inv_h;
         let i = (s as usize).min(NODES - 1);
         let u = s - i as f64;
-        let (y0, y1) = (self.torque[i], self.torque[i + 1]);
-        let (m0, m1) = (self.slope[i] * self.h, self.slope[i + 1] * self.h);
+        let [[y0, m0], [y1, m1]] = [self.nodes[i], self.nodes[i + 1]];
         let u2 = u * u;
         let u3 = u2 * u;
         let t = (2.0 * u3 - 3.0 * u2 + 1.0) * y0 + (u3 - 2.0 * u2 + u) * m0 + (-2.0 * u3 + 3.0 * u2) * y1 + (u3 - u2) * m1;

@@ -416,6 +416,11 @@ pub struct ArrayDrive {
     burst: Option<(i64, i64)>,
     /// The magnet-gear chain's torque-lead curve.
     chain: GearChain,
+    /// From the spec, for the torque's hot path: half the backlash [rad],
+    /// the Coulomb friction's smoothing rate [rad/s], the harness's rest angle [rad].
+    half_backlash_rad: f64,
+    friction_smoothing_rad_s: f64,
+    harness_rest_rad: f64,
 }
 
 impl ArrayDrive {
@@ -425,7 +430,21 @@ impl ArrayDrive {
         let d_m = spec.step_rad();
         let n = (theta0_rad / d_m).round() as i64;
         let chain = GearChain::new(spec.holding_torque_nm, d_f, spec.gear_stiffness_nm_rad);
-        ArrayDrive { mode: spec.mode, d_f, d_m, driver: Driver { n, active: None, pending: None, idle_since_ns: None }, target_n: n, well: 0, lost_n: 0, burst: None, chain, spec }
+        ArrayDrive {
+            mode: spec.mode,
+            d_f,
+            d_m,
+            driver: Driver { n, active: None, pending: None, idle_since_ns: None },
+            target_n: n,
+            well: 0,
+            lost_n: 0,
+            burst: None,
+            chain,
+            half_backlash_rad: 0.5 * spec.backlash_deg * DEG,
+            friction_smoothing_rad_s: spec.friction_smoothing_deg_s * DEG,
+            harness_rest_rad: spec.harness_rest_deg * DEG,
+            spec,
+        }
     }
 
     pub fn spec(&self) -> &ArrayDriveSpec {
@@ -656,8 +675,7 @@ impl ArrayDrive {
     #[inline]
     fn lead(&self, theta_e: f64, theta_rad: f64) -> f64 {
         let d = theta_rad - theta_e - 4.0 * self.d_f * self.well as f64;
-        let half = 0.5 * self.spec.backlash_deg * DEG;
-        d.signum() * (d.abs() - half).max(0.0)
+        d.signum() * (d.abs() - self.half_backlash_rad).max(0.0)
     }
 
     /// Torque of the magnet-gear chain on the joint for a lead `d` [N m]
@@ -672,14 +690,14 @@ impl ArrayDrive {
     #[inline]
     fn coulomb_nm(&self, theta_dot_rad_s: f64) -> f64 {
         let s = &self.spec;
-        s.friction_coulomb_nm * crate::smooth_sign(theta_dot_rad_s / (s.friction_smoothing_deg_s * DEG))
+        s.friction_coulomb_nm * crate::smooth_sign(theta_dot_rad_s / self.friction_smoothing_rad_s)
     }
 
     /// Friction and harness torque on the joint, the Coulomb part given ([`Self::coulomb_nm`]) [N m].
     #[inline]
     fn passive_torque(&self, theta_rad: f64, theta_dot_rad_s: f64, coulomb_nm: f64) -> f64 {
         let s = &self.spec;
-        -s.friction_viscous_nm_s_rad * theta_dot_rad_s - coulomb_nm - s.harness_stiffness_nm_rad * (theta_rad - s.harness_rest_deg * DEG)
+        -s.friction_viscous_nm_s_rad * theta_dot_rad_s - coulomb_nm - s.harness_stiffness_nm_rad * (theta_rad - self.harness_rest_rad)
     }
 
     /// Torque of the drive assembly on the joint (about +e_j, reaction on
@@ -727,7 +745,7 @@ impl ArrayDrive {
     pub fn torque_in(&self, span: &mut FieldSpan, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
         let (theta_e, rate) = match span.field {
             Span::Held(theta_e) => (theta_e, 0.0),
-            Span::Moving { mv, miss } => {
+            Span::Moving { ref mv, miss } => {
                 let (p, v) = mv.profile.at(spec::ns_to_s(t_ns - mv.start_ns));
                 let dir = mv.dir as f64;
                 (mv.n0 as f64 * self.d_m + dir * p - miss, dir * v)

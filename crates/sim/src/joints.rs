@@ -46,6 +46,15 @@ const NONLINEAR_LEAD: f64 = 0.5;
 /// after each corner of its field's profile (amplitude `e^-8` by then).
 pub const CORNER_SETTLE_TIMES: f64 = 2.0;
 
+/// `x.round() as i64` for `0 <= x < 2^52` (a sub-step's time into the step
+/// [ns]) without libm's `round`: there `x - trunc(x)` is exact, and `round`
+/// takes halves away from zero.
+#[inline]
+fn round_nonneg(x: f64) -> i64 {
+    let i = x as i64;
+    i + (x - i as f64 >= 0.5) as i64
+}
+
 /// How a joint moves through the coming step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum JointRole {
@@ -183,7 +192,7 @@ impl Joints {
         let all_held = self.fields.iter().all(FieldSpan::is_held);
         let (fast_idx, drive_of, fields, peaks) = (&self.fast_idx, &self.drive_of, &mut self.fields, &mut self.drive_torque_peak_nm);
         let mut torque = |t: f64, th: &[f64], thd: &[f64], out: &mut [f64], own: bool| {
-            let at_ns = if all_held { t_ns } else { t_ns + (t * 1e9).round() as i64 };
+            let at_ns = if all_held { t_ns } else { t_ns + round_nonneg(t * 1e9) };
             for (a, &j) in fast_idx.iter().enumerate() {
                 let mut tau = sc.joint(j + 1).spring_torque_nm(th[a], thd[a]);
                 if let Some(d) = drive_of[j] {
@@ -218,6 +227,26 @@ impl Joints {
                 (self.motions[a].theta_rad, self.motions[a].theta_dot_rad_s)
             }
             JointRole::Kinematic { theta_end, theta_dot_end, .. } => (theta_end, theta_dot_end),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_nonneg;
+
+    #[test]
+    fn round_nonneg_is_round() {
+        let mut x: u64 = 13;
+        let mut cases = vec![0.0, 0.5, 1.5, 2.5, 0.49999999999999994, 1e8 - 0.5, 4503599627370495.5, 4503599627370495.0];
+        for _ in 0..100_000 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+            cases.push(u * 1e8);
+            cases.push((u * 2e8).round() * 0.5);
+        }
+        for c in cases {
+            assert_eq!(round_nonneg(c), c.round() as i64, "{c}");
         }
     }
 }
