@@ -48,6 +48,8 @@ use crate::forward::{DynamicsError, JointCoupling};
 pub struct FastJoints {
     /// Joint indices sub-stepped this base step.
     fast: Vec<usize>,
+    /// The other joints' indices, ascending.
+    others: Vec<usize>,
     /// `S_FF`, row-major.
     s_ff: Vec<f64>,
     /// `S_FF^-1` after [`Self::freeze`], then the implicit matrix's inverse.
@@ -103,6 +105,8 @@ impl FastJoints {
         let nf = fast.len();
         self.fast.clear();
         self.fast.extend_from_slice(fast);
+        self.others.clear();
+        self.others.extend((0..n).filter(|j| !fast.contains(j)));
         for v in [&mut self.g, &mut self.x, &mut self.tmp, &mut self.tau, &mut self.acc] {
             v.resize(2 * nf, 0.0);
         }
@@ -111,10 +115,8 @@ impl FastJoints {
         self.s_ff.resize(nf * nf, 0.0);
         for (a, &i) in fast.iter().enumerate() {
             let mut g = c.h[i];
-            for j in 0..n {
-                if !fast.contains(&j) {
-                    g -= c.s[i * n + j] * theta_ddot_other[j];
-                }
+            for &j in &self.others {
+                g -= c.s[i * n + j] * theta_ddot_other[j];
             }
             self.g[a] = g;
             for (b, &j) in fast.iter().enumerate() {
