@@ -421,6 +421,8 @@ pub struct ArrayDrive {
     half_backlash_rad: f64,
     friction_smoothing_rad_s: f64,
     harness_rest_rad: f64,
+    /// The damping slope at the top rate [N m s/rad] ([`Self::settle_time_moving_s`]).
+    moving_damping_nm_s_rad: f64,
 }
 
 impl ArrayDrive {
@@ -443,6 +445,7 @@ impl ArrayDrive {
             half_backlash_rad: 0.5 * spec.backlash_deg * DEG,
             friction_smoothing_rad_s: spec.friction_smoothing_deg_s * DEG,
             harness_rest_rad: spec.harness_rest_deg * DEG,
+            moving_damping_nm_s_rad: spec.damping_slope_nm_s_rad(spec.max_rate_deg_s.to_radians()),
             spec,
         }
     }
@@ -556,7 +559,18 @@ impl ArrayDrive {
     /// damping slope at that rate (the smoothed Coulomb friction damps only
     /// near zero rate: in the sample drive 54 N m s/rad at rest, 25 moving).
     pub fn settle_time_s(&self, joint_inertia_kg_m2: f64, theta_dot_rad_s: f64) -> f64 {
-        8.0 * joint_inertia_kg_m2 / self.spec.damping_slope_nm_s_rad(theta_dot_rad_s)
+        Self::settle_time_with(joint_inertia_kg_m2, self.spec.damping_slope_nm_s_rad(theta_dot_rad_s))
+    }
+
+    /// [`Self::settle_time_s`] at the drive's top rate `max_rate_deg_s`,
+    /// where its chain is least damped (the damping slope taken once) [s].
+    pub fn settle_time_moving_s(&self, joint_inertia_kg_m2: f64) -> f64 {
+        Self::settle_time_with(joint_inertia_kg_m2, self.moving_damping_nm_s_rad)
+    }
+
+    /// `8 J / c` [s].
+    fn settle_time_with(joint_inertia_kg_m2: f64, damping_nm_s_rad: f64) -> f64 {
+        8.0 * joint_inertia_kg_m2 / damping_nm_s_rad
     }
 
     /// Adds the reflected rotor inertia `N^2 J_r e e^T` to the driven

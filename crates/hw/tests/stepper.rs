@@ -297,3 +297,12 @@ fn corners_are_the_jumps_of_the_field_acceleration() {
     assert!(drive.command_step(end_ns + 2 * ms, 4.0 * DEG));
     assert!(near(&drive, end_ns / ms + 2 + 2000, 0), "a move consuming a burst is a corner throughout");
 }
+
+#[test]
+fn the_moving_settling_time_is_the_one_at_the_top_rate() {
+    let spec = ArrayDriveSpec { gear_stiffness_nm_rad: 3700.0, friction_coulomb_nm: 0.05, friction_viscous_nm_s_rad: 0.1, ..ArrayDriveSpec::default() };
+    let drive = ArrayDrive::new(spec.clone(), 0.0);
+    for j in [0.2, 1.5, 7.0] {
+        assert_eq!(drive.settle_time_moving_s(j), drive.settle_time_s(j, spec.max_rate_deg_s.to_radians()));
+    }
+}

@@ -168,7 +168,7 @@ impl Joints {
                 resolve += spec.harness_stiffness_nm_rad;
                 let s_jj = self.coupling.s[j * self.coupling.h.len() + j];
                 // The settling time at the drive's top rate: its chain is least damped moving.
-                let settle_ns = (CORNER_SETTLE_TIMES * drive.settle_time_s(s_jj, spec.max_rate_deg_s.to_radians()) * 1e9) as i64;
+                let settle_ns = (CORNER_SETTLE_TIMES * drive.settle_time_moving_s(s_jj) * 1e9) as i64;
                 let after_end = drive.idle_since_ns().is_some_and(|t| t_ns - t < settle_ns);
                 if after_end || drive.corner_near(t_ns, settle_ns, t_end_ns) || drive.lead_fraction(t_ns, theta[j]) > NONLINEAR_LEAD {
                     resolve += chain;
