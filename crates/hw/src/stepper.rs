@@ -330,6 +330,16 @@ struct Move {
     profile: Profile,
 }
 
+impl Move {
+    /// Whether the profile's acceleration jumps within `[from_ns, to_ns]`:
+    /// the start, the ends of the acceleration phases, the end.
+    fn corner_within(&self, from_ns: i64, to_ns: i64) -> bool {
+        let t_acc_ns = spec::s_to_ns(self.profile.t_acc);
+        let near = |c: i64| c >= from_ns && c <= to_ns;
+        near(self.start_ns) || near(self.end_ns) || (self.profile.a > 0.0 && (near(self.start_ns + t_acc_ns) || near(self.end_ns - t_acc_ns)))
+    }
+}
+
 /// A drive's field through an interval without commands ([`ArrayDrive::field_through`]),
 /// and the Coulomb friction at the last joint rate asked ([`ArrayDrive::torque_in`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -525,12 +535,18 @@ impl ArrayDrive {
     /// ([`Self::idle_since_ns`] is its end).
     pub fn corner_near(&self, t_ns: i64, before_ns: i64, t1_ns: i64) -> bool {
         let Some(mv) = self.driver_at(t_ns).active else { return false };
-        if self.burst.is_some() {
-            return true;
+        self.burst.is_some() || mv.corner_within(t_ns - before_ns, t1_ns)
+    }
+
+    /// [`Self::corner_near`] for `span`, the field through `[t_ns, t1_ns]`
+    /// ([`Self::field_through`]), without re-deriving the driver: a held
+    /// field has no move, a field on one move's profile no burst.
+    pub fn corner_near_in(&self, span: &FieldSpan, t_ns: i64, before_ns: i64, t1_ns: i64) -> bool {
+        match span.field {
+            Span::Held(_) => false,
+            Span::Moving { ref mv, .. } => mv.corner_within(t_ns - before_ns, t1_ns),
+            Span::General => self.corner_near(t_ns, before_ns, t1_ns),
         }
-        let t_acc_ns = spec::s_to_ns(mv.profile.t_acc);
-        let near = |c: i64| c >= t_ns - before_ns && c <= t1_ns;
-        near(mv.start_ns) || near(mv.end_ns) || (mv.profile.a > 0.0 && (near(mv.start_ns + t_acc_ns) || near(mv.end_ns - t_acc_ns)))
     }
 
     /// When the last move ended, if the drive is at rest [ns].
@@ -757,15 +773,7 @@ impl ArrayDrive {
     /// rate asked reused (the trapezoidal sub-step asks twice at each rate) [N m].
     #[inline]
     pub fn torque_in(&self, span: &mut FieldSpan, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
-        let (theta_e, rate) = match span.field {
-            Span::Held(theta_e) => (theta_e, 0.0),
-            Span::Moving { ref mv, miss } => {
-                let (p, v) = mv.profile.at(spec::ns_to_s(t_ns - mv.start_ns));
-                let dir = mv.dir as f64;
-                (mv.n0 as f64 * self.d_m + dir * p - miss, dir * v)
-            }
-            Span::General => self.field_at(t_ns, true),
-        };
+        let (theta_e, rate) = self.field_in(span, t_ns);
         if span.coulomb.0 != theta_dot_rad_s.to_bits() {
             span.coulomb = (theta_dot_rad_s.to_bits(), self.coulomb_nm(theta_dot_rad_s));
         }
@@ -791,9 +799,35 @@ impl ArrayDrive {
     /// pull-out distance (1: the torque-angle curve's peak; beyond it the
     /// rotor slips). A rigid gear's pull-out distance is one full step.
     pub fn lead_fraction(&self, t_ns: i64, theta_rad: f64) -> f64 {
+        self.fraction_of_pull_out(self.field_at(t_ns, true).0, theta_rad)
+    }
+
+    /// [`Self::lead_fraction`] at `t_ns` within the interval of `span`
+    /// ([`Self::field_through`]), the field not re-derived from the driver.
+    pub fn lead_fraction_in(&self, span: &FieldSpan, t_ns: i64, theta_rad: f64) -> f64 {
+        self.fraction_of_pull_out(self.field_in(span, t_ns).0, theta_rad)
+    }
+
+    /// The lead over the field `theta_e` as a fraction of the pull-out distance.
+    fn fraction_of_pull_out(&self, theta_e: f64, theta_rad: f64) -> f64 {
         let kg = self.spec.gear_stiffness_nm_rad;
         let pull_out = self.d_f + if kg > 0.0 { self.spec.holding_torque_nm / kg } else { 0.0 };
-        self.lead(self.field_at(t_ns, true).0, theta_rad).abs() / pull_out
+        self.lead(theta_e, theta_rad).abs() / pull_out
+    }
+
+    /// The smooth field's angle [rad] and rate [rad/s] at `t_ns` within the
+    /// interval of `span`: the same as `field_at(t_ns, true)`.
+    #[inline]
+    fn field_in(&self, span: &FieldSpan, t_ns: i64) -> (f64, f64) {
+        match span.field {
+            Span::Held(theta_e) => (theta_e, 0.0),
+            Span::Moving { ref mv, miss } => {
+                let (p, v) = mv.profile.at(spec::ns_to_s(t_ns - mv.start_ns));
+                let dir = mv.dir as f64;
+                (mv.n0 as f64 * self.d_m + dir * p - miss, dir * v)
+            }
+            Span::General => self.field_at(t_ns, true),
+        }
     }
 
     /// Advances the driver to `t_ns` with the joint at `theta_rad`: moves

@@ -306,3 +306,29 @@ fn the_moving_settling_time_is_the_one_at_the_top_rate() {
         assert_eq!(drive.settle_time_moving_s(j), drive.settle_time_s(j, spec.max_rate_deg_s.to_radians()));
     }
 }
+
+#[test]
+fn a_span_gives_the_corners_and_the_lead_of_the_driver() {
+    // Over a move, a queued one, a missed-step burst and rest: the span's
+    // corner test and lead fraction equal the driver's, the lead to the bit.
+    let spec = ArrayDriveSpec { max_rate_deg_s: 1.0, accel_deg_s2: 2.0, gear_stiffness_nm_rad: 3700.0, microsteps: 16, ..ArrayDriveSpec::default() };
+    let mut drive = ArrayDrive::new(spec, 0.0);
+    assert!(drive.command_step(0, 4.0 * DEG));
+    assert!(drive.command_step(1_000_000_000, 1.0 * DEG));
+    let (step, before) = (100_000_000, 350_000_000);
+    let mut t_ns = 0;
+    while t_ns < 9_000_000_000 {
+        if t_ns == 6_000_000_000 {
+            drive.miss_steps(t_ns, 2);
+            assert!(drive.command_step(t_ns, -2.0 * DEG));
+        }
+        let span = drive.field_through(t_ns, t_ns + step);
+        assert_eq!(drive.corner_near_in(&span, t_ns, before, t_ns + step), drive.corner_near(t_ns, before, t_ns + step), "at {t_ns} ns");
+        for theta in [-0.01, 0.0, 0.03, 0.08] {
+            assert_eq!(drive.lead_fraction_in(&span, t_ns + step / 3, theta), drive.lead_fraction(t_ns + step / 3, theta), "at {t_ns} ns, {theta} rad");
+        }
+        t_ns += step;
+        let theta = drive.rigid_motion(t_ns).theta_rad;
+        drive.commit(t_ns, theta);
+    }
+}

@@ -153,6 +153,8 @@ impl Joints {
         }
         self.fast.freeze(&self.coupling, &self.fast_idx, &self.theta_ddot_other)?;
         let t_end_ns = t_ns + (dt_s * 1e9).round() as i64;
+        self.fields.clear();
+        self.fields.extend(drives.iter().map(|(_, drive)| drive.field_through(t_ns, t_end_ns)));
         // Each fast joint's torque slopes, and the stiffness of the modes to resolve.
         self.stiffness.clear();
         self.damping.clear();
@@ -170,7 +172,8 @@ impl Joints {
                 // The settling time at the drive's top rate: its chain is least damped moving.
                 let settle_ns = (CORNER_SETTLE_TIMES * drive.settle_time_moving_s(s_jj) * 1e9) as i64;
                 let after_end = drive.idle_since_ns().is_some_and(|t| t_ns - t < settle_ns);
-                if after_end || drive.corner_near(t_ns, settle_ns, t_end_ns) || drive.lead_fraction(t_ns, theta[j]) > NONLINEAR_LEAD {
+                let span = &self.fields[d];
+                if after_end || drive.corner_near_in(span, t_ns, settle_ns, t_end_ns) || drive.lead_fraction_in(span, t_ns, theta[j]) > NONLINEAR_LEAD {
                     resolve += chain;
                 }
             }
@@ -187,8 +190,6 @@ impl Joints {
         for p in self.drive_torque_peak_nm.iter_mut() {
             *p = 0.0;
         }
-        self.fields.clear();
-        self.fields.extend(drives.iter().map(|(_, drive)| drive.field_through(t_ns, t_end_ns)));
         let all_held = self.fields.iter().all(FieldSpan::is_held);
         let (fast_idx, drive_of, fields, peaks) = (&self.fast_idx, &self.drive_of, &mut self.fields, &mut self.drive_torque_peak_nm);
         let mut torque = |t: f64, th: &[f64], thd: &[f64], out: &mut [f64], own: bool| {
