@@ -194,17 +194,16 @@ impl Joints {
         let (fast_idx, drive_of, fields, peaks) = (&self.fast_idx, &self.drive_of, &mut self.fields, &mut self.drive_torque_peak_nm);
         let mut torque = |t: f64, th: &[f64], thd: &[f64], out: &mut [f64], own: bool| {
             let at_ns = if all_held { t_ns } else { t_ns + round_nonneg(t * 1e9) };
-            for (a, &j) in fast_idx.iter().enumerate() {
-                let mut tau = sc.joint(j + 1).spring_torque_nm(th[a], thd[a]);
+            for (((&j, &q), &qd), o) in fast_idx.iter().zip(th).zip(thd).zip(out.iter_mut()) {
+                let mut tau = sc.joint(j + 1).spring_torque_nm(q, qd);
                 if let Some(d) = drive_of[j] {
-                    let drive = &drives[d].1;
-                    let td = drive.torque_in(&mut fields[d], at_ns, th[a], thd[a]);
+                    let td = drives[d].1.torque_in(&mut fields[d], at_ns, q, qd);
                     if own {
                         peaks[d] = peaks[d].max(td.abs());
                     }
                     tau += td;
                 }
-                out[a] = tau;
+                *o = tau;
             }
         };
         self.fast.integrate(&self.theta0, &self.theta_dot0, dt_s, substeps, &self.stiffness, &self.damping, &mut torque, &mut self.motions[..nf])?;
