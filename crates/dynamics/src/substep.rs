@@ -164,6 +164,7 @@ impl FastJoints {
             return Err(DynamicsError::SingularMassMatrix);
         }
         let (q, v) = self.x.split_at_mut(nf);
+        let v = &mut v[..nf];
         let (tau, acc, tmp, g, m_inv) = (&mut self.tau[..nf], &mut self.acc[..nf], &mut self.tmp[..nf], &self.g[..nf], &self.m_inv[..nf * nf]);
         q.copy_from_slice(theta0);
         v.copy_from_slice(theta_dot0);
