@@ -28,13 +28,12 @@ pub struct GearChain {
     holding_torque_nm: f64,
     /// `c = pi / (2 d_f)` [1/rad].
     c: f64,
-    /// Rigid gear: `T = -T_h sin(c d)` directly (no table).
-    rigid: bool,
     d_max: f64,
     inv_h: f64,
     /// At each node `i h`, `i = 0..=NODES`: the torque [N m] and the slope
-    /// times the grid interval, `h dT/dd` [N m] (the Hermite basis's tangent).
-    nodes: Vec<[f64; 2]>,
+    /// times the grid interval, `h dT/dd` [N m] (the Hermite basis's tangent);
+    /// none for a rigid gear (`T = -T_h sin(c d)` directly).
+    nodes: Option<Box<[[f64; 2]; NODES + 1]>>,
 }
 
 impl GearChain {
@@ -44,26 +43,26 @@ impl GearChain {
         let (th, kg) = (holding_torque_nm, gear_stiffness_nm_rad);
         let c = FRAC_PI_2 / full_step_rad;
         if !(kg > 0.0 && th > 0.0) {
-            return GearChain { holding_torque_nm: th, c, rigid: true, d_max: 0.0, inv_h: 0.0, nodes: Vec::new() };
+            return GearChain { holding_torque_nm: th, c, d_max: 0.0, inv_h: 0.0, nodes: None };
         }
         let d_max = full_step_rad + th / kg;
         let h = d_max / NODES as f64;
-        let nodes = (0..=NODES)
+        let nodes: Box<[[f64; 2]]> = (0..=NODES)
             .map(|i| {
                 let dm = rotor_lead(i as f64 * h, th, c, kg, full_step_rad);
                 let co = (c * dm).cos();
                 [-th * (c * dm).sin(), -th * c * co * kg / (th * c * co + kg) * h]
             })
             .collect();
-        GearChain { holding_torque_nm: th, c, rigid: false, d_max, inv_h: 1.0 / h, nodes }
+        GearChain { holding_torque_nm: th, c, d_max, inv_h: 1.0 / h, nodes: Some(nodes.try_into().expect("NODES + 1 nodes")) }
     }
 
     /// Torque of the chain on the joint for a lead `d` [rad] [N m].
     #[inline]
     pub fn torque_nm(&self, d: f64) -> f64 {
-        if self.rigid {
+        let Some(nodes) = &self.nodes else {
             return -self.holding_torque_nm * (self.c * d).sin();
-        }
+        };
         let x = d.abs();
         if x >= self.d_max {
             return -self.holding_torque_nm * d.signum();
@@ -71,7 +70,7 @@ impl GearChain {
         let s = x * self.inv_h;
         let i = (s as usize).min(NODES - 1);
         let u = s - i as f64;
-        let [[y0, m0], [y1, m1]] = [self.nodes[i], self.nodes[i + 1]];
+        let [[y0, m0], [y1, m1]] = [nodes[i], nodes[i + 1]];
         let u2 = u * u;
         let u3 = u2 * u;
         let t = (2.0 * u3 - 3.0 * u2 + 1.0) * y0 + (u3 - 2.0 * u2 + u) * m0 + (-2.0 * u3 + 3.0 * u2) * y1 + (u3 - u2) * m1;
