@@ -68,8 +68,10 @@ impl GearChain {
             return -self.holding_torque_nm * d.signum();
         }
         let s = x * self.inv_h;
-        let i = (s as usize).min(NODES - 1);
-        let u = s - i as f64;
+        // Through i64 (one conversion instruction each way; 0 <= s <= NODES here).
+        let k = (s as i64).min(NODES as i64 - 1);
+        let u = s - k as f64;
+        let i = k as usize;
         let [[y0, m0], [y1, m1]] = [nodes[i], nodes[i + 1]];
         let u2 = u * u;
         let u3 = u2 * u;
