@@ -705,6 +705,10 @@ impl ArrayDrive {
     #[inline]
     fn lead(&self, theta_e: f64, theta_rad: f64) -> f64 {
         let d = theta_rad - theta_e - 4.0 * self.d_f * self.well as f64;
+        if self.half_backlash_rad == 0.0 {
+            // What the general form gives without backlash, signed zeros and NaN included.
+            return d;
+        }
         d.signum() * (d.abs() - self.half_backlash_rad).max(0.0)
     }
 
@@ -872,6 +876,22 @@ impl ArrayDrive {
             profile_rate_rad_s: rate,
             moving: self.driver.active.is_some(),
             slip_full_steps: self.slip_full_steps(theta_rad),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn without_backlash_the_lead_is_the_general_form() {
+        let drive = ArrayDrive::new(ArrayDriveSpec { backlash_deg: 0.0, ..ArrayDriveSpec::default() }, 0.0);
+        for theta in [0.0, -0.0, 1e-300, -3e-5, 0.02, -0.7, f64::INFINITY, f64::NAN] {
+            let d = theta - 0.0 - 4.0 * drive.d_f * drive.well as f64;
+            let general = d.signum() * (d.abs() - drive.half_backlash_rad).max(0.0);
+            let lead = drive.lead(0.0, theta);
+            assert!(lead.to_bits() == general.to_bits() || (lead.is_nan() && general.is_nan()), "{theta}: {lead} against {general}");
         }
     }
 }
