@@ -28,14 +28,12 @@ pub struct GearChain {
     holding_torque_nm: f64,
     /// `c = pi / (2 d_f)` [1/rad].
     c: f64,
-    /// Rigid gear: `T = -T_h sin(c d)` directly (no table).
-    rigid: bool,
     d_max: f64,
     inv_h: f64,
-    h: f64,
-    /// Torque and slope at each node `i h`, `i = 0..=NODES`.
-    torque: Vec<f64>,
-    slope: Vec<f64>,
+    /// At each node `i h`, `i = 0..=NODES`: the torque [N m] and the slope
+    /// times the grid interval, `h dT/dd` [N m] (the Hermite basis's tangent);
+    /// none for a rigid gear (`T = -T_h sin(c d)` directly).
+    nodes: Option<Box<[[f64; 2]; NODES + 1]>>,
 }
 
 impl GearChain {
@@ -45,35 +43,36 @@ impl GearChain {
         let (th, kg) = (holding_torque_nm, gear_stiffness_nm_rad);
         let c = FRAC_PI_2 / full_step_rad;
         if !(kg > 0.0 && th > 0.0) {
-            return GearChain { holding_torque_nm: th, c, rigid: true, d_max: 0.0, inv_h: 0.0, h: 0.0, torque: Vec::new(), slope: Vec::new() };
+            return GearChain { holding_torque_nm: th, c, d_max: 0.0, inv_h: 0.0, nodes: None };
         }
         let d_max = full_step_rad + th / kg;
         let h = d_max / NODES as f64;
-        let (mut torque, mut slope) = (Vec::with_capacity(NODES + 1), Vec::with_capacity(NODES + 1));
-        for i in 0..=NODES {
-            let dm = rotor_lead(i as f64 * h, th, c, kg, full_step_rad);
-            let co = (c * dm).cos();
-            torque.push(-th * (c * dm).sin());
-            slope.push(-th * c * co * kg / (th * c * co + kg));
-        }
-        GearChain { holding_torque_nm: th, c, rigid: false, d_max, inv_h: 1.0 / h, h, torque, slope }
+        let nodes: Box<[[f64; 2]]> = (0..=NODES)
+            .map(|i| {
+                let dm = rotor_lead(i as f64 * h, th, c, kg, full_step_rad);
+                let co = (c * dm).cos();
+                [-th * (c * dm).sin(), -th * c * co * kg / (th * c * co + kg) * h]
+            })
+            .collect();
+        GearChain { holding_torque_nm: th, c, d_max, inv_h: 1.0 / h, nodes: Some(nodes.try_into().expect("NODES + 1 nodes")) }
     }
 
     /// Torque of the chain on the joint for a lead `d` [rad] [N m].
     #[inline]
     pub fn torque_nm(&self, d: f64) -> f64 {
-        if self.rigid {
+        let Some(nodes) = &self.nodes else {
             return -self.holding_torque_nm * (self.c * d).sin();
-        }
+        };
         let x = d.abs();
         if x >= self.d_max {
             return -self.holding_torque_nm * d.signum();
         }
         let s = x * self.inv_h;
-        let i = (s as usize).min(NODES - 1);
-        let u = s - i as f64;
-        let (y0, y1) = (self.torque[i], self.torque[i + 1]);
-        let (m0, m1) = (self.slope[i] * self.h, self.slope[i + 1] * self.h);
+        // Through i64 (one conversion instruction each way; 0 <= s <= NODES here).
+        let k = (s as i64).min(NODES as i64 - 1);
+        let u = s - k as f64;
+        let i = k as usize;
+        let [[y0, m0], [y1, m1]] = [nodes[i], nodes[i + 1]];
         let u2 = u * u;
         let u3 = u2 * u;
         let t = (2.0 * u3 - 3.0 * u2 + 1.0) * y0 + (u3 - 2.0 * u2 + u) * m0 + (-2.0 * u3 + 3.0 * u2) * y1 + (u3 - u2) * m1;

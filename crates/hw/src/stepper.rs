@@ -330,6 +330,16 @@ struct Move {
     profile: Profile,
 }
 
+impl Move {
+    /// Whether the profile's acceleration jumps within `[from_ns, to_ns]`:
+    /// the start, the ends of the acceleration phases, the end.
+    fn corner_within(&self, from_ns: i64, to_ns: i64) -> bool {
+        let t_acc_ns = spec::s_to_ns(self.profile.t_acc);
+        let near = |c: i64| c >= from_ns && c <= to_ns;
+        near(self.start_ns) || near(self.end_ns) || (self.profile.a > 0.0 && (near(self.start_ns + t_acc_ns) || near(self.end_ns - t_acc_ns)))
+    }
+}
+
 /// A drive's field through an interval without commands ([`ArrayDrive::field_through`]),
 /// and the Coulomb friction at the last joint rate asked ([`ArrayDrive::torque_in`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -416,6 +426,13 @@ pub struct ArrayDrive {
     burst: Option<(i64, i64)>,
     /// The magnet-gear chain's torque-lead curve.
     chain: GearChain,
+    /// From the spec, for the torque's hot path: half the backlash [rad],
+    /// the Coulomb friction's smoothing rate [rad/s], the harness's rest angle [rad].
+    half_backlash_rad: f64,
+    friction_smoothing_rad_s: f64,
+    harness_rest_rad: f64,
+    /// The damping slope at the top rate [N m s/rad] ([`Self::settle_time_moving_s`]).
+    moving_damping_nm_s_rad: f64,
 }
 
 impl ArrayDrive {
@@ -425,7 +442,22 @@ impl ArrayDrive {
         let d_m = spec.step_rad();
         let n = (theta0_rad / d_m).round() as i64;
         let chain = GearChain::new(spec.holding_torque_nm, d_f, spec.gear_stiffness_nm_rad);
-        ArrayDrive { mode: spec.mode, d_f, d_m, driver: Driver { n, active: None, pending: None, idle_since_ns: None }, target_n: n, well: 0, lost_n: 0, burst: None, chain, spec }
+        ArrayDrive {
+            mode: spec.mode,
+            d_f,
+            d_m,
+            driver: Driver { n, active: None, pending: None, idle_since_ns: None },
+            target_n: n,
+            well: 0,
+            lost_n: 0,
+            burst: None,
+            chain,
+            half_backlash_rad: 0.5 * spec.backlash_deg * DEG,
+            friction_smoothing_rad_s: spec.friction_smoothing_deg_s * DEG,
+            harness_rest_rad: spec.harness_rest_deg * DEG,
+            moving_damping_nm_s_rad: spec.damping_slope_nm_s_rad(spec.max_rate_deg_s.to_radians()),
+            spec,
+        }
     }
 
     pub fn spec(&self) -> &ArrayDriveSpec {
@@ -503,12 +535,18 @@ impl ArrayDrive {
     /// ([`Self::idle_since_ns`] is its end).
     pub fn corner_near(&self, t_ns: i64, before_ns: i64, t1_ns: i64) -> bool {
         let Some(mv) = self.driver_at(t_ns).active else { return false };
-        if self.burst.is_some() {
-            return true;
+        self.burst.is_some() || mv.corner_within(t_ns - before_ns, t1_ns)
+    }
+
+    /// [`Self::corner_near`] for `span`, the field through `[t_ns, t1_ns]`
+    /// ([`Self::field_through`]), without re-deriving the driver: a held
+    /// field has no move, a field on one move's profile no burst.
+    pub fn corner_near_in(&self, span: &FieldSpan, t_ns: i64, before_ns: i64, t1_ns: i64) -> bool {
+        match span.field {
+            Span::Held(_) => false,
+            Span::Moving { ref mv, .. } => mv.corner_within(t_ns - before_ns, t1_ns),
+            Span::General => self.corner_near(t_ns, before_ns, t1_ns),
         }
-        let t_acc_ns = spec::s_to_ns(mv.profile.t_acc);
-        let near = |c: i64| c >= t_ns - before_ns && c <= t1_ns;
-        near(mv.start_ns) || near(mv.end_ns) || (mv.profile.a > 0.0 && (near(mv.start_ns + t_acc_ns) || near(mv.end_ns - t_acc_ns)))
     }
 
     /// When the last move ended, if the drive is at rest [ns].
@@ -537,7 +575,18 @@ impl ArrayDrive {
     /// damping slope at that rate (the smoothed Coulomb friction damps only
     /// near zero rate: in the sample drive 54 N m s/rad at rest, 25 moving).
     pub fn settle_time_s(&self, joint_inertia_kg_m2: f64, theta_dot_rad_s: f64) -> f64 {
-        8.0 * joint_inertia_kg_m2 / self.spec.damping_slope_nm_s_rad(theta_dot_rad_s)
+        Self::settle_time_with(joint_inertia_kg_m2, self.spec.damping_slope_nm_s_rad(theta_dot_rad_s))
+    }
+
+    /// [`Self::settle_time_s`] at the drive's top rate `max_rate_deg_s`,
+    /// where its chain is least damped (the damping slope taken once) [s].
+    pub fn settle_time_moving_s(&self, joint_inertia_kg_m2: f64) -> f64 {
+        Self::settle_time_with(joint_inertia_kg_m2, self.moving_damping_nm_s_rad)
+    }
+
+    /// `8 J / c` [s].
+    fn settle_time_with(joint_inertia_kg_m2: f64, damping_nm_s_rad: f64) -> f64 {
+        8.0 * joint_inertia_kg_m2 / damping_nm_s_rad
     }
 
     /// Adds the reflected rotor inertia `N^2 J_r e e^T` to the driven
@@ -656,8 +705,11 @@ impl ArrayDrive {
     #[inline]
     fn lead(&self, theta_e: f64, theta_rad: f64) -> f64 {
         let d = theta_rad - theta_e - 4.0 * self.d_f * self.well as f64;
-        let half = 0.5 * self.spec.backlash_deg * DEG;
-        d.signum() * (d.abs() - half).max(0.0)
+        if self.half_backlash_rad == 0.0 {
+            // What the general form gives without backlash, signed zeros and NaN included.
+            return d;
+        }
+        d.signum() * (d.abs() - self.half_backlash_rad).max(0.0)
     }
 
     /// Torque of the magnet-gear chain on the joint for a lead `d` [N m]
@@ -672,14 +724,14 @@ impl ArrayDrive {
     #[inline]
     fn coulomb_nm(&self, theta_dot_rad_s: f64) -> f64 {
         let s = &self.spec;
-        s.friction_coulomb_nm * crate::smooth_sign(theta_dot_rad_s / (s.friction_smoothing_deg_s * DEG))
+        s.friction_coulomb_nm * crate::smooth_sign(theta_dot_rad_s / self.friction_smoothing_rad_s)
     }
 
     /// Friction and harness torque on the joint, the Coulomb part given ([`Self::coulomb_nm`]) [N m].
     #[inline]
     fn passive_torque(&self, theta_rad: f64, theta_dot_rad_s: f64, coulomb_nm: f64) -> f64 {
         let s = &self.spec;
-        -s.friction_viscous_nm_s_rad * theta_dot_rad_s - coulomb_nm - s.harness_stiffness_nm_rad * (theta_rad - s.harness_rest_deg * DEG)
+        -s.friction_viscous_nm_s_rad * theta_dot_rad_s - coulomb_nm - s.harness_stiffness_nm_rad * (theta_rad - self.harness_rest_rad)
     }
 
     /// Torque of the drive assembly on the joint (about +e_j, reaction on
@@ -725,15 +777,7 @@ impl ArrayDrive {
     /// rate asked reused (the trapezoidal sub-step asks twice at each rate) [N m].
     #[inline]
     pub fn torque_in(&self, span: &mut FieldSpan, t_ns: i64, theta_rad: f64, theta_dot_rad_s: f64) -> f64 {
-        let (theta_e, rate) = match span.field {
-            Span::Held(theta_e) => (theta_e, 0.0),
-            Span::Moving { mv, miss } => {
-                let (p, v) = mv.profile.at(spec::ns_to_s(t_ns - mv.start_ns));
-                let dir = mv.dir as f64;
-                (mv.n0 as f64 * self.d_m + dir * p - miss, dir * v)
-            }
-            Span::General => self.field_at(t_ns, true),
-        };
+        let (theta_e, rate) = self.field_in(span, t_ns);
         if span.coulomb.0 != theta_dot_rad_s.to_bits() {
             span.coulomb = (theta_dot_rad_s.to_bits(), self.coulomb_nm(theta_dot_rad_s));
         }
@@ -759,9 +803,35 @@ impl ArrayDrive {
     /// pull-out distance (1: the torque-angle curve's peak; beyond it the
     /// rotor slips). A rigid gear's pull-out distance is one full step.
     pub fn lead_fraction(&self, t_ns: i64, theta_rad: f64) -> f64 {
+        self.fraction_of_pull_out(self.field_at(t_ns, true).0, theta_rad)
+    }
+
+    /// [`Self::lead_fraction`] at `t_ns` within the interval of `span`
+    /// ([`Self::field_through`]), the field not re-derived from the driver.
+    pub fn lead_fraction_in(&self, span: &FieldSpan, t_ns: i64, theta_rad: f64) -> f64 {
+        self.fraction_of_pull_out(self.field_in(span, t_ns).0, theta_rad)
+    }
+
+    /// The lead over the field `theta_e` as a fraction of the pull-out distance.
+    fn fraction_of_pull_out(&self, theta_e: f64, theta_rad: f64) -> f64 {
         let kg = self.spec.gear_stiffness_nm_rad;
         let pull_out = self.d_f + if kg > 0.0 { self.spec.holding_torque_nm / kg } else { 0.0 };
-        self.lead(self.field_at(t_ns, true).0, theta_rad).abs() / pull_out
+        self.lead(theta_e, theta_rad).abs() / pull_out
+    }
+
+    /// The smooth field's angle [rad] and rate [rad/s] at `t_ns` within the
+    /// interval of `span`: the same as `field_at(t_ns, true)`.
+    #[inline]
+    fn field_in(&self, span: &FieldSpan, t_ns: i64) -> (f64, f64) {
+        match span.field {
+            Span::Held(theta_e) => (theta_e, 0.0),
+            Span::Moving { ref mv, miss } => {
+                let (p, v) = mv.profile.at(spec::ns_to_s(t_ns - mv.start_ns));
+                let dir = mv.dir as f64;
+                (mv.n0 as f64 * self.d_m + dir * p - miss, dir * v)
+            }
+            Span::General => self.field_at(t_ns, true),
+        }
     }
 
     /// Advances the driver to `t_ns` with the joint at `theta_rad`: moves
@@ -806,6 +876,22 @@ impl ArrayDrive {
             profile_rate_rad_s: rate,
             moving: self.driver.active.is_some(),
             slip_full_steps: self.slip_full_steps(theta_rad),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn without_backlash_the_lead_is_the_general_form() {
+        let drive = ArrayDrive::new(ArrayDriveSpec { backlash_deg: 0.0, ..ArrayDriveSpec::default() }, 0.0);
+        for theta in [0.0, -0.0, 1e-300, -3e-5, 0.02, -0.7, f64::INFINITY, f64::NAN] {
+            let d = theta - 0.0 - 4.0 * drive.d_f * drive.well as f64;
+            let general = d.signum() * (d.abs() - drive.half_backlash_rad).max(0.0);
+            let lead = drive.lead(0.0, theta);
+            assert!(lead.to_bits() == general.to_bits() || (lead.is_nan() && general.is_nan()), "{theta}: {lead} against {general}");
         }
     }
 }

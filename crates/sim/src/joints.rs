@@ -46,6 +46,15 @@ const NONLINEAR_LEAD: f64 = 0.5;
 /// after each corner of its field's profile (amplitude `e^-8` by then).
 pub const CORNER_SETTLE_TIMES: f64 = 2.0;
 
+/// `x.round() as i64` for `0 <= x < 2^52` (a sub-step's time into the step
+/// [ns]) without libm's `round`: there `x - trunc(x)` is exact, and `round`
+/// takes halves away from zero.
+#[inline]
+fn round_nonneg(x: f64) -> i64 {
+    let i = x as i64;
+    i + (x - i as f64 >= 0.5) as i64
+}
+
 /// How a joint moves through the coming step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum JointRole {
@@ -144,6 +153,8 @@ impl Joints {
         }
         self.fast.freeze(&self.coupling, &self.fast_idx, &self.theta_ddot_other)?;
         let t_end_ns = t_ns + (dt_s * 1e9).round() as i64;
+        self.fields.clear();
+        self.fields.extend(drives.iter().map(|(_, drive)| drive.field_through(t_ns, t_end_ns)));
         // Each fast joint's torque slopes, and the stiffness of the modes to resolve.
         self.stiffness.clear();
         self.damping.clear();
@@ -159,9 +170,10 @@ impl Joints {
                 resolve += spec.harness_stiffness_nm_rad;
                 let s_jj = self.coupling.s[j * self.coupling.h.len() + j];
                 // The settling time at the drive's top rate: its chain is least damped moving.
-                let settle_ns = (CORNER_SETTLE_TIMES * drive.settle_time_s(s_jj, spec.max_rate_deg_s.to_radians()) * 1e9) as i64;
+                let settle_ns = (CORNER_SETTLE_TIMES * drive.settle_time_moving_s(s_jj) * 1e9) as i64;
                 let after_end = drive.idle_since_ns().is_some_and(|t| t_ns - t < settle_ns);
-                if after_end || drive.corner_near(t_ns, settle_ns, t_end_ns) || drive.lead_fraction(t_ns, theta[j]) > NONLINEAR_LEAD {
+                let span = &self.fields[d];
+                if after_end || drive.corner_near_in(span, t_ns, settle_ns, t_end_ns) || drive.lead_fraction_in(span, t_ns, theta[j]) > NONLINEAR_LEAD {
                     resolve += chain;
                 }
             }
@@ -178,23 +190,20 @@ impl Joints {
         for p in self.drive_torque_peak_nm.iter_mut() {
             *p = 0.0;
         }
-        self.fields.clear();
-        self.fields.extend(drives.iter().map(|(_, drive)| drive.field_through(t_ns, t_end_ns)));
         let all_held = self.fields.iter().all(FieldSpan::is_held);
         let (fast_idx, drive_of, fields, peaks) = (&self.fast_idx, &self.drive_of, &mut self.fields, &mut self.drive_torque_peak_nm);
         let mut torque = |t: f64, th: &[f64], thd: &[f64], out: &mut [f64], own: bool| {
-            let at_ns = if all_held { t_ns } else { t_ns + (t * 1e9).round() as i64 };
-            for (a, &j) in fast_idx.iter().enumerate() {
-                let mut tau = sc.joint(j + 1).spring_torque_nm(th[a], thd[a]);
+            let at_ns = if all_held { t_ns } else { t_ns + round_nonneg(t * 1e9) };
+            for (((&j, &q), &qd), o) in fast_idx.iter().zip(th).zip(thd).zip(out.iter_mut()) {
+                let mut tau = sc.joint(j + 1).spring_torque_nm(q, qd);
                 if let Some(d) = drive_of[j] {
-                    let drive = &drives[d].1;
-                    let td = drive.torque_in(&mut fields[d], at_ns, th[a], thd[a]);
+                    let td = drives[d].1.torque_in(&mut fields[d], at_ns, q, qd);
                     if own {
                         peaks[d] = peaks[d].max(td.abs());
                     }
                     tau += td;
                 }
-                out[a] = tau;
+                *o = tau;
             }
         };
         self.fast.integrate(&self.theta0, &self.theta_dot0, dt_s, substeps, &self.stiffness, &self.damping, &mut torque, &mut self.motions[..nf])?;
@@ -218,6 +227,26 @@ impl Joints {
                 (self.motions[a].theta_rad, self.motions[a].theta_dot_rad_s)
             }
             JointRole::Kinematic { theta_end, theta_dot_end, .. } => (theta_end, theta_dot_end),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::round_nonneg;
+
+    #[test]
+    fn round_nonneg_is_round() {
+        let mut x: u64 = 13;
+        let mut cases = vec![0.0, 0.5, 1.5, 2.5, 0.49999999999999994, 1e8 - 0.5, 4503599627370495.5, 4503599627370495.0];
+        for _ in 0..100_000 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+            cases.push(u * 1e8);
+            cases.push((u * 2e8).round() * 0.5);
+        }
+        for c in cases {
+            assert_eq!(round_nonneg(c), c.round() as i64, "{c}");
         }
     }
 }
