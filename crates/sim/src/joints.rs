@@ -78,8 +78,10 @@ pub struct Joints {
     resolved: Vec<f64>,
     theta0: Vec<f64>,
     theta_dot0: Vec<f64>,
-    motions: Vec<JointMotion>,
-    pub profile: Vec<Option<(f64, f64)>>,
+    /// The fast joints' motions, in fast-joint order.
+    fast_motions: Vec<JointMotion>,
+    /// Every joint's motion over the last step (its acceleration profile and end state).
+    pub motions: Vec<JointMotion>,
     /// Each drive's field through the step ([`ArrayDrive::field_through`]).
     fields: Vec<FieldSpan>,
     /// Largest |drive torque| at the sub-steps' states of the last step, per drive [N m].
@@ -109,8 +111,8 @@ impl Joints {
             resolved: Vec::with_capacity(n),
             theta0: Vec::with_capacity(n),
             theta_dot0: Vec::with_capacity(n),
+            fast_motions: vec![JointMotion::default(); n],
             motions: vec![JointMotion::default(); n],
-            profile: vec![None; n],
             fields: Vec::with_capacity(drive_joints.len()),
             drive_torque_peak_nm: vec![0.0; drive_joints.len()],
             steps_total: 0,
@@ -135,7 +137,7 @@ impl Joints {
     }
 
     /// Integrates the fast joints over `dt_s` after [`Self::plan`], with
-    /// `self.coupling` computed at the step's start, and fills `self.profile`
+    /// `self.coupling` computed at the step's start, and fills `self.motions`
     /// for the base step.
     pub fn integrate(&mut self, t_ns: i64, dt_s: f64, sc: &Spacecraft, drives: &[(usize, ArrayDrive)], theta: &[f64], theta_dot: &[f64]) -> Result<(), DynamicsError> {
         self.fast_idx.clear();
@@ -206,28 +208,16 @@ impl Joints {
                 *o = tau;
             }
         };
-        self.fast.integrate(&self.theta0, &self.theta_dot0, dt_s, substeps, &self.stiffness, &self.damping, &mut torque, &mut self.motions[..nf])?;
+        self.fast.integrate(&self.theta0, &self.theta_dot0, dt_s, substeps, &self.stiffness, &self.damping, &mut torque, &mut self.fast_motions[..nf])?;
         for (j, role) in self.roles.iter().enumerate() {
-            if let JointRole::Kinematic { theta_ddot, .. } = *role {
-                self.profile[j] = Some((theta_ddot, 0.0));
+            if let JointRole::Kinematic { theta_ddot, theta_end, theta_dot_end } = *role {
+                self.motions[j] = JointMotion { theta_rad: theta_end, theta_dot_rad_s: theta_dot_end, a: theta_ddot, b: 0.0 };
             }
         }
         for (a, &j) in self.fast_idx.iter().enumerate() {
-            self.profile[j] = Some((self.motions[a].a, self.motions[a].b));
+            self.motions[j] = self.fast_motions[a];
         }
         Ok(())
-    }
-
-    /// The angle and rate of joint `j` at the end of the step: the fast
-    /// solution or the kinematic profile.
-    pub fn end_state(&self, j: usize) -> (f64, f64) {
-        match self.roles[j] {
-            JointRole::Fast => {
-                let a = self.fast_idx.iter().position(|&i| i == j).expect("fast joints are listed");
-                (self.motions[a].theta_rad, self.motions[a].theta_dot_rad_s)
-            }
-            JointRole::Kinematic { theta_end, theta_dot_end, .. } => (theta_end, theta_dot_end),
-        }
     }
 }
 

@@ -10,7 +10,6 @@
 //! describes.
 
 use heliotrope_dynamics::prescribed::PrescribedRk4;
-use heliotrope_dynamics::substep::JointMotion;
 use heliotrope_dynamics::{Loads, Multibody, State};
 use heliotrope_env::disturbance::{body_wrench, Ambient, BodyState, Plate};
 use heliotrope_env::eclipse::illumination;
@@ -94,8 +93,6 @@ pub struct Truth {
     pub mb: Multibody,
     /// The step's integrator: every joint is prescribed over a step (sub-stepped or kinematic).
     rk: PrescribedRk4,
-    /// Each joint's motion over the step (from [`Joints::integrate`]).
-    motions: Vec<JointMotion>,
     /// Packed multibody state (see [`State::pack`]).
     y: Vec<f64>,
     /// Unpacked view of `y`, refreshed after each step.
@@ -137,7 +134,6 @@ impl Truth {
         let mb = Multibody::new(sc.clone());
         let joints = Joints::new(&sc, &hw.array_drives.iter().map(|(j, _)| *j).collect::<Vec<_>>());
         let rk = PrescribedRk4::new(&mb);
-        let motions = vec![JointMotion::default(); sc.n_joints()];
         let mut y = vec![0.0; State::packed_len(&sc)];
         state.pack(&mut y);
         let igrf = Igrf::igrf14().at(epoch0)?;
@@ -162,7 +158,6 @@ impl Truth {
             sc,
             mb,
             rk,
-            motions,
             y,
             state,
             tle,
@@ -276,17 +271,9 @@ impl Truth {
         self.joints.plan(t_ns, dt_ns, &mut self.hw.array_drives);
         self.mb.joint_coupling(&self.state, &self.loads, &mut self.joints.coupling)?;
         self.joints.integrate(t_ns, dt_s, &self.sc, &self.hw.array_drives, &self.state.theta, &self.state.theta_dot)?;
-        for (j, m) in self.motions.iter_mut().enumerate() {
-            let (a, b) = self.joints.profile[j].expect("Joints::integrate prescribes every joint");
-            let (theta_rad, theta_dot_rad_s) = self.joints.end_state(j);
-            *m = JointMotion { theta_rad, theta_dot_rad_s, a, b };
-        }
-        self.rk.step(&mut self.mb, &self.loads, &self.motions, &mut self.y, dt_s)?;
+        // Every joint's end state is that of its motion (the step takes it as given).
+        self.rk.step(&mut self.mb, &self.loads, &self.joints.motions, &mut self.y, dt_s)?;
         self.state.unpack_from(&self.y);
-        for j in 0..self.sc.n_joints() {
-            let (theta, theta_dot) = self.joints.end_state(j);
-            self.set_joint(j, theta, theta_dot);
-        }
         for ((j, drive), last) in self.hw.array_drives.iter_mut().zip(self.drive_slip.iter_mut()) {
             drive.commit(t_ns + dt_ns, self.state.theta[*j]);
             let slip = drive.slip_full_steps(self.state.theta[*j]);
