@@ -96,8 +96,8 @@ impl PrescribedRk4 {
         let (theta0, rest) = y[13..].split_at(n);
         let (theta_dot0, spin0) = rest.split_at(n);
         // Rotor axial momenta at the start, then linear in time under the motor torques.
-        for w in 0..nw {
-            self.h_w0[w] = self.wheel_inertia_kg_m2[w] * (self.wheel_axis_b[w].dot(&omega0) + spin0[w]);
+        for (h, ((j, e), spin)) in self.h_w0.iter_mut().zip(self.wheel_inertia_kg_m2.iter().zip(&self.wheel_axis_b).zip(spin0)) {
+            *h = j * (e.dot(&omega0) + spin);
         }
         for (i, (stage, t)) in self.stages.iter_mut().zip([0.0, 0.5 * dt_s, dt_s]).enumerate() {
             for (j, m) in motions.iter().enumerate() {
