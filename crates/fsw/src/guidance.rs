@@ -180,10 +180,12 @@ impl Sky {
         (t_ns - self.t0_ns) as f64 * 1e-9
     }
 
-    /// ECI -> ECEF at `t_ns`.
+    /// ECI -> ECEF at `t_ns`: at the sky's own instant the ephemeris's
+    /// matrix as it is (the rotation by a zero angle is the identity, whose
+    /// product gives the same values).
     pub fn c_ecef_eci(&self, t_ns: i64) -> Matrix3<f64> {
         let w = self.w_e_ecef.norm();
-        if w == 0.0 {
+        if w == 0.0 || t_ns == self.t0_ns {
             return self.c_ei0;
         }
         heliotrope_model::attitude::frame_rotation(&nalgebra::Unit::new_unchecked(self.w_e_ecef / w), w * self.dt(t_ns)) * self.c_ei0
@@ -1035,6 +1037,20 @@ mod tests {
                 let q = refs.eval_at::<Vector3<f64>>(src, &At::new(t_ns, &sky, &o));
                 assert_eq!(q.map(f64::to_bits), refs.eval(src, t_ns, &sky, &o).q_ri.map(f64::to_bits), "{src:?} at {t_ns} ns");
             }
+        }
+    }
+
+    /// At the sky's own instant the Earth orientation is the ephemeris's, as
+    /// the rotation by the zero angle gives it (`==`: a zero may differ in sign).
+    #[test]
+    fn sky_at_its_own_instant_is_the_ephemeris_orientation() {
+        let eph = AnalyticEphemeris::default();
+        for t_ns in [0, 1_234_567_891, 86_400_000_000_000] {
+            let sky = Sky::new(t_ns, &eph);
+            let w = sky.w_e_ecef.norm();
+            let rotated = heliotrope_model::attitude::frame_rotation(&nalgebra::Unit::new_unchecked(sky.w_e_ecef / w), w * sky.dt(t_ns)) * sky.c_ei0;
+            assert_eq!(sky.c_ecef_eci(t_ns), rotated);
+            assert_eq!(sky.c_ecef_eci(t_ns), eph.c_ecef_eci(t_ns));
         }
     }
 
