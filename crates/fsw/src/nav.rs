@@ -329,16 +329,17 @@ impl Mekf {
     /// `p` of index `i` (Schmidt-Kalman: the gain and every covariance account
     /// for it, `p` itself is not updated). Returns false if gated out.
     /// The products with `H` and `I - K H` skip `H`'s zero block and the
-    /// identity columns of `I - K H`: the same sums as the dense products less
+    /// identity columns of `I - K H`, and those with an identity `h_att` or
+    /// `G` are skipped outright: the same sums as the dense products less
     /// their zero terms, so the same values.
-    fn update3(&mut self, y: &Vector3<f64>, h_att: &Matrix3<f64>, r: &Matrix3<f64>, consider: Option<(usize, Matrix3<f64>)>) -> bool {
+    fn update3(&mut self, y: &Vector3<f64>, h_att: &Sensitivity, r: &Matrix3<f64>, consider: Option<(usize, Sensitivity)>) -> bool {
         // The considered error's cross-covariance with the state and its covariance, as the measurement sees them.
-        let p_yp = consider.map(|(i, g)| (self.considered[i].cross * g.transpose(), g * self.considered[i].cov * g.transpose()));
+        let p_yp = consider.map(|(i, g)| (g.right_t(&self.considered[i].cross), g.right_t(&g.left(&self.considered[i].cov))));
         // Cross-covariance of the state with the measurement error (P H^T), and the innovation covariance.
-        let mut ph = self.p.fixed_columns::<3>(0) * h_att.transpose();
-        let mut s = h_att * ph.fixed_rows::<3>(0) + r;
+        let mut ph = h_att.right_t(&self.p.fixed_columns::<3>(0).into_owned());
+        let mut s = h_att.left(&ph.fixed_rows::<3>(0).into_owned()) + r;
         if let Some((c, a)) = &p_yp {
-            let hc = h_att * c.fixed_rows::<3>(0);
+            let hc = h_att.left(&c.fixed_rows::<3>(0).into_owned());
             ph += c;
             s += hc + hc.transpose() + a;
         }
@@ -354,7 +355,7 @@ impl Mekf {
         let dx = k * y;
         // Joseph form with the considered error: x+ = (I - K H) x - K (G p + v),
         // with I - K H = [ikh_left | [0; I]].
-        let ikh_left = Matrix6::<f64>::identity().fixed_columns::<3>(0) - k * h_att;
+        let ikh_left = Matrix6::<f64>::identity().fixed_columns::<3>(0) - h_att.right(&k);
         let ikh_p = with_identity_cols(&ikh_left, &self.p);
         let mut p = with_identity_cols(&ikh_left, &ikh_p.transpose()).transpose() + k * r * k.transpose();
         if let Some((c, a)) = &p_yp {
@@ -365,7 +366,7 @@ impl Mekf {
         for (j, c) in self.considered.iter_mut().enumerate() {
             c.cross = with_identity_cols(&ikh_left, &c.cross);
             if let Some((_, g)) = consider.filter(|(i, _)| *i == j) {
-                c.cross -= k * g * c.cov;
+                c.cross -= g.right(&k) * c.cov;
             }
         }
         self.q_bi = quat::mul(&quat::from_rotation_vector(&Vector3::new(dx[0], dx[1], dx[2])), &self.q_bi);
@@ -397,7 +398,7 @@ impl Mekf {
         let c_now_then = dcm_from_quat(&self.q_bi) * dcm_from_quat(&q_then).transpose();
         let y = c_now_then * y_then;
         let r_b = self.heads[head].noise_b;
-        if self.update3(&y, &Matrix3::identity(), &r_b, Some((head, Matrix3::identity()))) {
+        if self.update3(&y, &Sensitivity::Identity, &r_b, Some((head, Sensitivity::Identity))) {
             self.st_rejected_in_row = 0;
             return true;
         }
@@ -436,8 +437,43 @@ impl Mekf {
         let pred = dcm_from_quat(&self.q_bi) * r;
         let y = m - pred;
         let rcov = Matrix3::identity() * (sigma_rad * sigma_rad);
-        let consider = bias.then(|| (self.heads.len(), (Matrix3::identity() - m * m.transpose()) / meas_b.norm()));
-        self.update3(&y, &skew(&pred), &rcov, consider)
+        let consider = bias.then(|| (self.heads.len(), Sensitivity::Matrix((Matrix3::identity() - m * m.transpose()) / meas_b.norm())));
+        self.update3(&y, &Sensitivity::Matrix(skew(&pred)), &rcov, consider)
+    }
+}
+
+/// A 3 x 3 sensitivity of a measurement (to the attitude error, `h_att`,
+/// or to a considered error, `G`): the identity (a star-tracker attitude,
+/// whose products are skipped) or a matrix.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Sensitivity {
+    Identity,
+    Matrix(Matrix3<f64>),
+}
+
+impl Sensitivity {
+    /// `M x`.
+    fn left<const N: usize>(&self, x: &SMatrix<f64, 3, N>) -> SMatrix<f64, 3, N> {
+        match self {
+            Sensitivity::Identity => *x,
+            Sensitivity::Matrix(m) => m * x,
+        }
+    }
+
+    /// `x M`.
+    fn right<const N: usize>(&self, x: &SMatrix<f64, N, 3>) -> SMatrix<f64, N, 3> {
+        match self {
+            Sensitivity::Identity => *x,
+            Sensitivity::Matrix(m) => x * m,
+        }
+    }
+
+    /// `x M^T`.
+    fn right_t<const N: usize>(&self, x: &SMatrix<f64, N, 3>) -> SMatrix<f64, N, 3> {
+        match self {
+            Sensitivity::Identity => *x,
+            Sensitivity::Matrix(m) => x * m.transpose(),
+        }
     }
 }
 
@@ -705,6 +741,18 @@ mod tests {
             let dense_ikh = Matrix6::identity() - x3 * h;
             assert_eq!(dense_ikh.fixed_columns::<3>(0), Matrix6::<f64>::identity().fixed_columns::<3>(0) - x3 * h_att);
             assert_eq!(dense_ikh.fixed_columns::<3>(3), Matrix6::<f64>::identity().fixed_columns::<3>(3));
+            // An identity sensitivity: its skipped products equal those with the identity matrix.
+            let (id, dense) = (Sensitivity::Identity, Sensitivity::Matrix(Matrix3::identity()));
+            let m3 = Matrix3::from_fn(|_, _| next());
+            assert_eq!(id.left(&m3), dense.left(&m3));
+            assert_eq!(id.right(&x3), dense.right(&x3));
+            assert_eq!(id.right_t(&x3), dense.right_t(&x3));
+            assert_eq!(id.right_t(&id.left(&m3)), dense.right_t(&dense.left(&m3)));
+            // And a matrix sensitivity is the plain product.
+            let g = Sensitivity::Matrix(h_att);
+            assert_eq!(g.left(&m3), h_att * m3);
+            assert_eq!(g.right(&x3), x3 * h_att);
+            assert_eq!(g.right_t(&x3), x3 * h_att.transpose());
         }
     }
 
