@@ -28,7 +28,7 @@ use std::ops::{Add, Sub};
 
 use nalgebra::{Matrix3, Vector3, Vector4};
 
-use crate::jet::{rates_from_dcm_jet, Jet1, Jet3};
+use crate::jet::{rate_from_dcm_dual, rates_from_dcm_jet, Dual1, Dual3, Jet1, Jet3};
 
 /// Degenerate-geometry problems of the inputs.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -143,8 +143,8 @@ impl AlignConstrain {
     }
 }
 
-/// A scalar of the align-constrain construction: a plain value (`f64`) or a
-/// value with its first two time derivatives ([`Jet1`]).
+/// A scalar of the align-constrain construction: a plain value (`f64`), a
+/// value with its first time derivative ([`Dual1`]) or with its first two ([`Jet1`]).
 pub trait AlignScalar: Copy {
     fn value(&self) -> f64;
     /// `f(self)` for a scalar function with value `f0` and derivatives `f1`, `f2` at `self.value()`.
@@ -170,6 +170,21 @@ impl AlignScalar for f64 {
     }
 }
 
+impl AlignScalar for Dual1 {
+    fn value(&self) -> f64 {
+        self.v
+    }
+    fn compose(self, f0: f64, f1: f64, _f2: f64) -> Dual1 {
+        Dual1::compose(self, f0, f1)
+    }
+    fn mul(self, k: f64) -> Dual1 {
+        Dual1 { v: self.v * k, d1: self.d1 * k }
+    }
+    fn div(self, d: f64) -> Dual1 {
+        Dual1 { v: self.v / d, d1: self.d1 / d }
+    }
+}
+
 impl AlignScalar for Jet1 {
     fn value(&self) -> f64 {
         self.v
@@ -186,11 +201,13 @@ impl AlignScalar for Jet1 {
 }
 
 /// An inertial direction fed to [`AlignConstrain::solve`]: its value alone
-/// (`Vector3`, which gives the attitude) or with its first two time
-/// derivatives ([`Jet3`], which gives the attitude with its exact rate and
-/// acceleration). The value operations of both are the same floating-point
-/// operations, so the attitude of a `Vector3` is bit for bit the `q_ri` of a
-/// `Jet3` with that value.
+/// (`Vector3`, which gives the attitude), with its first time derivative
+/// ([`Dual3`], the attitude and its exact rate) or with its first two
+/// ([`Jet3`], the attitude with its exact rate and acceleration). The value
+/// operations of all three are the same floating-point operations, and the
+/// first derivative's those of a `Jet3`, so the attitude of a `Vector3` is
+/// bit for bit the `q_ri` of a `Jet3` with that value, and a `Dual3`'s
+/// attitude and rate are bit for bit the `Jet3`'s.
 pub trait AlignVector: Copy + Add<Output = Self> + Sub<Output = Self> {
     type Scalar: AlignScalar;
     /// What the construction yields: [`Vector4`] (`q_ri`) or [`AttitudeReference`].
@@ -241,6 +258,50 @@ impl AlignVector for Vector3<f64> {
     }
     fn from_reference(r: AttitudeReference) -> Vector4<f64> {
         r.q_ri
+    }
+}
+
+/// An attitude with its rate: what [`AlignConstrain::solve`] gives for [`Dual3`] directions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeRate {
+    /// Inertial-to-reference quaternion (scalar last).
+    pub q_ri: Vector4<f64>,
+    /// Angular velocity of R relative to inertial, in R [rad/s].
+    pub omega_r_rad_s: Vector3<f64>,
+}
+
+impl AlignVector for Dual3 {
+    type Scalar = Dual1;
+    type Attitude = AttitudeRate;
+    fn from_jet(j: Jet3) -> Self {
+        Dual3::from_jet(&j)
+    }
+    fn constant(v: Vector3<f64>) -> Self {
+        Dual3::constant(v)
+    }
+    fn value(&self) -> &Vector3<f64> {
+        &self.v
+    }
+    fn dot(&self, o: &Self) -> Dual1 {
+        Dual3::dot(self, o)
+    }
+    fn cross(&self, o: &Self) -> Self {
+        Dual3::cross(self, o)
+    }
+    fn scale(&self, s: Dual1) -> Self {
+        Dual3::scale(self, s)
+    }
+    fn normalize(&self) -> Self {
+        Dual3::normalize(self)
+    }
+    fn attitude(b: &Matrix3<f64>, [p, n, t3]: [Self; 3]) -> AttitudeRate {
+        let t = Matrix3::from_columns(&[p.v, n.v, t3.v]);
+        let t1 = Matrix3::from_columns(&[p.d1, n.d1, t3.d1]);
+        let c = b * t.transpose();
+        AttitudeRate { q_ri: quat_from_dcm(&c), omega_r_rad_s: rate_from_dcm_dual(&c, &(b * t1.transpose())) }
+    }
+    fn from_reference(r: AttitudeReference) -> AttitudeRate {
+        AttitudeRate { q_ri: r.q_ri, omega_r_rad_s: r.omega_r_rad_s }
     }
 }
 
@@ -311,7 +372,8 @@ mod tests {
         assert_eq!(blend_weight(-1.0).0, 1.0);
     }
 
-    /// The value-only attitude is bit for bit the jets' `q_ri`: generic
+    /// The value-only attitude is bit for bit the jets' `q_ri`, and the
+    /// first-order attitude and rate the jets' `q_ri` and rate: generic
     /// directions, the secondary inside the fallback blend zone (down to
     /// exactly parallel and anti-parallel), and a fallback near the primary.
     #[test]
@@ -336,6 +398,9 @@ mod tests {
                     let (pj, sj, fj) = (Jet3::new(p, dir(k + 1) * 7e3, dir(k + 2)), Jet3::new(s, dir(k + 3) * 1e-3, dir(k + 4) * 1e-6), Jet3::new(f, dir(k + 5) * 1e-3, Vector3::zeros()));
                     let r = ac.reference(&pj, &sj, &fj);
                     assert_eq!(ac.attitude(&p, &s, &f).map(f64::to_bits), r.q_ri.map(f64::to_bits), "k {k}, angle {ang}");
+                    let d = ac.solve(&Dual3::from_jet(&pj), &Dual3::from_jet(&sj), &Dual3::from_jet(&fj));
+                    assert_eq!(d.q_ri.map(f64::to_bits), r.q_ri.map(f64::to_bits), "k {k}, angle {ang}");
+                    assert_eq!(d.omega_r_rad_s.map(f64::to_bits), r.omega_r_rad_s.map(f64::to_bits), "k {k}, angle {ang}");
                     cases += 1;
                 }
             }

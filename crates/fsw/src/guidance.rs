@@ -50,7 +50,7 @@ use std::cell::OnceCell;
 
 use crate::align::{AlignConstrain, AlignVector, AttitudeReference};
 use crate::earth;
-use crate::jet::Jet3;
+use crate::jet::{Dual3, Jet3};
 use crate::models::OnboardEphemeris;
 use crate::nav::OrbitPredictor;
 use heliotrope_model::attitude as quat;
@@ -423,12 +423,14 @@ impl References {
         }
     }
 
-    /// Target `k`'s Sun-roll reference at `t_ns` ([`Roll::Sun`]), with the
-    /// line-of-sight and Sun jets (ECI) it was built from.
-    fn sun_roll(&self, k: usize, t_ns: i64, sky: &Sky, o: &Rva) -> (AttitudeReference, Jet3, Jet3) {
+    /// Target `k`'s Sun-roll reference at `t_ns` ([`Roll::Sun`]): with jets
+    /// ([`Jet3`]) the reference, with duals ([`Dual3`]) its attitude and rate
+    /// alone (bit for bit the same); with the line-of-sight and Sun jets (ECI)
+    /// it was built from.
+    fn sun_roll<V: AlignVector>(&self, k: usize, t_ns: i64, sky: &Sky, o: &Rva) -> (V::Attitude, Jet3, Jet3) {
         let at = At::new(t_ns, sky, o);
         let (los, sun) = (self.los_jet(k, &at), at.sun());
-        (self.track.reference(&los, &sun, &at.normal()), los, sun)
+        (self.track.solve(&V::from_jet(los), &V::from_jet(sun), &V::from_jet(at.normal())), los, sun)
     }
 
     /// The blended attitude of a transition at `t_ns` (value only: the
@@ -967,15 +969,15 @@ impl Guidance {
         let ahead_ns = t + (st.lookahead_s * 1e9) as i64;
         let mut pred = *inp.orbit;
         let o_ahead = rva_at(&mut pred, ahead_ns);
-        let check = |tt: i64, o: &Rva| {
-            let (r, los_jet, sun) = self.refs.sun_roll(index, tt, inp.sky, o);
+        // Angle of the line of sight to the Sun or the anti-Sun, whichever is nearer: both are degenerate.
+        let sun_angle = |los_jet: &Jet3, sun: &Jet3| {
             let (los, s) = (los_jet.v.normalize(), sun.v);
-            // Angle to the Sun or the anti-Sun, whichever is nearer: both are degenerate.
-            let ang = los.cross(&s).norm().atan2(los.dot(&s).abs());
-            (r, los_jet, ang)
+            los.cross(&s).norm().atan2(los.dot(&s).abs())
         };
-        let (r_now, los_now, a_now) = check(t, &inp.orbit_now);
-        let (r_ahead, _, a_ahead) = check(ahead_ns, &o_ahead);
+        // Now the reference with its acceleration (flown from here), ahead its rate alone.
+        let (r_now, los_now, sun_now) = self.refs.sun_roll::<Jet3>(index, t, inp.sky, &inp.orbit_now);
+        let (r_ahead, los_ahead, sun_ahead) = self.refs.sun_roll::<Dual3>(index, ahead_ns, inp.sky, &o_ahead);
+        let (a_now, a_ahead) = (sun_angle(&los_now, &sun_now), sun_angle(&los_ahead, &sun_ahead));
         let (w_now, w_ahead) = (r_now.omega_r_rad_s.norm(), r_ahead.omega_r_rad_s.norm());
         let limit = st.slew_rate_max_rad_s * st.roll_rate_fraction;
         match roll {

@@ -1,6 +1,10 @@
 //! Second-order jets: a value with its first and second time derivatives,
 //! carried through the guidance constructions so that reference angular
-//! rates and accelerations are exact derivatives of the reference attitude.
+//! rates and accelerations are exact derivatives of the reference attitude;
+//! and first-order ones (dual numbers, [`Dual1`], [`Dual3`]) where the rate
+//! alone is wanted. A dual's value and first derivative are the same
+//! floating-point operations as a jet's (a jet's first derivative never reads
+//! its second), so they are bit for bit the jet's.
 
 use std::ops::{Add, Mul, Neg, Sub};
 
@@ -127,11 +131,91 @@ impl Neg for Jet3 {
     }
 }
 
+/// A scalar with its first derivative.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dual1 {
+    pub v: f64,
+    pub d1: f64,
+}
+
+impl Dual1 {
+    /// As [`Jet1::recip`] without the second derivative.
+    pub fn recip(self) -> Self {
+        let r = 1.0 / self.v;
+        Dual1 { v: r, d1: -self.d1 * r * r }
+    }
+
+    /// As [`Jet1::sqrt`] without the second derivative.
+    pub fn sqrt(self) -> Self {
+        let s = self.v.sqrt();
+        Dual1 { v: s, d1: 0.5 * self.d1 / s }
+    }
+
+    /// `f(self)` for a scalar function with value `f0` and derivative `f1` at `self.v`.
+    pub fn compose(self, f0: f64, f1: f64) -> Self {
+        Dual1 { v: f0, d1: f1 * self.d1 }
+    }
+}
+
+/// A 3-vector with its first derivative (the same operations as [`Jet3`]'s first two parts).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dual3 {
+    pub v: Vector3<f64>,
+    pub d1: Vector3<f64>,
+}
+
+impl Dual3 {
+    /// A jet's value and first derivative.
+    pub fn from_jet(j: &Jet3) -> Self {
+        Dual3 { v: j.v, d1: j.d1 }
+    }
+
+    pub fn constant(v: Vector3<f64>) -> Self {
+        Dual3 { v, d1: Vector3::zeros() }
+    }
+
+    pub fn dot(&self, o: &Dual3) -> Dual1 {
+        Dual1 { v: self.v.dot(&o.v), d1: self.d1.dot(&o.v) + self.v.dot(&o.d1) }
+    }
+
+    pub fn cross(&self, o: &Dual3) -> Dual3 {
+        Dual3 { v: self.v.cross(&o.v), d1: self.d1.cross(&o.v) + self.v.cross(&o.d1) }
+    }
+
+    pub fn scale(&self, s: Dual1) -> Dual3 {
+        Dual3 { v: self.v * s.v, d1: self.d1 * s.v + self.v * s.d1 }
+    }
+
+    /// The unit vector; the caller guarantees a non-zero value.
+    pub fn normalize(&self) -> Dual3 {
+        self.scale(self.dot(self).sqrt().recip())
+    }
+}
+
+impl Add for Dual3 {
+    type Output = Dual3;
+    fn add(self, o: Dual3) -> Dual3 {
+        Dual3 { v: self.v + o.v, d1: self.d1 + o.d1 }
+    }
+}
+
+impl Sub for Dual3 {
+    type Output = Dual3;
+    fn sub(self, o: Dual3) -> Dual3 {
+        Dual3 { v: self.v - o.v, d1: self.d1 - o.d1 }
+    }
+}
+
+/// Angular velocity (in the moving frame R) of a DCM `C_RI` moving at
+/// `C_RI'`: from `C' = -w^x C`.
+pub fn rate_from_dcm_dual(c: &Matrix3<f64>, c1: &Matrix3<f64>) -> Vector3<f64> {
+    vee(&(-c1 * c.transpose()))
+}
+
 /// Angular velocity and acceleration (in the moving frame R) of a DCM jet
 /// `C_RI`, `C_RI'`, `C_RI''`: from `C' = -w^x C` and `C'' = -w'^x C - w^x C'`.
 pub fn rates_from_dcm_jet(c: &Matrix3<f64>, c1: &Matrix3<f64>, c2: &Matrix3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let wx = -c1 * c.transpose();
-    let w = vee(&wx);
+    let w = rate_from_dcm_dual(c, c1);
     let ax = -(c2 + skew(&w) * c1) * c.transpose();
     (w, vee(&ax))
 }
