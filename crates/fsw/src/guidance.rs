@@ -52,7 +52,7 @@ use crate::align::{AlignConstrain, AlignVector, AttitudeReference};
 use crate::earth;
 use crate::jet::{Dual3, Jet3};
 use crate::models::OnboardEphemeris;
-use crate::nav::OrbitPredictor;
+use crate::nav::{OrbitLookAhead, OrbitPredictor};
 use heliotrope_model::attitude as quat;
 
 /// An Earth-fixed target.
@@ -704,6 +704,8 @@ pub struct Guidance {
     pub last_transition: Option<Transition>,
     /// Power-safe mode (FDIR): hold Sun-pointing safe mode, payload off.
     power_safe: bool,
+    /// The orbit `lookahead_s` ahead, for the roll check.
+    ahead: OrbitLookAhead,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -756,6 +758,7 @@ impl Guidance {
             roll_switches: 0,
             last_transition: None,
             power_safe: false,
+            ahead: OrbitLookAhead::default(),
         }
         .with_initial_blend_pending()
     }
@@ -967,8 +970,8 @@ impl Guidance {
         let t = inp.t_ns;
         let sun_src = Source::Target { index, roll: Roll::Sun };
         let ahead_ns = t + (st.lookahead_s * 1e9) as i64;
-        let mut pred = *inp.orbit;
-        let o_ahead = rva_at(&mut pred, ahead_ns);
+        let (r, v, a) = self.ahead.at(inp.orbit, ahead_ns);
+        let o_ahead = Rva { r, v, a };
         // Angle of the line of sight to the Sun or the anti-Sun, whichever is nearer: both are degenerate.
         let sun_angle = |los_jet: &Jet3, sun: &Jet3| {
             let (los, s) = (los_jet.v.normalize(), sun.v);

@@ -565,11 +565,14 @@ pub struct OrbitEstimator {
     last_fix_ns: Option<i64>,
     pub gps_timeout_s: f64,
     pub max_step_s: f64,
+    /// Counts the states set from a measurement (a GPS fix or the TLE
+    /// model): between two of them the estimate is one propagated arc.
+    arc: u64,
 }
 
 impl OrbitEstimator {
     pub fn new(gps_timeout_s: f64) -> Self {
-        OrbitEstimator { r_eci_m: Vector3::zeros(), v_eci_m_s: Vector3::zeros(), t_ns: 0, source: OrbitSource::None, last_fix_ns: None, gps_timeout_s, max_step_s: 10.0 }
+        OrbitEstimator { r_eci_m: Vector3::zeros(), v_eci_m_s: Vector3::zeros(), t_ns: 0, source: OrbitSource::None, last_fix_ns: None, gps_timeout_s, max_step_s: 10.0, arc: 0 }
     }
 
     pub fn is_valid(&self) -> bool {
@@ -593,6 +596,7 @@ impl OrbitEstimator {
             self.t_ns = t_ns;
             self.source = OrbitSource::Gps;
             self.last_fix_ns = Some(f.t_ns);
+            self.arc += 1;
             return;
         }
         let stale = self.last_fix_ns.is_none_or(|t| (t_ns - t) as f64 * 1e-9 > self.gps_timeout_s);
@@ -602,6 +606,7 @@ impl OrbitEstimator {
                 self.v_eci_m_s = v;
                 self.t_ns = t_ns;
                 self.source = OrbitSource::Tle;
+                self.arc += 1;
                 return;
             }
         }
@@ -623,7 +628,7 @@ impl OrbitEstimator {
 
     /// A predictor for times ahead (slew planning).
     pub fn predictor(&self) -> OrbitPredictor {
-        OrbitPredictor { t0_ns: self.t_ns, r0: self.r_eci_m, v0: self.v_eci_m_s, t_ns: self.t_ns, r: self.r_eci_m, v: self.v_eci_m_s, max_step_s: self.max_step_s }
+        OrbitPredictor { t0_ns: self.t_ns, r0: self.r_eci_m, v0: self.v_eci_m_s, t_ns: self.t_ns, r: self.r_eci_m, v: self.v_eci_m_s, max_step_s: self.max_step_s, arc: self.arc }
     }
 }
 
@@ -638,6 +643,8 @@ pub struct OrbitPredictor {
     r: Vector3<f64>,
     v: Vector3<f64>,
     max_step_s: f64,
+    /// The estimate's arc it starts from ([`OrbitEstimator`]).
+    arc: u64,
 }
 
 impl OrbitPredictor {
@@ -651,6 +658,39 @@ impl OrbitPredictor {
         earth::propagate(&mut self.r, &mut self.v, (t_ns - self.t_ns) as f64 * 1e-9, self.max_step_s);
         self.t_ns = t_ns;
         (self.r, self.v, earth::gravity_j2_m_s2(&self.r))
+    }
+}
+
+/// The orbit at a time a fixed look-ahead past the estimate, asked for once
+/// a cycle: while the estimate stays on one propagated arc (no GPS fix or
+/// TLE state in between) the state ahead is carried on from the last cycle's
+/// by the few seconds it moved (one short RK4 step), instead of being
+/// integrated over the whole look-ahead from the estimate again; a new arc
+/// (or an earlier time) starts it from the estimate. Both integrate the same
+/// two-body + J2 motion from the same arc start: they differ by the RK4
+/// truncation of the 10 s steps, below 1e-4 m over a look-ahead of 30 s in
+/// low orbit (test `look_ahead_carried_on_stays_on_the_predictor`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OrbitLookAhead {
+    /// The arc, time [ns], position [m] and velocity [m/s] (ECI) of the last state ahead.
+    last: Option<(u64, i64, Vector3<f64>, Vector3<f64>)>,
+}
+
+impl OrbitLookAhead {
+    /// `(r, v, a)` (ECI) at `t_ns` from predictor `p` (the estimate now).
+    pub fn at(&mut self, p: &OrbitPredictor, t_ns: i64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let (r, v) = match self.last {
+            Some((arc, t0, mut r, mut v)) if arc == p.arc && t_ns >= t0 => {
+                earth::propagate(&mut r, &mut v, (t_ns - t0) as f64 * 1e-9, p.max_step_s);
+                (r, v)
+            }
+            _ => {
+                let (r, v, _) = { *p }.at(t_ns);
+                (r, v)
+            }
+        };
+        self.last = Some((p.arc, t_ns, r, v));
+        (r, v, earth::gravity_j2_m_s2(&r))
     }
 }
 
