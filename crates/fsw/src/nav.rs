@@ -354,14 +354,18 @@ impl Mekf {
         let k = ph * s_inv;
         let dx = k * y;
         // Joseph form with the considered error: x+ = (I - K H) x - K (G p + v),
-        // with I - K H = [ikh_left | [0; I]].
+        // with I - K H = [ikh_left | [0; I]]: P+ = (I - K H) P (I - K H)^T +
+        // K Q K^T - N K^T - K N^T with Q = R + G Pc G^T (the noise and the
+        // considered error's share, one covariance) and N = (I - K H) C G^T;
+        // the last three terms gathered as W + W^T, W = (K Q / 2 - N) K^T.
         let ikh_left = Matrix6::<f64>::identity().fixed_columns::<3>(0) - h_att.right(&k);
         let ikh_p = with_identity_cols(&ikh_left, &self.p);
-        let mut p = with_identity_cols(&ikh_left, &ikh_p.transpose()).transpose() + k * r * k.transpose();
-        if let Some((c, a)) = &p_yp {
-            let cross = with_identity_cols(&ikh_left, c) * k.transpose();
-            p += k * a * k.transpose() - cross - cross.transpose();
+        let mut w_left = k * (p_yp.as_ref().map_or(*r, |(_, a)| r + a) * 0.5);
+        if let Some((c, _)) = &p_yp {
+            w_left -= with_identity_cols(&ikh_left, c);
         }
+        let w = w_left * k.transpose();
+        let p = with_identity_cols(&ikh_left, &ikh_p.transpose()).transpose() + w + w.transpose();
         self.p = (p + p.transpose()) * 0.5;
         for (j, c) in self.considered.iter_mut().enumerate() {
             c.cross = with_identity_cols(&ikh_left, &c.cross);
@@ -794,6 +798,48 @@ mod tests {
             assert_eq!(g.right(&x3), x3 * h_att);
             assert_eq!(g.right_t(&x3), x3 * h_att.transpose());
         }
+    }
+
+    /// The update's covariance equals the Joseph form written out densely
+    /// (`(I - K H) P (I - K H)^T + K R K^T + K G Pc G^T K^T - (I - K H) C G^T
+    /// K^T - K G C^T (I - K H)^T`, the 6 x 6 matrices formed in full) within
+    /// 1e-13 of the largest entry, with and without a considered error.
+    #[test]
+    fn covariance_update_is_the_dense_joseph_form() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut worst: f64 = 0.0;
+        for case in 0..400 {
+            let head = HeadModel::new(&Vector3::new(next(), next(), -1.0), 3e-5, 2e-4, 1e-4);
+            let mut f = Mekf::with_heads(MekfSettings { gate_chi2: 1e300, ..MekfSettings::default() }, vec![head]);
+            let l = Matrix6::from_fn(|i, j| if j <= i { next() * if i < 3 { 1e-3 } else { 1e-6 } } else { 0.0 });
+            f.p = l * l.transpose() + Matrix6::identity() * 1e-14;
+            let c = SMatrix::<f64, 6, 3>::from_fn(|i, _| next() * if i < 3 { 1e-8 } else { 1e-11 });
+            f.considered[0].cross = c;
+            f.initialised = true;
+            let h_att = if case % 2 == 0 { Matrix3::identity() } else { skew(&Vector3::new(next(), next(), next()).normalize()) };
+            let g = Matrix3::from_fn(|_, _| next());
+            let r = Matrix3::from_diagonal(&Vector3::new(1e-9, 2e-9, 3e-9));
+            let consider = case % 3 != 0;
+            let (p0, pc) = (f.p, f.considered[0].cov);
+            let y = Vector3::new(next(), next(), next()) * 1e-5;
+            let sens = |m: &Matrix3<f64>| if *m == Matrix3::identity() { Sensitivity::Identity } else { Sensitivity::Matrix(*m) };
+            assert!(f.update3(&y, &sens(&h_att), &r, consider.then(|| (0, Sensitivity::Matrix(g)))));
+            let mut h = SMatrix::<f64, 3, 6>::zeros();
+            h.fixed_columns_mut::<3>(0).copy_from(&h_att);
+            let (cg, gpg) = if consider { (c * g.transpose(), g * pc * g.transpose()) } else { (SMatrix::zeros(), Matrix3::zeros()) };
+            let s = h * p0 * h.transpose() + h * cg + cg.transpose() * h.transpose() + gpg + r;
+            let k = (p0 * h.transpose() + cg) * s.try_inverse().unwrap();
+            let a = Matrix6::identity() - k * h;
+            let joseph = a * p0 * a.transpose() + k * (r + gpg) * k.transpose() - a * cg * k.transpose() - k * cg.transpose() * a.transpose();
+            worst = worst.max((f.p - joseph).amax() / joseph.amax());
+        }
+        assert!(worst < 1e-13, "{worst:e}");
     }
 
     #[test]
