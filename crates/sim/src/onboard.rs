@@ -14,9 +14,13 @@ use heliotrope_env::{EnvError, Epoch};
 use heliotrope_fsw::models::{OnboardEphemeris, OnboardOrbitModel};
 use nalgebra::{Matrix3, Vector3};
 
-/// The Sun direction is re-evaluated at most this often [ns] (it moves
-/// 2e-7 rad/s: at most 2e-7 rad behind).
-const SUN_HOLD_NS: i64 = 1_000_000_000;
+/// The Sun direction is evaluated at the multiples of this interval [ns] and
+/// interpolated between the two around the time asked (the normalised chord).
+/// It turns 2e-7 rad/s, nearly uniformly: over 10 s the chord's angle errs
+/// by the cube of the 2e-6 rad turned (1e-18 rad), and the motion's
+/// non-uniformity (the geocentre's monthly wobble about the Earth-Moon
+/// barycentre, 2e-16 rad/s^2, the eccentricity less) by 3e-15 rad.
+const SUN_NODE_NS: i64 = 10_000_000_000;
 /// The Earth orientation (precession, nutation, polar motion, rotation
 /// angle) is evaluated at most this often [ns]; the rotation at the uniform
 /// Earth rate is applied over the hold. What the hold leaves out over 10 s:
@@ -30,10 +34,11 @@ pub struct EnvEphemeris {
     epoch0: Epoch,
     eop: EarthOrientation,
     igrf: IgrfField,
-    /// The last hold point's Sun direction and ECEF<-ECI, each with its hold
-    /// start [ns]: held apart, so that a Sun-only scan ahead (the sunrise
+    /// The Sun direction (unit, GCRF) at the last two nodes asked about, with
+    /// the first node [ns], and the last hold point's ECEF<-ECI with its hold
+    /// start [ns]: kept apart, so that a Sun-only scan ahead (the sunrise
     /// search) neither evaluates nor evicts the Earth orientation.
-    sun: Cell<Option<(i64, Vector3<f64>)>>,
+    sun: Cell<Option<(i64, Vector3<f64>, Vector3<f64>)>>,
     earth: Cell<Option<(i64, Matrix3<f64>)>>,
 }
 
@@ -59,7 +64,17 @@ impl EnvEphemeris {
 
 impl OnboardEphemeris for EnvEphemeris {
     fn sun_dir_eci(&self, t_ns: i64) -> Vector3<f64> {
-        self.held(&self.sun, SUN_HOLD_NS, t_ns, |e| sun_position_gcrf_m(e).normalize()).1
+        let t0 = t_ns - t_ns.rem_euclid(SUN_NODE_NS);
+        let eval = |t: i64| sun_position_gcrf_m(add_seconds(self.epoch0, t as f64 * 1e-9)).normalize();
+        let (s0, s1) = match self.sun.get() {
+            Some((c0, s0, s1)) if c0 == t0 => (s0, s1),
+            // The next interval (a run forward): its first node is the last one's second.
+            Some((c0, _, s1)) if c0 + SUN_NODE_NS == t0 => (s1, eval(t0 + SUN_NODE_NS)),
+            _ => (eval(t0), eval(t0 + SUN_NODE_NS)),
+        };
+        self.sun.set(Some((t0, s0, s1)));
+        let f = (t_ns - t0) as f64 / SUN_NODE_NS as f64;
+        (s0 + (s1 - s0) * f).normalize()
     }
 
     fn b_field_eci_t(&self, t_ns: i64, r_eci_m: &Vector3<f64>) -> Vector3<f64> {
@@ -100,7 +115,8 @@ mod tests {
 
     /// Held and re-evaluated at a spread of instants over two minutes (hold
     /// points included), the Earth orientation stays within 1e-9 rad of the
-    /// full model and the Sun within 3e-7 rad of its position.
+    /// full model; the Sun, interpolated between its nodes, within 1e-12 rad
+    /// of its position (asked forward, backward and far ahead).
     #[test]
     fn held_earth_orientation_and_sun_stay_on_the_full_models() {
         let epoch0 = heliotrope_env::time::parse_epoch("2025-06-21T00:00:00Z").unwrap();
@@ -113,11 +129,14 @@ mod tests {
             // The rotation angle from the skew part (the trace's acos has a 1e-8 floor).
             let skew = Vector3::new(d[(2, 1)] - d[(1, 2)], d[(0, 2)] - d[(2, 0)], d[(1, 0)] - d[(0, 1)]) * 0.5;
             worst_earth = worst_earth.max(skew.norm());
-            let s = sun_position_gcrf_m(e).normalize();
-            worst_sun = worst_sun.max(eph.sun_dir_eci(t_ns).cross(&s).norm());
+            // Now, then (every fifth instant) a scan an hour ahead, or back by 25 s.
+            for t in [t_ns, t_ns + if k % 5 == 0 { 3_600_000_000_000 } else { -25_000_000_000 }] {
+                let s = sun_position_gcrf_m(add_seconds(epoch0, t as f64 * 1e-9)).normalize();
+                worst_sun = worst_sun.max(eph.sun_dir_eci(t).cross(&s).norm());
+            }
         }
         println!("held Earth orientation within {worst_earth:.2e} rad, Sun within {worst_sun:.2e} rad");
         assert!(worst_earth < 1e-9, "{worst_earth:e}");
-        assert!(worst_sun < 3e-7, "{worst_sun:e}");
+        assert!(worst_sun < 1e-12, "{worst_sun:e}");
     }
 }
