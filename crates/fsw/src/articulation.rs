@@ -47,6 +47,8 @@
 //! wheels can cancel (dispersed campaign: body rate to 1.71 deg/s in slews
 //! planned at 1.5).
 
+use std::cell::Cell;
+
 use heliotrope_model::attitude::frame_rotation;
 use nalgebra::{Unit, Vector3};
 
@@ -88,14 +90,26 @@ pub fn wrap_pi(a: f64) -> f64 {
 /// `delta = atan2(e . (n(theta_est) x s), n(theta_est) . s)` in (-pi, pi].
 /// Returns `None` (hold the last command) when the Sun lies along the joint axis.
 pub fn sun_tracking_angle_axis(axis_b: &Unit<Vector3<f64>>, normal0_b: &Vector3<f64>, sun_b: &Vector3<f64>, theta_est_rad: f64) -> Option<f64> {
+    sun_tracking_angle_face(axis_b, &face_normal_b(axis_b, normal0_b, theta_est_rad), sun_b, theta_est_rad)
+}
+
+/// As [`sun_tracking_angle_axis`] with the power face's normal at
+/// `theta_est_rad` given (`face_b = n(theta_est)`, B, from [`face_normal_b`]).
+pub fn sun_tracking_angle_face(axis_b: &Unit<Vector3<f64>>, face_b: &Vector3<f64>, sun_b: &Vector3<f64>, theta_est_rad: f64) -> Option<f64> {
     let s = sun_b.try_normalize(1e-300)?;
     let e = axis_b.as_ref();
     if (s - e * e.dot(&s)).norm() < SUN_ALONG_AXIS_TOL {
         return None;
     }
-    let n = frame_rotation(axis_b, theta_est_rad).transpose() * normal0_b;
-    let delta = e.dot(&n.cross(&s)).atan2(n.dot(&s));
+    let delta = e.dot(&face_b.cross(&s)).atan2(face_b.dot(&s));
     Some(theta_est_rad + delta)
+}
+
+/// The power face's normal in B at joint angle `theta_rad`,
+/// `n(theta) = R(e, theta)^T n0` (`axis_b` = e, `normal0_b` = n0 as in
+/// [`sun_tracking_angle_axis`]; the length of n0).
+pub fn face_normal_b(axis_b: &Unit<Vector3<f64>>, normal0_b: &Vector3<f64>, theta_rad: f64) -> Vector3<f64> {
+    frame_rotation(axis_b, theta_rad).transpose() * normal0_b
 }
 
 /// Python contract: desired angle of an X-axis joint whose power face is +Z
@@ -332,9 +346,27 @@ pub struct ArrayChannel {
     last_winding_rad: (f64, f64),
     /// The unwinding of this eclipse has been decided.
     unwound: bool,
+    /// The last power-face normal asked for ([`Self::face_b`]), with the
+    /// angle, axis and zero-angle normal it is of.
+    face: Cell<Option<(f64, Unit<Vector3<f64>>, Vector3<f64>, Vector3<f64>)>>,
 }
 
 impl ArrayChannel {
+    /// The power face's normal in B at `theta_rad` ([`face_normal_b`] of
+    /// `axis_b` and `normal0_b`): kept from the last call while the three are
+    /// the same (a cycle asks at its estimated angle for the Sun tracking,
+    /// then for FDIR's power check).
+    pub fn face_b(&self, theta_rad: f64) -> Vector3<f64> {
+        match self.face.get() {
+            Some((th, e, n0, n)) if th == theta_rad && e == self.axis_b && n0 == self.normal0_b => n,
+            _ => {
+                let n = face_normal_b(&self.axis_b, &self.normal0_b, theta_rad);
+                self.face.set(Some((theta_rad, self.axis_b, self.normal0_b, n)));
+                n
+            }
+        }
+    }
+
     pub fn new(axis_b: Unit<Vector3<f64>>, normal0_b: Vector3<f64>, mode: ArrayMode, step_threshold_rad: f64, drive_rate_rad_s: f64, drive_accel_rad_s2: f64) -> Self {
         ArrayChannel {
             axis_b,
@@ -371,6 +403,7 @@ impl ArrayChannel {
             arc: None,
             last_winding_rad: (0.0, 0.0),
             unwound: false,
+            face: Cell::new(None),
         }
     }
 
@@ -581,7 +614,7 @@ impl ArrayChannel {
                 angle
             }
             ArrayMode::SunTrack => {
-                let facing = sun_b.and_then(|s| sun_tracking_angle_axis(&self.axis_b, &self.normal0_b, s, theta_est_rad));
+                let facing = sun_b.and_then(|s| sun_tracking_angle_face(&self.axis_b, &self.face_b(theta_est_rad), s, theta_est_rad));
                 let d = match light {
                     Light::Sunlit => {
                         self.prepositioning = false;

@@ -796,7 +796,7 @@ impl Fsw {
         let init = self.mekf.is_initialised();
         // The arrays' estimated output: each power face's cosine to the estimated Sun.
         let array_cosines = match sun_b.filter(|_| sunlit) {
-            Some(s) => self.arrays.iter().zip(&self.theta).map(|(ch, th)| (heliotrope_model::attitude::frame_rotation(&ch.axis_b, *th).transpose() * ch.normal0_b).normalize().dot(&s.normalize()).max(0.0)).sum(),
+            Some(s) => self.arrays.iter().zip(&self.theta).map(|(ch, th)| ch.face_b(*th).normalize().dot(&s.normalize()).max(0.0)).sum(),
             None => 0.0,
         };
         let inp = FdirInput {
@@ -861,7 +861,7 @@ impl Fsw {
             .filter(|j| self.fdir.state.array_failed[*j])
             .map(|j| {
                 let ch = &self.arrays[j];
-                (heliotrope_model::attitude::frame_rotation(&ch.axis_b, self.theta[j]).transpose() * ch.normal0_b).normalize()
+                ch.face_b(self.theta[j]).normalize()
             })
             .sum();
         let axis = failed.try_normalize(1e-6).unwrap_or(self.cfg.guidance.safe_sun_axis_b);

@@ -4,7 +4,7 @@
 //! the printed Eq. 24 shown wrong where the corrected one passes.
 
 use heliotrope_fsw::align::{align_constrain, AlignConstrain, AttitudeReference};
-use heliotrope_fsw::articulation::{array_sun_angle, sun_tracking_angle, sun_tracking_angle_axis, sun_tracking_angle_printed_eq24};
+use heliotrope_fsw::articulation::{array_sun_angle, face_normal_b, sun_tracking_angle, sun_tracking_angle_axis, sun_tracking_angle_face, sun_tracking_angle_printed_eq24, ArrayChannel, ArrayMode};
 use heliotrope_fsw::jet::Jet3;
 use heliotrope_model::attitude as quat;
 use heliotrope_model::attitude::dcm_from_quat;
@@ -195,4 +195,26 @@ fn sun_tracking_matches_errata_closed_form_and_holds_on_axis() {
     let axis = Unit::new_normalize(Vector3::y());
     let th = sun_tracking_angle_axis(&axis, &Vector3::x(), &Vector3::new(0.0, 0.3, -1.0), 0.1).unwrap();
     assert!(array_sun_angle(&axis, &Vector3::x(), &Vector3::new(0.0, 0.3, -1.0), th) - (0.3f64 / 1.09f64.sqrt()).asin() < 1e-12);
+}
+
+/// A channel's kept power-face normal is the one of its axis, zero-angle
+/// normal and angle as they are at each call, to the bit (the angle, the
+/// axis and the normal changed in turn and changed back), and the Sun
+/// tracking from a given normal is the tracking from the angle.
+#[test]
+fn kept_face_normal_follows_angle_axis_and_normal() {
+    let mut ch = ArrayChannel::new(Unit::new_normalize(Vector3::x()), Vector3::z(), ArrayMode::SunTrack, 0.01, 0.02, 0.01);
+    let fresh = |ch: &ArrayChannel, th: f64| face_normal_b(&ch.axis_b, &ch.normal0_b, th).map(f64::to_bits);
+    for (k, th) in [0.3, 0.3, -1.2, -1.2, 0.3].into_iter().enumerate() {
+        if k == 2 {
+            ch.axis_b = Unit::new_normalize(Vector3::new(0.1, 1.0, 0.0));
+        }
+        if k == 3 {
+            ch.normal0_b = Vector3::new(1.0, 0.0, 0.2);
+        }
+        assert_eq!(ch.face_b(th).map(f64::to_bits), fresh(&ch, th), "call {k}");
+        assert_eq!(ch.face_b(th).map(f64::to_bits), fresh(&ch, th), "call {k}, again");
+        let s = Vector3::new(0.2, -0.5, 0.8);
+        assert_eq!(sun_tracking_angle_face(&ch.axis_b, &ch.face_b(th), &s, th), sun_tracking_angle_axis(&ch.axis_b, &ch.normal0_b, &s, th));
+    }
 }
