@@ -150,15 +150,16 @@ impl DriveIdentifier {
         MoveProfile::new(w.t0_s + p[3], w.from_rad, w.to_rad, p[1], p[0])
     }
 
-    /// Residual of sample `k` of the watched move against profile `m` with offset `b` [rad].
-    fn residual(w: &Window, m: &MoveProfile, b: f64, k: usize) -> f64 {
-        w.theta[k] - (m.at(w.t[k]).0 - w.from_rad + b)
+    /// Residual of sample `k` of the watched move against a profile whose
+    /// angle at the sample's time is `pos`, with offset `b` [rad].
+    fn residual(w: &Window, pos: f64, b: f64, k: usize) -> f64 {
+        w.theta[k] - (pos - w.from_rad + b)
     }
 
     /// Residual sum of squares of the watched move's samples.
     fn rss(w: &Window, p: &Vector4<f64>) -> f64 {
         let m = Self::profile(w, p);
-        (w.first..w.n).map(|k| Self::residual(w, &m, p[2], k).powi(2)).sum()
+        (w.first..w.n).map(|k| Self::residual(w, m.at(w.t[k]).0, p[2], k).powi(2)).sum()
     }
 
     /// Damped Gauss-Newton over `p = (a, v, b, tau)` (`v` held when
@@ -179,13 +180,16 @@ impl DriveIdentifier {
                 (Self::profile(w, &q), q[2])
             });
             for k in w.first..w.n {
-                let r = Self::residual(w, &m, p[2], k);
+                let pos = m.at(w.t[k]).0;
+                let r = Self::residual(w, pos, p[2], k);
                 let mut j = Vector4::zeros();
                 for (i, (mq, bq)) in stepped.iter().enumerate() {
                     if i == 1 && !with_rate {
                         continue;
                     }
-                    j[i] = -(Self::residual(w, mq, *bq, k) - r) / h[i];
+                    // The offset's step (i = 2) leaves the profile as it is at p.
+                    let pos_q = if i == 2 { pos } else { mq.at(w.t[k]).0 };
+                    j[i] = -(Self::residual(w, pos_q, *bq, k) - r) / h[i];
                 }
                 jtj += j * j.transpose();
                 jtr += j * r;
