@@ -169,6 +169,8 @@ pub struct Sky {
 
 /// Mean motion of the Sun about the ecliptic pole [rad/s].
 const SUN_RATE_RAD_S: f64 = std::f64::consts::TAU / (365.256_363 * 86400.0);
+/// The ecliptic pole in ECI (obliquity 23.44 deg).
+const SUN_POLE_ECI: Vector3<f64> = Vector3::new(0.0, -0.397_776_995, 0.917_482_062);
 
 impl Sky {
     pub fn new(t_ns: i64, eph: &dyn OnboardEphemeris) -> Self {
@@ -198,12 +200,16 @@ impl Sky {
 
     /// Sun direction jet (rotation about the ecliptic pole, obliquity 23.44 deg).
     pub fn sun_jet(&self, t_ns: i64) -> Jet3 {
-        let pole = Vector3::new(0.0, -0.397_776_995, 0.917_482_062);
-        let w = pole * SUN_RATE_RAD_S;
-        let s = self.sun0 + w.cross(&self.sun0) * self.dt(t_ns);
-        let s = s.normalize();
+        let w = SUN_POLE_ECI * SUN_RATE_RAD_S;
+        let s = self.sun_at(t_ns);
         let d1 = w.cross(&s);
         Jet3::new(s, d1, w.cross(&d1))
+    }
+
+    /// The Sun direction at `t_ns` (ECI, unit): [`Self::sun_jet`]'s value.
+    pub fn sun_at(&self, t_ns: i64) -> Vector3<f64> {
+        let w = SUN_POLE_ECI * SUN_RATE_RAD_S;
+        (self.sun0 + w.cross(&self.sun0) * self.dt(t_ns)).normalize()
     }
 
     pub fn sun_eci(&self) -> Vector3<f64> {
@@ -222,11 +228,14 @@ struct At<'a> {
     /// Sun direction (ECI, unit) and orbit normal `r x v` (ECI) jets at `t_ns`.
     sun: OnceCell<Jet3>,
     normal: OnceCell<Jet3>,
+    /// The same two's values alone (for value-only evaluations: the jets' `v`).
+    sun_v: OnceCell<Vector3<f64>>,
+    normal_v: OnceCell<Vector3<f64>>,
 }
 
 impl<'a> At<'a> {
     fn new(t_ns: i64, sky: &'a Sky, o: &'a Rva) -> Self {
-        At { t_ns, sky, o, c_ei: OnceCell::new(), sun: OnceCell::new(), normal: OnceCell::new() }
+        At { t_ns, sky, o, c_ei: OnceCell::new(), sun: OnceCell::new(), normal: OnceCell::new(), sun_v: OnceCell::new(), normal_v: OnceCell::new() }
     }
 
     fn c_ei(&self) -> &Matrix3<f64> {
@@ -239,6 +248,51 @@ impl<'a> At<'a> {
 
     fn normal(&self) -> Jet3 {
         *self.normal.get_or_init(|| self.o.orbit_normal_jet())
+    }
+
+    fn sun_value(&self) -> Vector3<f64> {
+        *self.sun_v.get_or_init(|| self.sky.sun_at(self.t_ns))
+    }
+
+    fn normal_value(&self) -> Vector3<f64> {
+        *self.normal_v.get_or_init(|| self.o.r.cross(&self.o.v))
+    }
+}
+
+/// The kinds of inertial direction the references are evaluated with, and
+/// how each takes one instant's directions: jets ([`Jet3`]) with their
+/// derivatives, plain vectors their values alone (the jets' values, formed
+/// by the same operations, without the derivatives' work).
+trait Directions: AlignVector {
+    /// Line of sight to target `k` (ECI).
+    fn los(refs: &References, k: usize, at: &At) -> Self;
+    /// Sun direction (ECI, unit).
+    fn sun(at: &At) -> Self;
+    /// Orbit normal `r x v` (ECI).
+    fn normal(at: &At) -> Self;
+}
+
+impl Directions for Jet3 {
+    fn los(refs: &References, k: usize, at: &At) -> Self {
+        refs.los_jet(k, at)
+    }
+    fn sun(at: &At) -> Self {
+        at.sun()
+    }
+    fn normal(at: &At) -> Self {
+        at.normal()
+    }
+}
+
+impl Directions for Vector3<f64> {
+    fn los(refs: &References, k: usize, at: &At) -> Self {
+        refs.los(k, at)
+    }
+    fn sun(at: &At) -> Self {
+        at.sun_value()
+    }
+    fn normal(at: &At) -> Self {
+        at.normal_value()
     }
 }
 
@@ -388,11 +442,20 @@ impl References {
 
     /// Line of sight from the spacecraft to target `k`, ECI [m], with derivatives.
     fn los_jet(&self, k: usize, at: &At) -> Jet3 {
-        let c_ie = at.c_ei().transpose();
         let w = at.sky.w_e_eci();
-        let rt = c_ie * self.targets[k].r_ecef_m;
+        let rt = self.target_eci(k, at);
         let vt = w.cross(&rt);
         Jet3::new(rt - at.o.r, vt - at.o.v, w.cross(&vt) - at.o.a)
+    }
+
+    /// [`Self::los_jet`]'s value alone.
+    fn los(&self, k: usize, at: &At) -> Vector3<f64> {
+        self.target_eci(k, at) - at.o.r
+    }
+
+    /// Target `k`'s position at `at`, ECI [m].
+    fn target_eci(&self, k: usize, at: &At) -> Vector3<f64> {
+        at.c_ei().transpose() * self.targets[k].r_ecef_m
     }
 
     /// Elevation of the spacecraft above target `k`'s horizon [rad].
@@ -410,11 +473,11 @@ impl References {
     /// A source's reference at one instant: with jets ([`Jet3`]) the
     /// reference with its rate and acceleration, with plain vectors
     /// ([`Vector3`]) its attitude `q_ri` alone (bit for bit the same).
-    fn eval_at<V: AlignVector>(&self, s: &Source, at: &At) -> V::Attitude {
+    fn eval_at<V: Directions>(&self, s: &Source, at: &At) -> V::Attitude {
         match *s {
-            Source::Target { index, roll: Roll::Sun } => self.track.solve(&V::from_jet(self.los_jet(index, at)), &V::from_jet(at.sun()), &V::from_jet(at.normal())),
-            Source::Target { index, roll: Roll::Frozen(d) } => self.track_frozen.solve(&V::from_jet(self.los_jet(index, at)), &V::constant(d), &V::from_jet(at.normal())),
-            Source::SunSafe => self.safe.solve(&V::from_jet(at.sun()), &V::from_jet(at.normal()), &V::constant(-at.o.r)),
+            Source::Target { index, roll: Roll::Sun } => self.track.solve(&V::los(self, index, at), &V::sun(at), &V::normal(at)),
+            Source::Target { index, roll: Roll::Frozen(d) } => self.track_frozen.solve(&V::los(self, index, at), &V::constant(d), &V::normal(at)),
+            Source::SunSafe => self.safe.solve(&V::sun(at), &V::normal(at), &V::constant(-at.o.r)),
             Source::Inertial { q_bi, omega_b, t0_ns } => V::from_reference(AttitudeReference {
                 q_ri: quat::propagate(&q_bi, &omega_b, (at.t_ns - t0_ns) as f64 * 1e-9),
                 omega_r_rad_s: omega_b,
@@ -444,8 +507,8 @@ impl References {
                 // roll; the rotations from that path's ends to the two references
                 // (a frozen roll at either end) blended out and in, so the
                 // blend starts and ends exactly on them.
-                let path = GreatCircle::new(self.los_jet(a, &at).v.normalize(), self.los_jet(b, &at).v.normalize());
-                let (sun, normal) = (at.sun().v, at.normal().v);
+                let path = GreatCircle::new(self.los(a, &at).normalize(), self.los(b, &at).normalize());
+                let (sun, normal) = (at.sun_value(), at.normal_value());
                 let along = |s: f64| self.track.attitude(&path.at(s), &sun, &normal);
                 let qa = self.eval_at::<Vector3<f64>>(&tr.from, &at);
                 let qb = self.eval_at::<Vector3<f64>>(&tr.to, &at);
@@ -469,7 +532,7 @@ impl References {
         let mut pred = *orbit;
         let o = rva_at(&mut pred, t_mid);
         let at = At::new(t_mid, sky, &o);
-        let (path, sun) = (GreatCircle::new(self.los_jet(a, &at).v.normalize(), self.los_jet(b, &at).v.normalize()), at.sun().v);
+        let (path, sun) = (GreatCircle::new(self.los(a, &at).normalize(), self.los(b, &at).normalize()), at.sun_value());
         (0..=32)
             .map(|k| {
                 let los = path.at(k as f64 / 32.0);
