@@ -52,7 +52,6 @@ pub struct Nominal {
     acc: Vec<Vector3<f64>>,
     sub_n: Vec<Vector3<f64>>,
     sub_f: Vec<Vector3<f64>>,
-    zeros: Vec<f64>,
     zero_wheels: Vec<f64>,
     /// Scratch: one joint's rate and acceleration, the others zero.
     single_rate: Vec<f64>,
@@ -75,14 +74,12 @@ impl Nominal {
             acc: vec![Vector3::zeros(); nb],
             sub_n: vec![Vector3::zeros(); nb],
             sub_f: vec![Vector3::zeros(); nb],
-            zeros: vec![0.0; nb - 1],
             single_rate: vec![0.0; nb - 1],
             single_acc: vec![0.0; nb - 1],
             zero_wheels: vec![0.0; sc.n_wheels()],
             sc,
         };
-        let th = n.zeros.clone();
-        n.set_angles(&th);
+        n.set_angles(&vec![0.0; nb - 1]);
         n
     }
 
@@ -180,11 +177,16 @@ impl Nominal {
     /// arrays put on the bus.
     pub fn coupling_torque_b(&mut self, omega_b: &Vector3<f64>, omega_dot_b: &Vector3<f64>, theta_dot: &[f64], theta_ddot: &[f64]) -> Vector3<f64> {
         self.sweep(omega_b, omega_dot_b, theta_dot, theta_ddot, &Vector3::zeros());
-        let moving = self.sub_n[0];
-        let zeros = std::mem::take(&mut self.zeros);
-        self.sweep(omega_b, omega_dot_b, &zeros, &zeros, &Vector3::zeros());
-        self.zeros = zeros;
-        moving - self.sub_n[0]
+        self.sub_n[0] - self.rest_torque_b(omega_b, omega_dot_b)
+    }
+
+    /// `u(0, 0)`, the bus torque of the sweep with every joint at rest: the
+    /// rigid body's `I_sys wdot + w x (I_sys w)` about the system CoM (the
+    /// sweep's sum of body torques and moments of their forces, which add to
+    /// zero with no external force, in closed form; the same to rounding:
+    /// test `joints_at_rest_reduce_to_lumped_isys`).
+    fn rest_torque_b(&self, omega_b: &Vector3<f64>, omega_dot_b: &Vector3<f64>) -> Vector3<f64> {
+        self.i_sys * omega_dot_b + omega_b.cross(&(self.i_sys * omega_b))
     }
 
     /// As [`Self::coupling_torque_b`] with each joint's share scaled by
@@ -197,8 +199,7 @@ impl Nominal {
             return Vector3::zeros();
         }
         let (mut rate, mut acc) = (std::mem::take(&mut self.single_rate), std::mem::take(&mut self.single_acc));
-        self.sweep(omega_b, omega_dot_b, &rate, &acc, &Vector3::zeros());
-        let rest = self.sub_n[0];
+        let rest = self.rest_torque_b(omega_b, omega_dot_b);
         let mut total = Vector3::zeros();
         for j in 0..theta_dot.len() {
             if theta_dot[j] == 0.0 && theta_ddot[j] == 0.0 {
