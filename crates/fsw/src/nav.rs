@@ -8,7 +8,8 @@
 //! and rates from the encoders, and the coarse-Sun-sensor solution.
 
 use heliotrope_model::attitude::{dcm_from_quat, frame_rotation, skew};
-use nalgebra::{Matrix3, Matrix6, SMatrix, Unit, Vector3, Vector4, Vector6};
+use nalgebra::storage::Storage;
+use nalgebra::{Const, Matrix, Matrix3, Matrix6, SMatrix, Unit, Vector3, Vector4, Vector6};
 
 use crate::earth;
 use crate::models::{OnboardEphemeris, OnboardOrbitModel};
@@ -336,10 +337,10 @@ impl Mekf {
         // The considered error's cross-covariance with the state and its covariance, as the measurement sees them.
         let p_yp = consider.map(|(i, g)| (g.right_t(&self.considered[i].cross), g.right_t(&g.left(&self.considered[i].cov))));
         // Cross-covariance of the state with the measurement error (P H^T), and the innovation covariance.
-        let mut ph = h_att.right_t(&self.p.fixed_columns::<3>(0).into_owned());
-        let mut s = h_att.left(&ph.fixed_rows::<3>(0).into_owned()) + r;
+        let mut ph = h_att.right_t(&self.p.fixed_columns::<3>(0));
+        let mut s = h_att.left(&ph.fixed_rows::<3>(0)) + r;
         if let Some((c, a)) = &p_yp {
-            let hc = h_att.left(&c.fixed_rows::<3>(0).into_owned());
+            let hc = h_att.left(&c.fixed_rows::<3>(0));
             ph += c;
             s += hc + hc.transpose() + a;
         }
@@ -456,10 +457,10 @@ enum Sensitivity {
 }
 
 impl Sensitivity {
-    /// `M x`.
-    fn left<const N: usize>(&self, x: &SMatrix<f64, 3, N>) -> SMatrix<f64, 3, N> {
+    /// `M x` (`x` a matrix or a view of one).
+    fn left<const N: usize, S: Storage<f64, Const<3>, Const<N>>>(&self, x: &Matrix<f64, Const<3>, Const<N>, S>) -> SMatrix<f64, 3, N> {
         match self {
-            Sensitivity::Identity => *x,
+            Sensitivity::Identity => copied(x),
             Sensitivity::Matrix(m) => m * x,
         }
     }
@@ -472,13 +473,20 @@ impl Sensitivity {
         }
     }
 
-    /// `x M^T`.
-    fn right_t<const N: usize>(&self, x: &SMatrix<f64, N, 3>) -> SMatrix<f64, N, 3> {
+    /// `x M^T` (`x` a matrix or a view of one).
+    fn right_t<const N: usize, S: Storage<f64, Const<N>, Const<3>>>(&self, x: &Matrix<f64, Const<N>, Const<3>, S>) -> SMatrix<f64, N, 3> {
         match self {
-            Sensitivity::Identity => *x,
+            Sensitivity::Identity => copied(x),
             Sensitivity::Matrix(m) => x * m.transpose(),
         }
     }
+}
+
+/// A fixed-size matrix with the entries of `x` (a matrix or a view of one).
+fn copied<const R: usize, const C: usize, S: Storage<f64, Const<R>, Const<C>>>(x: &Matrix<f64, Const<R>, Const<C>, S>) -> SMatrix<f64, R, C> {
+    let mut y = SMatrix::<f64, R, C>::zeros();
+    y.copy_from(x);
+    y
 }
 
 /// `[left | [0; I]] x` for a 6x6 matrix whose last three columns are those of
