@@ -346,10 +346,12 @@ pub struct ArrayChannel {
     last_winding_rad: (f64, f64),
     /// The unwinding of this eclipse has been decided.
     unwound: bool,
-    /// The last power-face normal asked for ([`Self::face_b`]), with the
-    /// angle, axis and zero-angle normal it is of.
-    face: Cell<Option<(f64, Unit<Vector3<f64>>, Vector3<f64>, Vector3<f64>)>>,
+    /// The last power-face normal asked for ([`Self::face_b`]).
+    face: Cell<Option<KeptFace>>,
 }
+
+/// A power-face normal in B with the angle [rad], axis and zero-angle normal it is of.
+type KeptFace = (f64, Unit<Vector3<f64>>, Vector3<f64>, Vector3<f64>);
 
 impl ArrayChannel {
     /// The power face's normal in B at `theta_rad` ([`face_normal_b`] of

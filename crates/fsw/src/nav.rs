@@ -837,7 +837,7 @@ mod tests {
             let (p0, pc) = (f.p, f.considered[0].cov);
             let y = Vector3::new(next(), next(), next()) * 1e-5;
             let sens = |m: &Matrix3<f64>| if *m == Matrix3::identity() { Sensitivity::Identity } else { Sensitivity::Matrix(*m) };
-            assert!(f.update3(&y, &sens(&h_att), &r, consider.then(|| (0, Sensitivity::Matrix(g)))));
+            assert!(f.update3(&y, &sens(&h_att), &r, consider.then_some((0, Sensitivity::Matrix(g)))));
             let mut h = SMatrix::<f64, 3, 6>::zeros();
             h.fixed_columns_mut::<3>(0).copy_from(&h_att);
             let (cg, gpg) = if consider { (c * g.transpose(), g * pc * g.transpose()) } else { (SMatrix::zeros(), Matrix3::zeros()) };

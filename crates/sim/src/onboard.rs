@@ -38,9 +38,12 @@ pub struct EnvEphemeris {
     /// the first node [ns], and the last hold point's ECEF<-ECI with its hold
     /// start [ns]: kept apart, so that a Sun-only scan ahead (the sunrise
     /// search) neither evaluates nor evicts the Earth orientation.
-    sun: Cell<Option<(i64, Vector3<f64>, Vector3<f64>)>>,
+    sun: Cell<Option<SunNodes>>,
     earth: Cell<Option<(i64, Matrix3<f64>)>>,
 }
+
+/// A node's time [ns] and the Sun direction (unit, GCRF) there and `SUN_NODE_NS` later.
+type SunNodes = (i64, Vector3<f64>, Vector3<f64>);
 
 impl EnvEphemeris {
     pub fn new(epoch0: Epoch) -> Result<Self, EnvError> {
