@@ -16,11 +16,12 @@ use nalgebra::{Matrix3, Vector3};
 
 /// The Sun direction is evaluated at the multiples of this interval [ns] and
 /// interpolated between the two around the time asked (the normalised chord).
-/// It turns 2e-7 rad/s, nearly uniformly: over 10 s the chord's angle errs
-/// by the cube of the 2e-6 rad turned (1e-18 rad), and the motion's
-/// non-uniformity (the geocentre's monthly wobble about the Earth-Moon
-/// barycentre, 2e-16 rad/s^2, the eccentricity less) by 3e-15 rad.
-const SUN_NODE_NS: i64 = 10_000_000_000;
+/// It turns 2e-7 rad/s, nearly uniformly: over 60 s the chord's angle errs
+/// by the cube of the 1.2e-5 rad turned (2e-15 rad), and the motion's
+/// non-uniformity (the orbit's eccentricity, 1.3e-15 rad/s^2, and the
+/// geocentre's monthly wobble about the Earth-Moon barycentre, 2e-16
+/// rad/s^2) by `h^2 / 8` times that, 7e-13 rad.
+const SUN_NODE_NS: i64 = 60_000_000_000;
 /// The Earth orientation (precession, nutation, polar motion, rotation
 /// angle) is evaluated at most this often [ns]; the rotation at the uniform
 /// Earth rate is applied over the hold. What the hold leaves out over 10 s:
