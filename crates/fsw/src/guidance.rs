@@ -50,9 +50,9 @@ use std::cell::OnceCell;
 
 use crate::align::{AlignConstrain, AlignVector, AttitudeReference};
 use crate::earth;
-use crate::jet::Jet3;
+use crate::jet::{Dual3, Jet3};
 use crate::models::OnboardEphemeris;
-use crate::nav::OrbitPredictor;
+use crate::nav::{OrbitLookAhead, OrbitPredictor};
 use heliotrope_model::attitude as quat;
 
 /// An Earth-fixed target.
@@ -169,6 +169,8 @@ pub struct Sky {
 
 /// Mean motion of the Sun about the ecliptic pole [rad/s].
 const SUN_RATE_RAD_S: f64 = std::f64::consts::TAU / (365.256_363 * 86400.0);
+/// The ecliptic pole in ECI (obliquity 23.44 deg).
+const SUN_POLE_ECI: Vector3<f64> = Vector3::new(0.0, -0.397_776_995, 0.917_482_062);
 
 impl Sky {
     pub fn new(t_ns: i64, eph: &dyn OnboardEphemeris) -> Self {
@@ -180,10 +182,12 @@ impl Sky {
         (t_ns - self.t0_ns) as f64 * 1e-9
     }
 
-    /// ECI -> ECEF at `t_ns`.
+    /// ECI -> ECEF at `t_ns`: at the sky's own instant the ephemeris's
+    /// matrix as it is (the rotation by a zero angle is the identity, whose
+    /// product gives the same values).
     pub fn c_ecef_eci(&self, t_ns: i64) -> Matrix3<f64> {
         let w = self.w_e_ecef.norm();
-        if w == 0.0 {
+        if w == 0.0 || t_ns == self.t0_ns {
             return self.c_ei0;
         }
         heliotrope_model::attitude::frame_rotation(&nalgebra::Unit::new_unchecked(self.w_e_ecef / w), w * self.dt(t_ns)) * self.c_ei0
@@ -196,12 +200,16 @@ impl Sky {
 
     /// Sun direction jet (rotation about the ecliptic pole, obliquity 23.44 deg).
     pub fn sun_jet(&self, t_ns: i64) -> Jet3 {
-        let pole = Vector3::new(0.0, -0.397_776_995, 0.917_482_062);
-        let w = pole * SUN_RATE_RAD_S;
-        let s = self.sun0 + w.cross(&self.sun0) * self.dt(t_ns);
-        let s = s.normalize();
+        let w = SUN_POLE_ECI * SUN_RATE_RAD_S;
+        let s = self.sun_at(t_ns);
         let d1 = w.cross(&s);
         Jet3::new(s, d1, w.cross(&d1))
+    }
+
+    /// The Sun direction at `t_ns` (ECI, unit): [`Self::sun_jet`]'s value.
+    pub fn sun_at(&self, t_ns: i64) -> Vector3<f64> {
+        let w = SUN_POLE_ECI * SUN_RATE_RAD_S;
+        (self.sun0 + w.cross(&self.sun0) * self.dt(t_ns)).normalize()
     }
 
     pub fn sun_eci(&self) -> Vector3<f64> {
@@ -220,11 +228,14 @@ struct At<'a> {
     /// Sun direction (ECI, unit) and orbit normal `r x v` (ECI) jets at `t_ns`.
     sun: OnceCell<Jet3>,
     normal: OnceCell<Jet3>,
+    /// The same two's values alone (for value-only evaluations: the jets' `v`).
+    sun_v: OnceCell<Vector3<f64>>,
+    normal_v: OnceCell<Vector3<f64>>,
 }
 
 impl<'a> At<'a> {
     fn new(t_ns: i64, sky: &'a Sky, o: &'a Rva) -> Self {
-        At { t_ns, sky, o, c_ei: OnceCell::new(), sun: OnceCell::new(), normal: OnceCell::new() }
+        At { t_ns, sky, o, c_ei: OnceCell::new(), sun: OnceCell::new(), normal: OnceCell::new(), sun_v: OnceCell::new(), normal_v: OnceCell::new() }
     }
 
     fn c_ei(&self) -> &Matrix3<f64> {
@@ -237,6 +248,51 @@ impl<'a> At<'a> {
 
     fn normal(&self) -> Jet3 {
         *self.normal.get_or_init(|| self.o.orbit_normal_jet())
+    }
+
+    fn sun_value(&self) -> Vector3<f64> {
+        *self.sun_v.get_or_init(|| self.sky.sun_at(self.t_ns))
+    }
+
+    fn normal_value(&self) -> Vector3<f64> {
+        *self.normal_v.get_or_init(|| self.o.r.cross(&self.o.v))
+    }
+}
+
+/// The kinds of inertial direction the references are evaluated with, and
+/// how each takes one instant's directions: jets ([`Jet3`]) with their
+/// derivatives, plain vectors their values alone (the jets' values, formed
+/// by the same operations, without the derivatives' work).
+trait Directions: AlignVector {
+    /// Line of sight to target `k` (ECI).
+    fn los(refs: &References, k: usize, at: &At) -> Self;
+    /// Sun direction (ECI, unit).
+    fn sun(at: &At) -> Self;
+    /// Orbit normal `r x v` (ECI).
+    fn normal(at: &At) -> Self;
+}
+
+impl Directions for Jet3 {
+    fn los(refs: &References, k: usize, at: &At) -> Self {
+        refs.los_jet(k, at)
+    }
+    fn sun(at: &At) -> Self {
+        at.sun()
+    }
+    fn normal(at: &At) -> Self {
+        at.normal()
+    }
+}
+
+impl Directions for Vector3<f64> {
+    fn los(refs: &References, k: usize, at: &At) -> Self {
+        refs.los(k, at)
+    }
+    fn sun(at: &At) -> Self {
+        at.sun_value()
+    }
+    fn normal(at: &At) -> Self {
+        at.normal_value()
     }
 }
 
@@ -386,11 +442,20 @@ impl References {
 
     /// Line of sight from the spacecraft to target `k`, ECI [m], with derivatives.
     fn los_jet(&self, k: usize, at: &At) -> Jet3 {
-        let c_ie = at.c_ei().transpose();
         let w = at.sky.w_e_eci();
-        let rt = c_ie * self.targets[k].r_ecef_m;
+        let rt = self.target_eci(k, at);
         let vt = w.cross(&rt);
         Jet3::new(rt - at.o.r, vt - at.o.v, w.cross(&vt) - at.o.a)
+    }
+
+    /// [`Self::los_jet`]'s value alone.
+    fn los(&self, k: usize, at: &At) -> Vector3<f64> {
+        self.target_eci(k, at) - at.o.r
+    }
+
+    /// Target `k`'s position at `at`, ECI [m].
+    fn target_eci(&self, k: usize, at: &At) -> Vector3<f64> {
+        at.c_ei().transpose() * self.targets[k].r_ecef_m
     }
 
     /// Elevation of the spacecraft above target `k`'s horizon [rad].
@@ -408,11 +473,11 @@ impl References {
     /// A source's reference at one instant: with jets ([`Jet3`]) the
     /// reference with its rate and acceleration, with plain vectors
     /// ([`Vector3`]) its attitude `q_ri` alone (bit for bit the same).
-    fn eval_at<V: AlignVector>(&self, s: &Source, at: &At) -> V::Attitude {
+    fn eval_at<V: Directions>(&self, s: &Source, at: &At) -> V::Attitude {
         match *s {
-            Source::Target { index, roll: Roll::Sun } => self.track.solve(&V::from_jet(self.los_jet(index, at)), &V::from_jet(at.sun()), &V::from_jet(at.normal())),
-            Source::Target { index, roll: Roll::Frozen(d) } => self.track_frozen.solve(&V::from_jet(self.los_jet(index, at)), &V::constant(d), &V::from_jet(at.normal())),
-            Source::SunSafe => self.safe.solve(&V::from_jet(at.sun()), &V::from_jet(at.normal()), &V::constant(-at.o.r)),
+            Source::Target { index, roll: Roll::Sun } => self.track.solve(&V::los(self, index, at), &V::sun(at), &V::normal(at)),
+            Source::Target { index, roll: Roll::Frozen(d) } => self.track_frozen.solve(&V::los(self, index, at), &V::constant(d), &V::normal(at)),
+            Source::SunSafe => self.safe.solve(&V::sun(at), &V::normal(at), &V::constant(-at.o.r)),
             Source::Inertial { q_bi, omega_b, t0_ns } => V::from_reference(AttitudeReference {
                 q_ri: quat::propagate(&q_bi, &omega_b, (at.t_ns - t0_ns) as f64 * 1e-9),
                 omega_r_rad_s: omega_b,
@@ -421,12 +486,14 @@ impl References {
         }
     }
 
-    /// Target `k`'s Sun-roll reference at `t_ns` ([`Roll::Sun`]), with the
-    /// line-of-sight and Sun jets (ECI) it was built from.
-    fn sun_roll(&self, k: usize, t_ns: i64, sky: &Sky, o: &Rva) -> (AttitudeReference, Jet3, Jet3) {
+    /// Target `k`'s Sun-roll reference at `t_ns` ([`Roll::Sun`]): with jets
+    /// ([`Jet3`]) the reference, with duals ([`Dual3`]) its attitude and rate
+    /// alone (bit for bit the same); with the line-of-sight and Sun jets (ECI)
+    /// it was built from.
+    fn sun_roll<V: AlignVector>(&self, k: usize, t_ns: i64, sky: &Sky, o: &Rva) -> (V::Attitude, Jet3, Jet3) {
         let at = At::new(t_ns, sky, o);
         let (los, sun) = (self.los_jet(k, &at), at.sun());
-        (self.track.reference(&los, &sun, &at.normal()), los, sun)
+        (self.track.solve(&V::from_jet(los), &V::from_jet(sun), &V::from_jet(at.normal())), los, sun)
     }
 
     /// The blended attitude of a transition at `t_ns` (value only: the
@@ -440,8 +507,8 @@ impl References {
                 // roll; the rotations from that path's ends to the two references
                 // (a frozen roll at either end) blended out and in, so the
                 // blend starts and ends exactly on them.
-                let path = GreatCircle::new(self.los_jet(a, &at).v.normalize(), self.los_jet(b, &at).v.normalize());
-                let (sun, normal) = (at.sun().v, at.normal().v);
+                let path = GreatCircle::new(self.los(a, &at).normalize(), self.los(b, &at).normalize());
+                let (sun, normal) = (at.sun_value(), at.normal_value());
                 let along = |s: f64| self.track.attitude(&path.at(s), &sun, &normal);
                 let qa = self.eval_at::<Vector3<f64>>(&tr.from, &at);
                 let qb = self.eval_at::<Vector3<f64>>(&tr.to, &at);
@@ -465,7 +532,7 @@ impl References {
         let mut pred = *orbit;
         let o = rva_at(&mut pred, t_mid);
         let at = At::new(t_mid, sky, &o);
-        let (path, sun) = (GreatCircle::new(self.los_jet(a, &at).v.normalize(), self.los_jet(b, &at).v.normalize()), at.sun().v);
+        let (path, sun) = (GreatCircle::new(self.los(a, &at).normalize(), self.los(b, &at).normalize()), at.sun_value());
         (0..=32)
             .map(|k| {
                 let los = path.at(k as f64 / 32.0);
@@ -700,6 +767,8 @@ pub struct Guidance {
     pub last_transition: Option<Transition>,
     /// Power-safe mode (FDIR): hold Sun-pointing safe mode, payload off.
     power_safe: bool,
+    /// The orbit `lookahead_s` ahead, for the roll check.
+    ahead: OrbitLookAhead,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -752,6 +821,7 @@ impl Guidance {
             roll_switches: 0,
             last_transition: None,
             power_safe: false,
+            ahead: OrbitLookAhead::default(),
         }
         .with_initial_blend_pending()
     }
@@ -963,17 +1033,17 @@ impl Guidance {
         let t = inp.t_ns;
         let sun_src = Source::Target { index, roll: Roll::Sun };
         let ahead_ns = t + (st.lookahead_s * 1e9) as i64;
-        let mut pred = *inp.orbit;
-        let o_ahead = rva_at(&mut pred, ahead_ns);
-        let check = |tt: i64, o: &Rva| {
-            let (r, los_jet, sun) = self.refs.sun_roll(index, tt, inp.sky, o);
+        let (r, v, a) = self.ahead.at(inp.orbit, ahead_ns);
+        let o_ahead = Rva { r, v, a };
+        // Angle of the line of sight to the Sun or the anti-Sun, whichever is nearer: both are degenerate.
+        let sun_angle = |los_jet: &Jet3, sun: &Jet3| {
             let (los, s) = (los_jet.v.normalize(), sun.v);
-            // Angle to the Sun or the anti-Sun, whichever is nearer: both are degenerate.
-            let ang = los.cross(&s).norm().atan2(los.dot(&s).abs());
-            (r, los_jet, ang)
+            los.cross(&s).norm().atan2(los.dot(&s).abs())
         };
-        let (r_now, los_now, a_now) = check(t, &inp.orbit_now);
-        let (r_ahead, _, a_ahead) = check(ahead_ns, &o_ahead);
+        // Now the reference with its acceleration (flown from here), ahead its rate alone.
+        let (r_now, los_now, sun_now) = self.refs.sun_roll::<Jet3>(index, t, inp.sky, &inp.orbit_now);
+        let (r_ahead, los_ahead, sun_ahead) = self.refs.sun_roll::<Dual3>(index, ahead_ns, inp.sky, &o_ahead);
+        let (a_now, a_ahead) = (sun_angle(&los_now, &sun_now), sun_angle(&los_ahead, &sun_ahead));
         let (w_now, w_ahead) = (r_now.omega_r_rad_s.norm(), r_ahead.omega_r_rad_s.norm());
         let limit = st.slew_rate_max_rad_s * st.roll_rate_fraction;
         match roll {
@@ -1035,6 +1105,20 @@ mod tests {
                 let q = refs.eval_at::<Vector3<f64>>(src, &At::new(t_ns, &sky, &o));
                 assert_eq!(q.map(f64::to_bits), refs.eval(src, t_ns, &sky, &o).q_ri.map(f64::to_bits), "{src:?} at {t_ns} ns");
             }
+        }
+    }
+
+    /// At the sky's own instant the Earth orientation is the ephemeris's, as
+    /// the rotation by the zero angle gives it (`==`: a zero may differ in sign).
+    #[test]
+    fn sky_at_its_own_instant_is_the_ephemeris_orientation() {
+        let eph = AnalyticEphemeris::default();
+        for t_ns in [0, 1_234_567_891, 86_400_000_000_000] {
+            let sky = Sky::new(t_ns, &eph);
+            let w = sky.w_e_ecef.norm();
+            let rotated = heliotrope_model::attitude::frame_rotation(&nalgebra::Unit::new_unchecked(sky.w_e_ecef / w), w * sky.dt(t_ns)) * sky.c_ei0;
+            assert_eq!(sky.c_ecef_eci(t_ns), rotated);
+            assert_eq!(sky.c_ecef_eci(t_ns), eph.c_ecef_eci(t_ns));
         }
     }
 

@@ -8,7 +8,8 @@
 //! and rates from the encoders, and the coarse-Sun-sensor solution.
 
 use heliotrope_model::attitude::{dcm_from_quat, frame_rotation, skew};
-use nalgebra::{Matrix3, Matrix6, SMatrix, Unit, Vector3, Vector4, Vector6};
+use nalgebra::storage::Storage;
+use nalgebra::{Const, Matrix, Matrix3, Matrix6, SMatrix, Unit, Vector3, Vector4, Vector6};
 
 use crate::earth;
 use crate::models::{OnboardEphemeris, OnboardOrbitModel};
@@ -329,16 +330,17 @@ impl Mekf {
     /// `p` of index `i` (Schmidt-Kalman: the gain and every covariance account
     /// for it, `p` itself is not updated). Returns false if gated out.
     /// The products with `H` and `I - K H` skip `H`'s zero block and the
-    /// identity columns of `I - K H`: the same sums as the dense products less
+    /// identity columns of `I - K H`, and those with an identity `h_att` or
+    /// `G` are skipped outright: the same sums as the dense products less
     /// their zero terms, so the same values.
-    fn update3(&mut self, y: &Vector3<f64>, h_att: &Matrix3<f64>, r: &Matrix3<f64>, consider: Option<(usize, Matrix3<f64>)>) -> bool {
+    fn update3(&mut self, y: &Vector3<f64>, h_att: &Sensitivity, r: &Matrix3<f64>, consider: Option<(usize, Sensitivity)>) -> bool {
         // The considered error's cross-covariance with the state and its covariance, as the measurement sees them.
-        let p_yp = consider.map(|(i, g)| (self.considered[i].cross * g.transpose(), g * self.considered[i].cov * g.transpose()));
+        let p_yp = consider.map(|(i, g)| (g.right_t(&self.considered[i].cross), g.right_t(&g.left(&self.considered[i].cov))));
         // Cross-covariance of the state with the measurement error (P H^T), and the innovation covariance.
-        let mut ph = self.p.fixed_columns::<3>(0) * h_att.transpose();
-        let mut s = h_att * ph.fixed_rows::<3>(0) + r;
+        let mut ph = h_att.right_t(&self.p.fixed_columns::<3>(0));
+        let mut s = h_att.left(&ph.fixed_rows::<3>(0)) + r;
         if let Some((c, a)) = &p_yp {
-            let hc = h_att * c.fixed_rows::<3>(0);
+            let hc = h_att.left(&c.fixed_rows::<3>(0));
             ph += c;
             s += hc + hc.transpose() + a;
         }
@@ -353,19 +355,23 @@ impl Mekf {
         let k = ph * s_inv;
         let dx = k * y;
         // Joseph form with the considered error: x+ = (I - K H) x - K (G p + v),
-        // with I - K H = [ikh_left | [0; I]].
-        let ikh_left = Matrix6::<f64>::identity().fixed_columns::<3>(0) - k * h_att;
+        // with I - K H = [ikh_left | [0; I]]: P+ = (I - K H) P (I - K H)^T +
+        // K Q K^T - N K^T - K N^T with Q = R + G Pc G^T (the noise and the
+        // considered error's share, one covariance) and N = (I - K H) C G^T;
+        // the last three terms gathered as W + W^T, W = (K Q / 2 - N) K^T.
+        let ikh_left = Matrix6::<f64>::identity().fixed_columns::<3>(0) - h_att.right(&k);
         let ikh_p = with_identity_cols(&ikh_left, &self.p);
-        let mut p = with_identity_cols(&ikh_left, &ikh_p.transpose()).transpose() + k * r * k.transpose();
-        if let Some((c, a)) = &p_yp {
-            let cross = with_identity_cols(&ikh_left, c) * k.transpose();
-            p += k * a * k.transpose() - cross - cross.transpose();
+        let mut w_left = k * (p_yp.as_ref().map_or(*r, |(_, a)| r + a) * 0.5);
+        if let Some((c, _)) = &p_yp {
+            w_left -= with_identity_cols(&ikh_left, c);
         }
+        let w = w_left * k.transpose();
+        let p = with_identity_cols(&ikh_left, &ikh_p.transpose()).transpose() + w + w.transpose();
         self.p = (p + p.transpose()) * 0.5;
         for (j, c) in self.considered.iter_mut().enumerate() {
             c.cross = with_identity_cols(&ikh_left, &c.cross);
             if let Some((_, g)) = consider.filter(|(i, _)| *i == j) {
-                c.cross -= k * g * c.cov;
+                c.cross -= g.right(&k) * c.cov;
             }
         }
         self.q_bi = quat::mul(&quat::from_rotation_vector(&Vector3::new(dx[0], dx[1], dx[2])), &self.q_bi);
@@ -397,7 +403,7 @@ impl Mekf {
         let c_now_then = dcm_from_quat(&self.q_bi) * dcm_from_quat(&q_then).transpose();
         let y = c_now_then * y_then;
         let r_b = self.heads[head].noise_b;
-        if self.update3(&y, &Matrix3::identity(), &r_b, Some((head, Matrix3::identity()))) {
+        if self.update3(&y, &Sensitivity::Identity, &r_b, Some((head, Sensitivity::Identity))) {
             self.st_rejected_in_row = 0;
             return true;
         }
@@ -436,9 +442,51 @@ impl Mekf {
         let pred = dcm_from_quat(&self.q_bi) * r;
         let y = m - pred;
         let rcov = Matrix3::identity() * (sigma_rad * sigma_rad);
-        let consider = bias.then(|| (self.heads.len(), (Matrix3::identity() - m * m.transpose()) / meas_b.norm()));
-        self.update3(&y, &skew(&pred), &rcov, consider)
+        let consider = bias.then(|| (self.heads.len(), Sensitivity::Matrix((Matrix3::identity() - m * m.transpose()) / meas_b.norm())));
+        self.update3(&y, &Sensitivity::Matrix(skew(&pred)), &rcov, consider)
     }
+}
+
+/// A 3 x 3 sensitivity of a measurement (to the attitude error, `h_att`,
+/// or to a considered error, `G`): the identity (a star-tracker attitude,
+/// whose products are skipped) or a matrix.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Sensitivity {
+    Identity,
+    Matrix(Matrix3<f64>),
+}
+
+impl Sensitivity {
+    /// `M x` (`x` a matrix or a view of one).
+    fn left<const N: usize, S: Storage<f64, Const<3>, Const<N>>>(&self, x: &Matrix<f64, Const<3>, Const<N>, S>) -> SMatrix<f64, 3, N> {
+        match self {
+            Sensitivity::Identity => copied(x),
+            Sensitivity::Matrix(m) => m * x,
+        }
+    }
+
+    /// `x M`.
+    fn right<const N: usize>(&self, x: &SMatrix<f64, N, 3>) -> SMatrix<f64, N, 3> {
+        match self {
+            Sensitivity::Identity => *x,
+            Sensitivity::Matrix(m) => x * m,
+        }
+    }
+
+    /// `x M^T` (`x` a matrix or a view of one).
+    fn right_t<const N: usize, S: Storage<f64, Const<N>, Const<3>>>(&self, x: &Matrix<f64, Const<N>, Const<3>, S>) -> SMatrix<f64, N, 3> {
+        match self {
+            Sensitivity::Identity => copied(x),
+            Sensitivity::Matrix(m) => x * m.transpose(),
+        }
+    }
+}
+
+/// A fixed-size matrix with the entries of `x` (a matrix or a view of one).
+fn copied<const R: usize, const C: usize, S: Storage<f64, Const<R>, Const<C>>>(x: &Matrix<f64, Const<R>, Const<C>, S>) -> SMatrix<f64, R, C> {
+    let mut y = SMatrix::<f64, R, C>::zeros();
+    y.copy_from(x);
+    y
 }
 
 /// `[left | [0; I]] x` for a 6x6 matrix whose last three columns are those of
@@ -529,11 +577,14 @@ pub struct OrbitEstimator {
     last_fix_ns: Option<i64>,
     pub gps_timeout_s: f64,
     pub max_step_s: f64,
+    /// Counts the states set from a measurement (a GPS fix or the TLE
+    /// model): between two of them the estimate is one propagated arc.
+    arc: u64,
 }
 
 impl OrbitEstimator {
     pub fn new(gps_timeout_s: f64) -> Self {
-        OrbitEstimator { r_eci_m: Vector3::zeros(), v_eci_m_s: Vector3::zeros(), t_ns: 0, source: OrbitSource::None, last_fix_ns: None, gps_timeout_s, max_step_s: 10.0 }
+        OrbitEstimator { r_eci_m: Vector3::zeros(), v_eci_m_s: Vector3::zeros(), t_ns: 0, source: OrbitSource::None, last_fix_ns: None, gps_timeout_s, max_step_s: 10.0, arc: 0 }
     }
 
     pub fn is_valid(&self) -> bool {
@@ -557,6 +608,7 @@ impl OrbitEstimator {
             self.t_ns = t_ns;
             self.source = OrbitSource::Gps;
             self.last_fix_ns = Some(f.t_ns);
+            self.arc += 1;
             return;
         }
         let stale = self.last_fix_ns.is_none_or(|t| (t_ns - t) as f64 * 1e-9 > self.gps_timeout_s);
@@ -566,6 +618,7 @@ impl OrbitEstimator {
                 self.v_eci_m_s = v;
                 self.t_ns = t_ns;
                 self.source = OrbitSource::Tle;
+                self.arc += 1;
                 return;
             }
         }
@@ -587,7 +640,7 @@ impl OrbitEstimator {
 
     /// A predictor for times ahead (slew planning).
     pub fn predictor(&self) -> OrbitPredictor {
-        OrbitPredictor { t0_ns: self.t_ns, r0: self.r_eci_m, v0: self.v_eci_m_s, t_ns: self.t_ns, r: self.r_eci_m, v: self.v_eci_m_s, max_step_s: self.max_step_s }
+        OrbitPredictor { t0_ns: self.t_ns, r0: self.r_eci_m, v0: self.v_eci_m_s, t_ns: self.t_ns, r: self.r_eci_m, v: self.v_eci_m_s, max_step_s: self.max_step_s, arc: self.arc }
     }
 }
 
@@ -602,6 +655,8 @@ pub struct OrbitPredictor {
     r: Vector3<f64>,
     v: Vector3<f64>,
     max_step_s: f64,
+    /// The estimate's arc it starts from ([`OrbitEstimator`]).
+    arc: u64,
 }
 
 impl OrbitPredictor {
@@ -615,6 +670,39 @@ impl OrbitPredictor {
         earth::propagate(&mut self.r, &mut self.v, (t_ns - self.t_ns) as f64 * 1e-9, self.max_step_s);
         self.t_ns = t_ns;
         (self.r, self.v, earth::gravity_j2_m_s2(&self.r))
+    }
+}
+
+/// The orbit at a time a fixed look-ahead past the estimate, asked for once
+/// a cycle: while the estimate stays on one propagated arc (no GPS fix or
+/// TLE state in between) the state ahead is carried on from the last cycle's
+/// by the few seconds it moved (one short RK4 step), instead of being
+/// integrated over the whole look-ahead from the estimate again; a new arc
+/// (or an earlier time) starts it from the estimate. Both integrate the same
+/// two-body + J2 motion from the same arc start: they differ by the RK4
+/// truncation of the 10 s steps, below 1e-4 m over a look-ahead of 30 s in
+/// low orbit (test `look_ahead_carried_on_stays_on_the_predictor`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OrbitLookAhead {
+    /// The arc, time [ns], position [m] and velocity [m/s] (ECI) of the last state ahead.
+    last: Option<(u64, i64, Vector3<f64>, Vector3<f64>)>,
+}
+
+impl OrbitLookAhead {
+    /// `(r, v, a)` (ECI) at `t_ns` from predictor `p` (the estimate now).
+    pub fn at(&mut self, p: &OrbitPredictor, t_ns: i64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let (r, v) = match self.last {
+            Some((arc, t0, mut r, mut v)) if arc == p.arc && t_ns >= t0 => {
+                earth::propagate(&mut r, &mut v, (t_ns - t0) as f64 * 1e-9, p.max_step_s);
+                (r, v)
+            }
+            _ => {
+                let (r, v, _) = { *p }.at(t_ns);
+                (r, v)
+            }
+        };
+        self.last = Some((p.arc, t_ns, r, v));
+        (r, v, earth::gravity_j2_m_s2(&r))
     }
 }
 
@@ -705,7 +793,61 @@ mod tests {
             let dense_ikh = Matrix6::identity() - x3 * h;
             assert_eq!(dense_ikh.fixed_columns::<3>(0), Matrix6::<f64>::identity().fixed_columns::<3>(0) - x3 * h_att);
             assert_eq!(dense_ikh.fixed_columns::<3>(3), Matrix6::<f64>::identity().fixed_columns::<3>(3));
+            // An identity sensitivity: its skipped products equal those with the identity matrix.
+            let (id, dense) = (Sensitivity::Identity, Sensitivity::Matrix(Matrix3::identity()));
+            let m3 = Matrix3::from_fn(|_, _| next());
+            assert_eq!(id.left(&m3), dense.left(&m3));
+            assert_eq!(id.right(&x3), dense.right(&x3));
+            assert_eq!(id.right_t(&x3), dense.right_t(&x3));
+            assert_eq!(id.right_t(&id.left(&m3)), dense.right_t(&dense.left(&m3)));
+            // And a matrix sensitivity is the plain product.
+            let g = Sensitivity::Matrix(h_att);
+            assert_eq!(g.left(&m3), h_att * m3);
+            assert_eq!(g.right(&x3), x3 * h_att);
+            assert_eq!(g.right_t(&x3), x3 * h_att.transpose());
         }
+    }
+
+    /// The update's covariance equals the Joseph form written out densely
+    /// (`(I - K H) P (I - K H)^T + K R K^T + K G Pc G^T K^T - (I - K H) C G^T
+    /// K^T - K G C^T (I - K H)^T`, the 6 x 6 matrices formed in full) within
+    /// 1e-13 of the largest entry, with and without a considered error.
+    #[test]
+    fn covariance_update_is_the_dense_joseph_form() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut worst: f64 = 0.0;
+        for case in 0..400 {
+            let head = HeadModel::new(&Vector3::new(next(), next(), -1.0), 3e-5, 2e-4, 1e-4);
+            let mut f = Mekf::with_heads(MekfSettings { gate_chi2: 1e300, ..MekfSettings::default() }, vec![head]);
+            let l = Matrix6::from_fn(|i, j| if j <= i { next() * if i < 3 { 1e-3 } else { 1e-6 } } else { 0.0 });
+            f.p = l * l.transpose() + Matrix6::identity() * 1e-14;
+            let c = SMatrix::<f64, 6, 3>::from_fn(|i, _| next() * if i < 3 { 1e-8 } else { 1e-11 });
+            f.considered[0].cross = c;
+            f.initialised = true;
+            let h_att = if case % 2 == 0 { Matrix3::identity() } else { skew(&Vector3::new(next(), next(), next()).normalize()) };
+            let g = Matrix3::from_fn(|_, _| next());
+            let r = Matrix3::from_diagonal(&Vector3::new(1e-9, 2e-9, 3e-9));
+            let consider = case % 3 != 0;
+            let (p0, pc) = (f.p, f.considered[0].cov);
+            let y = Vector3::new(next(), next(), next()) * 1e-5;
+            let sens = |m: &Matrix3<f64>| if *m == Matrix3::identity() { Sensitivity::Identity } else { Sensitivity::Matrix(*m) };
+            assert!(f.update3(&y, &sens(&h_att), &r, consider.then_some((0, Sensitivity::Matrix(g)))));
+            let mut h = SMatrix::<f64, 3, 6>::zeros();
+            h.fixed_columns_mut::<3>(0).copy_from(&h_att);
+            let (cg, gpg) = if consider { (c * g.transpose(), g * pc * g.transpose()) } else { (SMatrix::zeros(), Matrix3::zeros()) };
+            let s = h * p0 * h.transpose() + h * cg + cg.transpose() * h.transpose() + gpg + r;
+            let k = (p0 * h.transpose() + cg) * s.try_inverse().unwrap();
+            let a = Matrix6::identity() - k * h;
+            let joseph = a * p0 * a.transpose() + k * (r + gpg) * k.transpose() - a * cg * k.transpose() - k * cg.transpose() * a.transpose();
+            worst = worst.max((f.p - joseph).amax() / joseph.amax());
+        }
+        assert!(worst < 1e-13, "{worst:e}");
     }
 
     #[test]
