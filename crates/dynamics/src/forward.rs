@@ -95,7 +95,7 @@ impl JointCoupling {
 }
 
 /// The craft's momentum as a linear map of its speeds at given joint angles
-/// ([`Multibody::momentum_map`]), all in B: with `h_w` each rotor's axial
+/// ([`Multibody::momentum_map_into`]), all in B: with `h_w` each rotor's axial
 /// momentum `J_w (e_w . omega_b + Omega_w)`, the angular momentum about the
 /// system CoM is `H = K omega_b + sum_j c_j theta_dot_j + sum_w e_w h_w` and
 /// the linear momentum `P = M v_b - s x omega_b + sum_j l_j theta_dot_j`
