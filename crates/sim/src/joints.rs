@@ -8,7 +8,7 @@
 //!   [`heliotrope_hw::ArrayDrive::torque_at_smooth`] (magnet and gear,
 //!   driver damping, friction, harness) and the joint's spring-damper;
 //! * **kinematic**: a `drive_model = "kinematic"` drive, on its smooth
-//!   profile (constant acceleration over the step, snapped to the profile).
+//!   profile (constant acceleration over the step, ending on the profile's state).
 //!
 //! The sub-steps (linearly implicit trapezoidal rule) resolve the modes that
 //! matter for the bus: `omega h / n <= 0.3` (period error under 0.8 %) for a
@@ -59,7 +59,7 @@ fn round_nonneg(x: f64) -> i64 {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum JointRole {
     Fast,
-    /// Prescribed constant acceleration [rad/s^2], then snapped to `(theta, theta_dot)`.
+    /// Constant acceleration [rad/s^2] over the step, ending on the profile's `(theta, theta_dot)`.
     Kinematic { theta_ddot: f64, theta_end: f64, theta_dot_end: f64 },
 }
 
