@@ -7,6 +7,12 @@
 /// Overwrites the lower triangle of `a` with its Cholesky factor `L`
 /// (`a = L L^T`); false if `a` is not positive definite.
 pub fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    cholesky(a, n)
+}
+
+/// [`cholesky_in_place`]'s body, inlined where `n` is a constant (the loops then unroll).
+#[inline(always)]
+fn cholesky(a: &mut [f64], n: usize) -> bool {
     debug_assert!(a.len() >= n * n);
     for j in 0..n {
         let mut d = a[j * n + j];
@@ -37,6 +43,7 @@ pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
 
 /// Solves `L y = b` in place for `b` zero above row `first`: those rows stay zero and their
 /// terms, all zero, are not subtracted (the same numbers as from row 0).
+#[inline(always)]
 fn forward_substitute(l: &[f64], n: usize, b: &mut [f64], first: usize) {
     for i in first..n {
         let mut s = b[i];
@@ -48,6 +55,7 @@ fn forward_substitute(l: &[f64], n: usize, b: &mut [f64], first: usize) {
 }
 
 /// Solves `L^T x = y` in place.
+#[inline(always)]
 fn backward_substitute(l: &[f64], n: usize, b: &mut [f64]) {
     for i in (0..n).rev() {
         let mut s = b[i];
@@ -69,8 +77,24 @@ pub fn spd_solve_in_place(a: &mut [f64], b: &mut [f64]) -> bool {
 }
 
 /// Writes `a^-1` into `inv` (a destroyed; both n x n); false if `a` is not positive definite.
+/// Sizes 2 to 4 (the joint sub-steps' systems) take a copy of the same arithmetic compiled for
+/// that size: the same numbers, without the loops' bookkeeping.
 pub fn spd_inverse(a: &mut [f64], inv: &mut [f64], n: usize) -> bool {
-    if !cholesky_in_place(a, n) {
+    match n {
+        2 => spd_inverse_of::<2>(a, inv),
+        3 => spd_inverse_of::<3>(a, inv),
+        4 => spd_inverse_of::<4>(a, inv),
+        _ => spd_inverse_body(a, inv, n),
+    }
+}
+
+fn spd_inverse_of<const N: usize>(a: &mut [f64], inv: &mut [f64]) -> bool {
+    spd_inverse_body(&mut a[..N * N], &mut inv[..N * N], N)
+}
+
+#[inline(always)]
+fn spd_inverse_body(a: &mut [f64], inv: &mut [f64], n: usize) -> bool {
+    if !cholesky(a, n) {
         return false;
     }
     for c in 0..n {
