@@ -44,14 +44,18 @@ impl Momenta {
     }
 }
 
-/// The craft at one stage time: its momentum map, joint rates, rotor momenta
-/// and the loads' moment about the system CoM and resultant, in B.
+/// The craft at one stage time: its momentum map, joint rates, rotor momenta,
+/// the momenta of the joints' and rotors' own motion (`sum_j c_j theta_dot_j +
+/// sum_w e_w h_w`, `sum_j l_j theta_dot_j`) and the loads' moment about the
+/// system CoM and resultant, in B.
 #[derive(Debug, Clone)]
 struct Stage {
     map: MomentumMap,
     theta: Vec<f64>,
     theta_dot: Vec<f64>,
     h_w: Vec<f64>,
+    own_angular_b: Vector3<f64>,
+    own_linear_b: Vector3<f64>,
     torque_b: Vector3<f64>,
     force_b: Vector3<f64>,
 }
@@ -72,7 +76,7 @@ impl PrescribedRk4 {
     pub fn new(mb: &Multibody) -> Self {
         let sc = mb.spacecraft();
         let (n, nw) = (sc.n_joints(), sc.n_wheels());
-        let stage = Stage { map: MomentumMap::new(sc), theta: vec![0.0; n], theta_dot: vec![0.0; n], h_w: vec![0.0; nw], torque_b: Vector3::zeros(), force_b: Vector3::zeros() };
+        let stage = Stage { map: MomentumMap::new(sc), theta: vec![0.0; n], theta_dot: vec![0.0; n], h_w: vec![0.0; nw], own_angular_b: Vector3::zeros(), own_linear_b: Vector3::zeros(), torque_b: Vector3::zeros(), force_b: Vector3::zeros() };
         PrescribedRk4 {
             stages: [stage.clone(), stage.clone(), stage],
             wheel_axis_b: sc.wheels.iter().map(|w| w.axis_b.into_inner()).collect(),
@@ -111,12 +115,15 @@ impl PrescribedRk4 {
                 stage.h_w[w] = self.h_w0[w] + loads.wheel_torque[w] * t;
             }
             mb.momentum_map_into(&stage.theta, &mut stage.map)?;
+            let joints: Vector3<f64> = stage.map.angular.iter().zip(&stage.theta_dot).map(|(c, td)| c * *td).sum();
+            stage.own_angular_b = joints + self.wheel_axis_b.iter().zip(&stage.h_w).map(|(e, h)| e * *h).sum::<Vector3<f64>>();
+            stage.own_linear_b = stage.map.linear.iter().zip(&stage.theta_dot).map(|(l, td)| l * *td).sum();
             (stage.torque_b, stage.force_b) = resultant_about_com(&stage.map, loads);
         }
         let c_bi0 = dcm_from_quat(&(q0 / q0.norm()));
         let s = &self.stages[0];
-        let h_b0 = s.map.k_b() * omega0 + self.coupled(s);
-        let p_b0 = c_bi0 * v0 * s.map.mass_kg - s.map.first_moment_b.cross(&omega0) + linear_of(s);
+        let h_b0 = s.map.k_b() * omega0 + s.own_angular_b;
+        let p_b0 = c_bi0 * v0 * s.map.mass_kg - s.map.first_moment_b.cross(&omega0) + s.own_linear_b;
         let z0 = Momenta { q_bi: q0, h_i: c_bi0.transpose() * h_b0, r_i: r0, p_i: c_bi0.transpose() * p_b0 };
         let k1 = self.derivative(&z0, 0);
         let k2 = self.derivative(&z0.add(&k1, 0.5 * dt_s), 1);
@@ -140,16 +147,10 @@ impl PrescribedRk4 {
         Ok(())
     }
 
-    /// The momentum of the joints' and rotors' own motion, `sum_j c_j theta_dot_j + sum_w e_w h_w`, B.
-    fn coupled(&self, s: &Stage) -> Vector3<f64> {
-        let joints: Vector3<f64> = s.map.angular.iter().zip(&s.theta_dot).map(|(c, td)| c * *td).sum();
-        joints + self.wheel_axis_b.iter().zip(&s.h_w).map(|(e, h)| e * *h).sum::<Vector3<f64>>()
-    }
-
     /// Bus rate and bus CoM velocity in B for the momenta `z` at stage `s`.
     fn speeds(&self, s: &Stage, c_bi: &Matrix3<f64>, z: &Momenta) -> (Vector3<f64>, Vector3<f64>) {
-        let omega = s.map.solve_k(&(c_bi * z.h_i - self.coupled(s)));
-        let v_b = (c_bi * z.p_i + s.map.first_moment_b.cross(&omega) - linear_of(s)) / s.map.mass_kg;
+        let omega = s.map.solve_k(&(c_bi * z.h_i - s.own_angular_b));
+        let v_b = (c_bi * z.p_i + s.map.first_moment_b.cross(&omega) - s.own_linear_b) / s.map.mass_kg;
         (omega, v_b)
     }
 
@@ -161,11 +162,6 @@ impl PrescribedRk4 {
         // The kinematics use the raw quaternion, for a smooth vector field (as `integrate::derivative`).
         Momenta { q_bi: quat_rate(&z.q_bi, &omega), h_i: c_ib * s.torque_b, r_i: c_ib * v_b, p_i: c_ib * s.force_b }
     }
-}
-
-/// `sum_j l_j theta_dot_j`, B [kg m/s].
-fn linear_of(s: &Stage) -> Vector3<f64> {
-    s.map.linear.iter().zip(&s.theta_dot).map(|(l, td)| l * *td).sum()
 }
 
 /// The loads' moment about the system CoM and their resultant, B [N m, N]:
