@@ -753,16 +753,24 @@ impl JointEstimator {
 mod tests {
     use super::*;
 
+    /// Marsaglia's xorshift64 from `seed`: the tests' reproducible bits.
+    fn xorshift64(mut seed: u64) -> impl FnMut() -> u64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        }
+    }
+
     /// The structured products equal the dense ones they replace, value for
     /// value (`==`: a zero may differ in sign only), over random matrices
     /// with exact zeros and ones among their entries.
     #[test]
     fn identity_block_products_equal_the_dense_products() {
-        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut bits = xorshift64(0x2545_f491_4f6c_dd1d);
         let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
+            let seed = bits();
             match seed % 8 {
                 0 => 0.0,
                 1 => 1.0,
@@ -814,13 +822,8 @@ mod tests {
     /// 1e-13 of the largest entry, with and without a considered error.
     #[test]
     fn covariance_update_is_the_dense_joseph_form() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut bits = xorshift64(0x9e37_79b9_7f4a_7c15);
+        let mut next = move || (bits() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
         let mut worst: f64 = 0.0;
         for case in 0..400 {
             let head = HeadModel::new(&Vector3::new(next(), next(), -1.0), 3e-5, 2e-4, 1e-4);
