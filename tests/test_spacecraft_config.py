@@ -72,6 +72,21 @@ def test_from_dict_round_trips(ref_dict, reference):
     heliotrope.Spacecraft.from_dict(d)
 
 
+def test_to_dict_keeps_flexible_hinges():
+    # The flexible example's hinges: springs, dampers and rest angles survive the round trip.
+    path = SPACECRAFT / "flexible.toml"
+    given = {b["name"]: b.get("joint") for b in tomllib.loads(path.read_text())["body"]}
+    d = heliotrope.Spacecraft.from_toml(path).to_dict()
+    flexible = [b for b in d["body"] if "stiffness_nm_rad" in b.get("joint", {})]
+    assert len(flexible) == 2
+    for b in flexible:
+        for key in ("stiffness_nm_rad", "damping_nm_s_rad", "rest_angle_deg"):
+            assert b["joint"][key] == pytest.approx(given[b["name"]].get(key, 0.0), rel=1e-15), (b["name"], key)
+    again = heliotrope.Spacecraft.from_dict(d).to_dict()
+    assert [b.get("joint", {}).get("stiffness_nm_rad") for b in again["body"]] == \
+        [b.get("joint", {}).get("stiffness_nm_rad") for b in d["body"]]
+
+
 def problems_of(d):
     with pytest.raises(heliotrope.ConfigError) as info:
         heliotrope.Spacecraft.from_dict(d)

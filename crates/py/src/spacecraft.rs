@@ -122,6 +122,12 @@ impl PySpacecraft {
                 jd.set_item("axis", j.axis.iter().copied().collect::<Vec<f64>>())?;
                 jd.set_item("position_m", j.position_m.iter().copied().collect::<Vec<f64>>())?;
                 jd.set_item("child_com_m", j.child_com_m.iter().copied().collect::<Vec<f64>>())?;
+                // A flexible hinge's spring and damper (absent keys are the free joint's zeros).
+                if j.is_flexible() || j.rest_angle_rad != 0.0 {
+                    jd.set_item("stiffness_nm_rad", j.stiffness_nm_rad)?;
+                    jd.set_item("damping_nm_s_rad", j.damping_nm_s_rad)?;
+                    jd.set_item("rest_angle_deg", j.rest_angle_rad.to_degrees())?;
+                }
                 bd.set_item("joint", jd)?;
             }
             if !b.plates.is_empty() {
