@@ -63,6 +63,15 @@ pub enum JointRole {
     Kinematic { theta_ddot: f64, theta_end: f64, theta_dot_end: f64 },
 }
 
+/// A fast joint's own torques: its spring-damper, and its drive if it has one.
+#[derive(Debug, Clone, Copy)]
+struct FastTorque {
+    stiffness_nm_rad: f64,
+    damping_nm_s_rad: f64,
+    rest_angle_rad: f64,
+    drive: Option<usize>,
+}
+
 /// Per-run state of the joint integration, with preallocated scratch.
 #[derive(Debug, Clone)]
 pub struct Joints {
@@ -73,6 +82,8 @@ pub struct Joints {
     fast: FastJoints,
     fast_idx: Vec<usize>,
     theta_ddot_other: Vec<f64>,
+    /// Each fast joint's spring-damper and drive index (fast-joint order), gathered once a step.
+    fast_torques: Vec<FastTorque>,
     stiffness: Vec<f64>,
     damping: Vec<f64>,
     resolved: Vec<f64>,
@@ -106,6 +117,7 @@ impl Joints {
             fast: FastJoints::default(),
             fast_idx: Vec::with_capacity(n),
             theta_ddot_other: vec![0.0; n],
+            fast_torques: Vec::with_capacity(n),
             stiffness: Vec::with_capacity(n),
             damping: Vec::with_capacity(n),
             resolved: Vec::with_capacity(n),
@@ -193,12 +205,18 @@ impl Joints {
             *p = 0.0;
         }
         let all_held = self.fields.iter().all(FieldSpan::is_held);
-        let (fast_idx, drive_of, fields, peaks) = (&self.fast_idx, &self.drive_of, &mut self.fields, &mut self.drive_torque_peak_nm);
+        self.fast_torques.clear();
+        self.fast_torques.extend(self.fast_idx.iter().map(|&j| {
+            let joint = sc.joint(j + 1);
+            FastTorque { stiffness_nm_rad: joint.stiffness_nm_rad, damping_nm_s_rad: joint.damping_nm_s_rad, rest_angle_rad: joint.rest_angle_rad, drive: self.drive_of[j] }
+        }));
+        let (fast_torques, fields, peaks) = (&self.fast_torques, &mut self.fields, &mut self.drive_torque_peak_nm);
         let mut torque = |t: f64, th: &[f64], thd: &[f64], out: &mut [f64], own: bool| {
             let at_ns = if all_held { t_ns } else { t_ns + round_nonneg(t * 1e9) };
-            for (((&j, &q), &qd), o) in fast_idx.iter().zip(th).zip(thd).zip(out.iter_mut()) {
-                let mut tau = sc.joint(j + 1).spring_torque_nm(q, qd);
-                if let Some(d) = drive_of[j] {
+            for (((ft, &q), &qd), o) in fast_torques.iter().zip(th).zip(thd).zip(out.iter_mut()) {
+                // The joint's spring-damper (heliotrope_model::Joint::spring_torque_nm).
+                let mut tau = -ft.stiffness_nm_rad * (q - ft.rest_angle_rad) - ft.damping_nm_s_rad * qd;
+                if let Some(d) = ft.drive {
                     let td = drives[d].1.torque_in(&mut fields[d], at_ns, q, qd);
                     if own {
                         peaks[d] = peaks[d].max(td.abs());
