@@ -43,8 +43,11 @@ pub const MAX_SUBSTEPS: usize = 2000;
 /// A drive's chain mode is resolved while its lead passes this fraction of its pull-out distance.
 const NONLINEAR_LEAD: f64 = 0.5;
 /// A drive's chain mode is resolved for this many settling times `8 S / c`
-/// after each corner of its field's profile (amplitude `e^-8` by then).
-pub const CORNER_SETTLE_TIMES: f64 = 2.0;
+/// after each corner of its field's profile (amplitude `e^-6`, 0.25 %, by
+/// then; 2, `e^-8`, gave the same 6 h mission within 0.1 % of a fine run's
+/// metrics for 12 % more sub-steps, 1 left 1.3 % on the sunlit pointing:
+/// validation/mission/README.md).
+pub const CORNER_SETTLE_TIMES: f64 = 1.5;
 
 /// `x.round() as i64` for `0 <= x < 2^52` (a sub-step's time into the step
 /// [ns]) without libm's `round`: there `x - trunc(x)` is exact, and `round`

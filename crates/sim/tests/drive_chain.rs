@@ -26,9 +26,11 @@
 //!   of their peaks, panel angle within 5 % of its peak: the coupling is
 //!   frozen over each base step (the angles move by up to 0.35 deg in it),
 //!   the sub-steps resolve the panel, and the chain near the corners of
-//!   its move, at `omega h <= 0.3` (measured: bus rate 0.14 %, increments
-//!   1.3 %, panel 1.3 %, envelope 0.4 %; resolving the chain through the
-//!   whole move gave 0.08 %, 0.8 %, 0.5 %, 1.3 % for 15 % more sub-steps);
+//!   its move, at `omega h <= 0.3` (measured: bus rate 0.15 %, increments
+//!   1.5 %, panel 1.6 %, envelope 0.45 %, 7.9 sub-steps a step; with the
+//!   corner windows 2 settling times long instead of 1.5, 0.14 %, 1.3 %,
+//!   1.3 %, 0.4 % for 8.6; resolving the chain through the whole move gave
+//!   0.08 %, 0.8 %, 0.5 %, 1.3 % for 15 % more sub-steps than that);
 //! * against the staircase reference: drive angle within 3 microsteps (the
 //!   staircase lags its mean by half a microstep, up to one), bus rate 2 %,
 //!   increments 12 %, panel 12 %: the staircase's microsteps ring the chain
