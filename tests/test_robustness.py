@@ -335,11 +335,12 @@ def test_10_binary_scenario_file_names_the_file(tmp_path):
 
 
 def test_10_an_exception_in_progress_propagates():
+    # Reports come at most every 0.05 s of wall time: an hour gives several before it ends.
     def progress(f):
-        if f > 0.1:
+        if f > 0.0:
             raise ZeroDivisionError("from the callback")
     with pytest.raises(ZeroDivisionError, match="from the callback"):
-        mission.run(hours=HOURS, progress=progress)
+        mission.run(hours=1.0, progress=progress)
 
 
 @pytest.mark.parametrize("arg, value", [("seed", -1), ("seed", 2**64), ("seed", 1.5), ("seed", True), ("hours", "x"),

@@ -160,7 +160,7 @@ def run(scenario: dict | None = None, *, hours: float | None = None, case: str |
 
     ``case`` overrides ``mission.arrays``; ``hours`` the duration; ``seed`` the
     master seed (a whole number in [0, 2**64)). ``progress(fraction)`` is
-    called about every simulated minute (and at least five times a second);
+    called about every simulated minute, at most twenty and at least five times a second;
     an exception it raises stops the run and propagates. Ctrl-C stops the run
     cleanly: the result holds what was recorded and ``interrupted`` is True.
     Bad input raises :class:`heliotrope.ConfigError` naming the field or the

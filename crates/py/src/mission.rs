@@ -40,8 +40,8 @@ fn validate(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResult<()> {
 
 /// Runs one case. `case` overrides `mission.arrays` ("fixed" | "sun_track"),
 /// `seed` overrides `mission.seed`, `hours` the duration. `progress(fraction)`
-/// is called about every simulated minute (and at least every 0.2 s of wall
-/// time); Ctrl-C stops the run and returns what was recorded, with
+/// is called about every simulated minute (at most every 0.05 s and at least
+/// every 0.2 s of wall time); Ctrl-C stops the run and returns what was recorded, with
 /// `interrupted = True`; an exception raised by `progress` stops the run and
 /// propagates. A diverged run raises `DivergenceError` carrying `t_s`,
 /// `state`, `value`, `cause` and `output` (this function's dict of the run

@@ -34,8 +34,12 @@ pub fn due(t_ns: i64, period_ns: i64) -> bool {
 }
 
 /// When a long loop reports progress (and so gives Ctrl-C a chance): every
-/// `every_steps` steps, and at least every [`Pacer::WALL_S`] of wall time
-/// however slow each step is.
+/// `every_steps` steps but not sooner than [`Pacer::WALL_MIN_S`] after the
+/// last report, and at least every [`Pacer::WALL_S`] of wall time however
+/// slow each step is. (Each report takes the Python interpreter's lock,
+/// which a thread importing the output writers meanwhile holds for up to its
+/// 5 ms switch interval: a fast loop reporting every simulated minute waited
+/// on it up to a hundred times a second.)
 #[derive(Debug)]
 pub struct Pacer {
     every_steps: i64,
@@ -45,6 +49,8 @@ pub struct Pacer {
 impl Pacer {
     /// Longest wall time between two reports [s].
     pub const WALL_S: f64 = 0.2;
+    /// Shortest wall time between two reports [s].
+    pub const WALL_MIN_S: f64 = 0.05;
 
     pub fn new(every_steps: i64) -> Self {
         Pacer { every_steps: every_steps.max(1), last: std::time::Instant::now() }
@@ -52,7 +58,8 @@ impl Pacer {
 
     /// True when step `step` should report.
     pub fn due(&mut self, step: i64) -> bool {
-        let due = step % self.every_steps == 0 || self.last.elapsed().as_secs_f64() >= Self::WALL_S;
+        let since = self.last.elapsed().as_secs_f64();
+        let due = (step % self.every_steps == 0 && since >= Self::WALL_MIN_S) || since >= Self::WALL_S;
         if due {
             self.last = std::time::Instant::now();
         }
@@ -63,6 +70,18 @@ impl Pacer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn reports_are_paced_in_wall_time() {
+        let mut p = Pacer::new(10);
+        // Straight after a report, a due step waits for WALL_MIN_S...
+        assert!(!(0..100).any(|s| p.due(s)));
+        std::thread::sleep(std::time::Duration::from_secs_f64(Pacer::WALL_MIN_S));
+        assert!(!p.due(101) && p.due(110) && !p.due(120));
+        // ...and past WALL_S any step reports.
+        std::thread::sleep(std::time::Duration::from_secs_f64(Pacer::WALL_S));
+        assert!(p.due(121));
+    }
 
     #[test]
     fn periods_must_be_multiples_of_the_base() {

@@ -97,7 +97,8 @@ pub struct TelemetryStream<'a> {
 
 /// Runs `scenario` for `duration_s` (its own duration if `None`; an
 /// override is checked as `hours`). `progress(fraction)` is called about
-/// every simulated minute, and at least every 0.2 s of wall time; returning
+/// every simulated minute, at most every 0.05 s and at least every 0.2 s of
+/// wall time ([`Pacer`]); returning
 /// false stops the run cleanly. A state leaving its physical bounds stops
 /// the run with [`MissionError::Diverged`]. The output holds the whole
 /// telemetry.
