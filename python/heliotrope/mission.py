@@ -20,8 +20,6 @@ import tomllib
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable
 
-import numpy as np
-
 from heliotrope._native import ConfigError, DivergenceError
 from heliotrope import telemetry_file
 from heliotrope._native import mission as _mission
@@ -279,6 +277,8 @@ def write_summary(out_dir: pathlib.Path, results: dict[str, MissionResult], scen
 
 def _finite(o):
     """``o`` with every non-finite float replaced by None (JSON has no NaN or Infinity)."""
+    import numpy as np
+
     if isinstance(o, dict):
         return {k: _finite(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
@@ -291,6 +291,8 @@ def _finite(o):
 
 
 def _json_default(o):
+    import numpy as np
+
     if isinstance(o, (np.floating, np.integer)):
         return o.item()
     if isinstance(o, np.ndarray):

@@ -20,9 +20,10 @@ import functools
 import json
 import os
 import pathlib
-from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator, Mapping, Sequence
 
-import numpy as np
+if TYPE_CHECKING:  # numpy is imported where used: a run starts before it is loaded (cli.py's warm-up)
+    import numpy as np
 
 #: Channels recorded as 0/1 that the telemetry table holds as booleans, and the integer one.
 BOOL_CHANNELS = ("payload_op", "slewing", "est_3sigma_ok", "target_visible_est")
@@ -31,6 +32,8 @@ INT_CHANNELS = ("target_id",)
 
 def typed(columns: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """``columns`` (numpy arrays by channel) with the flags as bool and the ids as int64."""
+    import numpy as np
+
     out = {}
     for c, v in columns.items():
         v = np.asarray(v)
@@ -59,6 +62,8 @@ def _pandas_metadata(table) -> bytes:
     """The ``pandas`` schema metadata that ``pyarrow.Table.from_pandas(df, preserve_index=False)``
     attaches for a DataFrame of plain numpy bool, int64 and float64 columns, so that pandas reads
     the file back exactly as it wrote it."""
+    import numpy as np
+
     pa_version, pd_version = _creator()
     columns = []
     for field in table.schema:
@@ -78,6 +83,7 @@ def _pandas_metadata(table) -> bytes:
 def _to_arrow(name: str, values: np.ndarray):
     """A numpy column as a pyarrow array, sharing the buffer of int64/float64 data; NaN is null,
     as ``Table.from_pandas`` writes it."""
+    import numpy as np
     import pyarrow as pa
 
     v = np.asarray(values)
@@ -95,6 +101,7 @@ def _to_arrow(name: str, values: np.ndarray):
 def _to_float(column) -> np.ndarray:
     """A pyarrow column (bool or numeric; an array or a chunked array) as float64, nulls NaN.
     (Through the buffers: ``cast`` would import pyarrow.compute, half a second.)"""
+    import numpy as np
     import pyarrow as pa
 
     parts = []
@@ -194,6 +201,8 @@ class ParquetStream:
     def kept(self) -> dict[str, np.ndarray] | None:
         """The kept channels of every chunk so far (the chunks are released), typed as the
         telemetry table holds them, or None when nothing was kept."""
+        import numpy as np
+
         if not self._parts:
             return None
         return typed({c: np.concatenate(self._parts.pop(c)) for c in list(self._parts)})
@@ -202,6 +211,8 @@ class ParquetStream:
         """Waits for the last chunk (:meth:`flush`: its error, if any, is raised once the file is
         closed) and closes the file; with no chunk written, writes the empty table of ``channels``.
         Later calls do nothing."""
+        import numpy as np
+
         if self._closed:
             return
         self._closed = True
@@ -236,6 +247,8 @@ def read_columns(path: str | pathlib.Path) -> dict[str, np.ndarray]:
 
 def _float(values: Any) -> np.ndarray:
     """A column as float64 (flags 0/1, missing values NaN)."""
+    import numpy as np
+
     if hasattr(values, "to_numpy"):        # a pandas Series
         return np.asarray(values.to_numpy(dtype=float, na_value=np.nan), dtype=float)
     return np.asarray(values, dtype=float)
@@ -268,6 +281,8 @@ class MemoryTelemetry(Telemetry):
             yield {c: _float(self._table[c]) for c in channels}
 
     def at(self, rows: Sequence[int], channels: Sequence[str]) -> dict[str, np.ndarray]:
+        import numpy as np
+
         return {c: _float(self._table[c])[np.asarray(rows, dtype=int)] for c in channels}
 
 
@@ -275,6 +290,7 @@ class ParquetTelemetry(Telemetry):
     """A telemetry Parquet file, read one row group at a time (only the channels asked for)."""
 
     def __init__(self, path: str | pathlib.Path):
+        import numpy as np
         import pyarrow.parquet as pq
 
         self.path = pathlib.Path(path)
@@ -294,6 +310,8 @@ class ParquetTelemetry(Telemetry):
                 yield self._group(i, channels)
 
     def at(self, rows: Sequence[int], channels: Sequence[str]) -> dict[str, np.ndarray]:
+        import numpy as np
+
         rows = np.asarray(rows, dtype=int)
         out = {c: np.empty(rows.size) for c in channels}
         groups = np.searchsorted(self._starts, rows, side="right") - 1
