@@ -58,10 +58,15 @@ impl Pacer {
 
     /// True when step `step` should report.
     pub fn due(&mut self, step: i64) -> bool {
-        let since = self.last.elapsed().as_secs_f64();
+        self.due_at(step, std::time::Instant::now())
+    }
+
+    /// [`Self::due`] with the wall clock reading `now`.
+    fn due_at(&mut self, step: i64, now: std::time::Instant) -> bool {
+        let since = now.saturating_duration_since(self.last).as_secs_f64();
         let due = (step % self.every_steps == 0 && since >= Self::WALL_MIN_S) || since >= Self::WALL_S;
         if due {
-            self.last = std::time::Instant::now();
+            self.last = now;
         }
         due
     }
@@ -74,13 +79,15 @@ mod tests {
     #[test]
     fn reports_are_paced_in_wall_time() {
         let mut p = Pacer::new(10);
-        // Straight after a report, a due step waits for WALL_MIN_S...
-        assert!(!(0..100).any(|s| p.due(s)));
-        std::thread::sleep(std::time::Duration::from_secs_f64(Pacer::WALL_MIN_S));
-        assert!(!p.due(101) && p.due(110) && !p.due(120));
-        // ...and past WALL_S any step reports.
-        std::thread::sleep(std::time::Duration::from_secs_f64(Pacer::WALL_S));
-        assert!(p.due(121));
+        let t0 = p.last;
+        let at = |s: f64| t0 + std::time::Duration::from_secs_f64(s);
+        // Within WALL_MIN_S of the last report a due step waits...
+        assert!(!(0..100).any(|s| p.due_at(s, at(0.01))));
+        // ...after it the next due step reports, the steps between do not...
+        assert!(!p.due_at(101, at(Pacer::WALL_MIN_S)) && p.due_at(110, at(Pacer::WALL_MIN_S)));
+        assert!(!p.due_at(120, at(Pacer::WALL_MIN_S + 0.01)));
+        // ...and WALL_S after the last report any step reports.
+        assert!(!p.due_at(121, at(Pacer::WALL_MIN_S + Pacer::WALL_S - 0.01)) && p.due_at(121, at(Pacer::WALL_MIN_S + Pacer::WALL_S)));
     }
 
     #[test]
