@@ -15,6 +15,7 @@ import math
 import numbers
 import pathlib
 import shutil
+import sys
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -176,6 +177,7 @@ def run(scenario: dict | None = None, *, hours: float | None = None, case: str |
     if case is not None and not isinstance(case, str):
         raise _config_error("case", f"expected \"fixed\" or \"sun_track\", found {case!r}")
     stream = None if telemetry_path is None else telemetry_file.ParquetStream(telemetry_path, keep_channels)
+    _numpy_before_the_clock()
     t0 = time.perf_counter()
 
     def loop_s() -> float:
@@ -227,6 +229,14 @@ def _result(out: dict, wall_s: float, divergence: str | None = None,
                          bool(out["interrupted"]), divergence, faults, None if stream is None else stream.path)
 
 
+def _numpy_before_the_clock() -> None:
+    """Imports numpy (the run hands its telemetry over as numpy arrays) before a run's wall clock
+    starts, unless a thread is importing it already: the CLI's warm-up thread, which overlaps that
+    import with the loop (``sys.modules`` holds a module from the start of its import)."""
+    if "numpy" not in sys.modules:
+        import numpy  # noqa: F401
+
+
 def _discard(chunk: dict) -> None:
     """A telemetry sink that keeps nothing (runs wanted for their summary only)."""
 
@@ -234,6 +244,7 @@ def _discard(chunk: dict) -> None:
 def run_summary(scenario: dict, *, hours: float | None = None, seed: int | None = None) -> dict:
     """The ``summary.json`` metrics of one run (the Monte Carlo worker's job); the telemetry is
     dropped as it is recorded."""
+    _numpy_before_the_clock()
     t0 = time.perf_counter()
     out = _mission.run_case(scenario, hours=_hours_arg(hours), seed=_seed_arg(seed), telemetry_sink=_discard)
     return _result(out, time.perf_counter() - t0).summary

@@ -17,7 +17,9 @@ read that file row group by row group, and the figures read only the channels th
 from __future__ import annotations
 
 import dataclasses
+import sys
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +61,7 @@ def summaries(results: dict[str, Any]) -> dict[str, dict]:
 
 
 def _warm_up(figures: bool) -> None:
+    import numpy  # noqa: F401  (first: the run starts once its import is under way, mission.py)
     import heliotrope.interchange  # noqa: F401  (the output writers: 0.05 s of a 1 h run otherwise)
     import heliotrope.replay  # noqa: F401
     import heliotrope.report  # noqa: F401
@@ -79,6 +82,10 @@ def warm_up(figures: bool) -> threading.Thread:
     first tiny figure, in a daemon thread."""
     thread = threading.Thread(target=_warm_up, args=(figures,), name="heliotrope-outputs-warm-up", daemon=True)
     thread.start()
+    # Until numpy's import has begun there (a few ms): the run then leaves it to this thread.
+    deadline = time.monotonic() + 0.1
+    while "numpy" not in sys.modules and thread.is_alive() and time.monotonic() < deadline:
+        time.sleep(0.001)
     return thread
 
 
