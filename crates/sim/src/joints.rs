@@ -33,7 +33,7 @@
 use heliotrope_dynamics::substep::{FastJoints, JointMotion};
 use heliotrope_dynamics::{DynamicsError, JointCoupling};
 use heliotrope_hw::{ArrayDrive, DriveModel, FieldSpan};
-use heliotrope_model::Spacecraft;
+use heliotrope_model::{Joint, Spacecraft};
 
 /// Largest `omega h` per sub-step for the resolved modes.
 pub const OMEGA_H_MAX: f64 = 0.3;
@@ -66,12 +66,10 @@ pub enum JointRole {
     Kinematic { theta_ddot: f64, theta_end: f64, theta_dot_end: f64 },
 }
 
-/// A fast joint's own torques: its spring-damper, and its drive if it has one.
-#[derive(Debug, Clone, Copy)]
+/// A fast joint's own torques: its spring-damper (the joint), and its drive if it has one.
+#[derive(Debug, Clone)]
 struct FastTorque {
-    stiffness_nm_rad: f64,
-    damping_nm_s_rad: f64,
-    rest_angle_rad: f64,
+    joint: Joint,
     drive: Option<usize>,
 }
 
@@ -209,16 +207,12 @@ impl Joints {
         }
         let all_held = self.fields.iter().all(FieldSpan::is_held);
         self.fast_torques.clear();
-        self.fast_torques.extend(self.fast_idx.iter().map(|&j| {
-            let joint = sc.joint(j + 1);
-            FastTorque { stiffness_nm_rad: joint.stiffness_nm_rad, damping_nm_s_rad: joint.damping_nm_s_rad, rest_angle_rad: joint.rest_angle_rad, drive: self.drive_of[j] }
-        }));
+        self.fast_torques.extend(self.fast_idx.iter().map(|&j| FastTorque { joint: sc.joint(j + 1).clone(), drive: self.drive_of[j] }));
         let (fast_torques, fields, peaks) = (&self.fast_torques, &mut self.fields, &mut self.drive_torque_peak_nm);
         let mut torque = |t: f64, th: &[f64], thd: &[f64], out: &mut [f64], own: bool| {
             let at_ns = if all_held { t_ns } else { t_ns + round_nonneg(t * 1e9) };
             for (((ft, &q), &qd), o) in fast_torques.iter().zip(th).zip(thd).zip(out.iter_mut()) {
-                // The joint's spring-damper (heliotrope_model::Joint::spring_torque_nm).
-                let mut tau = -ft.stiffness_nm_rad * (q - ft.rest_angle_rad) - ft.damping_nm_s_rad * qd;
+                let mut tau = ft.joint.spring_torque_nm(q, qd);
                 if let Some(d) = ft.drive {
                     let td = drives[d].1.torque_in(&mut fields[d], at_ns, q, qd);
                     if own {
