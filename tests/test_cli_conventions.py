@@ -254,6 +254,37 @@ def test_demo_stops_at_once_on_ctrl_c():
     assert time.perf_counter() - t0 < 10 and "Traceback" not in stderr and "interrupted" in stderr
 
 
+_ENDING_APP = """
+import atexit, sys, threading, time, typer
+from heliotrope import cli_conventions as conv
+app = typer.Typer()
+@app.command()
+def main(how: str) -> None:
+    def late() -> None:
+        time.sleep(0.3)
+        print("thread done", flush=True)
+    threading.Thread(target=late).start()
+    atexit.register(lambda: print("atexit ran"))
+    print("buffered output", end="")
+    if how == "exit3": raise typer.Exit(3)
+    if how == "message": sys.exit("stopped: a message")
+    if how == "bug": raise RuntimeError("a bug")
+conv.run_app(app)
+"""
+
+
+@pytest.mark.parametrize("how, status", [("ok", 0), ("exit3", 3), ("message", 1), ("bug", 1)])
+def test_the_process_ends_with_its_status_after_its_threads_atexit_and_output(how, status):
+    """run_app ends the process with os._exit (no interpreter teardown): the status, the waits and
+    the flushes the interpreter's own exit would give must all still be there."""
+    res = subprocess.run([sys.executable, "-c", _ENDING_APP, how], capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(ROOT / "python")}, timeout=60)
+    assert res.returncode == status, res.stderr
+    assert res.stdout.startswith("buffered output") and "thread done" in res.stdout and "atexit ran" in res.stdout
+    assert ("stopped: a message" in res.stderr) == (how == "message")
+    assert ("RuntimeError: a bug" in res.stderr) == (how == "bug")
+
+
 @pytest.mark.parametrize("args, needle", [
     (("--hours", "0"), "--hours"), (("--hours", "-1"), "--hours"), (("--hours", "nan"), "--hours"),
     (("--dask", "foo"), "foo"), (("--dask", "local:0"), "local:0"), (("--dask", "tcp://127.0.0.1:9"), "127.0.0.1:9"),

@@ -46,37 +46,78 @@ FIGURES = typer.Option(True, "--figures/--no-figures", help="Render the figures 
                                                             "(--no-figures: faster, for batch use).")
 
 
+class _CaseBars:
+    """The cases' progress bars on stderr. rich.progress takes 0.05 s to import, a twentieth of a
+    1 h run: a thread imports it while the first case runs (the loop releases the GIL), and the
+    bars appear at the first report after that import; a case that ends sooner waits for it."""
+
+    def __init__(self) -> None:
+        self._imported = threading.Event()
+        self._progress = None
+        self._fractions: dict[str, float] = {}    # of each case reported so far, in flight order
+        self._tasks: dict[str, int] = {}
+        threading.Thread(target=self._import, name="heliotrope-progress-import", daemon=True).start()
+
+    def _import(self) -> None:
+        import rich.progress  # noqa: F401
+
+        self._imported.set()
+
+    def update(self, case: str, fraction: float, *, wait: bool = False) -> None:
+        """Shows ``case`` at ``fraction`` done (0-1); with ``wait``, even before the import ends."""
+        self._fractions[case] = fraction
+        if self._progress is None:
+            if not (self._imported.wait() if wait else self._imported.is_set()):
+                return
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+            self._progress = Progress(TextColumn("{task.description}"), BarColumn(),
+                                      TextColumn("{task.percentage:>5.1f}%"), TimeElapsedColumn(),
+                                      TimeRemainingColumn(), console=conv.err_console(), transient=False)
+            self._progress.start()
+        for name, done in self._fractions.items():
+            if name not in self._tasks:
+                self._tasks[name] = self._progress.add_task(f"{name:>9}", total=1.0)
+            self._progress.update(self._tasks[name], completed=done)
+
+    def print(self, case: str, message: str) -> None:
+        """``message`` (rich markup) above the bars, ``case``'s among them."""
+        self.update(case, self._fractions.get(case, 0.0), wait=True)
+        self._progress.console.print(message)
+
+    def stop(self) -> None:
+        if self._progress is not None:
+            self._progress.stop()
+
+
 def _run_cases(scenario: dict, cases, hours: Optional[float], stream_to: pathlib.Path,
                seed: Optional[int] = None) -> dict:
     """Flies each case with a progress bar on stderr; a diverged case is kept as a failure and the
     next case still runs, Ctrl-C stops after the case it interrupted. Each case's telemetry is
     streamed to ``stream_to/telemetry_CASE.parquet`` as it is recorded (none stays in memory)."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
     from heliotrope import mission, run_outputs
 
     results = {}
-    columns = (TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
-               TimeElapsedColumn(), TimeRemainingColumn())
-    err = conv.err_console()
-    with Progress(*columns, console=err, transient=False) as bar:
+    bars = _CaseBars()
+    try:
         for case in cases:
-            task = bar.add_task(f"{case:>9}", total=1.0)
             try:
                 r = mission.run(scenario, hours=hours, case=case, seed=seed,
-                                progress=lambda f, t=task: bar.update(t, completed=f),
+                                progress=lambda f, c=case: bars.update(c, f),
                                 telemetry_path=stream_to / f"telemetry_{case}.parquet")
             except heliotrope.DivergenceError as e:
                 kept = getattr(e, "result", None)
                 results[case] = kept if isinstance(kept, mission.MissionResult) else \
                     run_outputs.failed_case(case, str(e))
-                err.print(f"[bold red]diverged[/]: {conv.escape(case)}: {conv.escape(e)}")
+                bars.print(case, f"[bold red]diverged[/]: {conv.escape(case)}: {conv.escape(e)}")
                 continue
-            bar.update(task, completed=1.0)
             results[r.case] = r
             if r.interrupted:
-                err.print(f"[yellow]interrupted[/]: keeping {r.summary['sim_duration_s']:.0f} s of {case}")
+                bars.print(case, f"[yellow]interrupted[/]: keeping {r.summary['sim_duration_s']:.0f} s of {case}")
                 break
+            bars.update(case, 1.0, wait=True)
+    finally:
+        bars.stop()
     return results
 
 
@@ -93,8 +134,6 @@ def _fly(scenario: dict, cases, out: pathlib.Path, hours: Optional[float], force
          seed: Optional[int] = None) -> None:
     """The shared body of ``run`` and ``compare``: checks --out, flies the cases, writes every
     output, prints the summary; exit status 130 if interrupted, 3 if a case diverged."""
-    import rich.progress  # noqa: F401  (imported before the warm-up thread competes for the interpreter)
-
     from heliotrope import outdir, run_outputs
 
     outdir.check(out, force=force)

@@ -8,9 +8,12 @@ Exit statuses: 0 success, 2 bad input or arguments, 3 a diverged simulation, 130
 
 from __future__ import annotations
 
+import atexit
 import functools
 import math
+import os
 import sys
+import threading
 import traceback
 from collections.abc import Callable
 from typing import Any
@@ -101,19 +104,56 @@ def guarded(command: Callable) -> Callable:
 
 
 def run_app(app: typer.Typer) -> None:
-    """Runs ``app`` and exits with its status; an unexpected exception is an internal error
-    (status 1, with the traceback a bug report needs)."""
+    """Runs ``app`` and ends the process with its status; an unexpected exception is an internal
+    error (status 1, with the traceback a bug report needs).
+
+    numpy's OpenBLAS gets one thread unless ``OPENBLAS_NUM_THREADS`` says otherwise: the commands
+    multiply nothing larger than a telemetry column by a 3x3 matrix, and OpenBLAS's worker threads
+    spin for about 0.1 s of CPU after numpy's import, taking the second core from the simulation
+    and the output writers. The process ends by :func:`end_process`, not by tearing the
+    interpreter down."""
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")      # before numpy's first import
     try:
         app()
+        status = EXIT_OK
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
-        sys.exit(EXIT_INTERRUPTED)
-    except SystemExit:
-        raise
+        status = EXIT_INTERRUPTED
+    except SystemExit as e:
+        status = _exit_status(e.code)
     except Exception:  # noqa: BLE001 -- the last line of defence: a bug, reported as one
         print("internal error (a bug in heliotrope; please report it with this traceback):", file=sys.stderr)
         traceback.print_exc()
-        sys.exit(EXIT_INTERNAL)
+        status = EXIT_INTERNAL
+    end_process(status)
+
+
+def _exit_status(code: object) -> int:
+    """The exit status ``sys.exit(code)`` gives (a message is printed and gives 1)."""
+    if code is None:
+        return EXIT_OK
+    if isinstance(code, int):
+        return code
+    print(code, file=sys.stderr)
+    return EXIT_INTERNAL
+
+
+def end_process(status: int) -> None:
+    """Ends the process with ``status`` as the interpreter's own exit would, less its teardown:
+    waits for the threads that are not daemons, runs the ``atexit`` handlers, flushes stdout and
+    stderr, then exits without freeing every module and object one by one (0.06-0.1 s after a
+    mission run that loaded numpy and pyarrow, a tenth of a 1 h ``heliotrope run``; mypy ends the
+    same way). Every output file is closed by then: the commands close what they write."""
+    for thread in threading.enumerate():
+        if thread is not threading.main_thread() and not thread.daemon:
+            thread.join()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):       # a closed pipe or stream: nothing left to say there
+            pass
+    os._exit(status)
 
 
 def check_hours(value: float | None) -> float | None:

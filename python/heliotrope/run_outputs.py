@@ -62,6 +62,7 @@ def summaries(results: dict[str, Any]) -> dict[str, dict]:
 
 def _warm_up(figures: bool) -> None:
     import numpy  # noqa: F401  (first: the run starts once its import is under way, mission.py)
+    import numpy.ma  # noqa: F401  (numpy's first np.unique imports it: 0.02 s of the writers otherwise)
     import heliotrope.interchange  # noqa: F401  (the output writers: 0.05 s of a 1 h run otherwise)
     import heliotrope.replay  # noqa: F401
     import heliotrope.report  # noqa: F401
