@@ -59,9 +59,10 @@ class _CaseBars:
         threading.Thread(target=self._import, name="heliotrope-progress-import", daemon=True).start()
 
     def _import(self) -> None:
-        import rich.progress  # noqa: F401
-
-        self._imported.set()
+        try:
+            import rich.progress  # noqa: F401
+        finally:                  # a failed import is raised again by the main thread's own import
+            self._imported.set()
 
     def update(self, case: str, fraction: float, *, wait: bool = False) -> None:
         """Shows ``case`` at ``fraction`` done (0-1); with ``wait``, even before the import ends."""
