@@ -110,7 +110,7 @@ def run_app(app: typer.Typer) -> None:
     numpy's OpenBLAS gets one thread unless ``OPENBLAS_NUM_THREADS`` says otherwise: the commands
     multiply nothing larger than a telemetry column by a 3x3 matrix, and OpenBLAS's worker threads
     spin for about 0.1 s of CPU after numpy's import, taking the second core from the simulation
-    and the output writers. The process ends by :func:`end_process`, not by tearing the
+    and the output writers. The process ends by :func:`_end_process`, not by tearing the
     interpreter down."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")      # before numpy's first import
     try:
@@ -125,7 +125,7 @@ def run_app(app: typer.Typer) -> None:
         print("internal error (a bug in heliotrope; please report it with this traceback):", file=sys.stderr)
         traceback.print_exc()
         status = EXIT_INTERNAL
-    end_process(status)
+    _end_process(status)
 
 
 def _exit_status(code: object) -> int:
@@ -138,7 +138,7 @@ def _exit_status(code: object) -> int:
     return EXIT_INTERNAL
 
 
-def end_process(status: int) -> None:
+def _end_process(status: int) -> None:
     """Ends the process with ``status`` as the interpreter's own exit would, less its teardown:
     waits for the threads that are not daemons, runs the ``atexit`` handlers, flushes stdout and
     stderr, then exits without freeing every module and object one by one (0.06-0.1 s after a
@@ -147,7 +147,7 @@ def end_process(status: int) -> None:
     for thread in threading.enumerate():
         if thread is not threading.main_thread() and not thread.daemon:
             thread.join()
-    atexit._run_exitfuncs()
+    atexit._run_exitfuncs()             # the interpreter's own runner of them (no public equivalent)
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
