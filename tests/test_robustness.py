@@ -193,6 +193,8 @@ def test_4_summary_json_uses_null_for_undefined_metrics(tmp_path):
     ({"fsw.nav.gyro_arw_deg_rt_h": "x"}, "fsw.nav.gyro_arw_deg_rt_h", ("expected a number",)),
     ({"fsw.cycle_hz": 5.0}, "fsw.cycle_hz", ("rates.fsw_hz",)),
     ({"fsw.nav.star_tracker": [{}]}, "fsw.nav.star_tracker", ("knows 1 star-tracker head", "[hw] has 2")),
+    # One cable-wrap limit per array of the flight software's model (2 here), or one for all.
+    ({"fsw.articulation.travel_limit_deg": [1.0, 2.0, 3.0]}, "fsw.articulation.travel_limit_deg", ("expected one value or 2", "found 3")),
     ({"initial.wheel_speed_rpm": [20000.0, 0.0, 0.0, 0.0]}, "initial.wheel_speed_rpm[0]", ("speed limit of 12000",)),
     ({"spacecraft.body[0].mass_kg": 1e300}, "spacecraft.body[0].mass_kg", ("at most 1e6",)),
     ({"spacecraft.body[1].joint.child_com_m": [-1e308, 0.0, 0.0]}, "spacecraft.body[1].joint.child_com_m", ("1000 m",)),

@@ -67,6 +67,7 @@ pub fn check(d: &Draft<'_>, errs: &mut Problems) {
         star_tracker_heads(d.hw, cfg, errs);
         if let Some(sc) = d.fsw_spacecraft {
             wheel_cluster(sc, cfg, if d.fsw_spacecraft_given { "fsw_spacecraft.wheel" } else { "spacecraft.wheel" }, errs);
+            travel_limits(sc, cfg, errs);
         }
     }
     if let Some(sc) = d.spacecraft {
@@ -242,6 +243,15 @@ fn wheel_cluster(sc: &Spacecraft, cfg: &FswConfig, path: &str, errs: &mut Proble
     let c = &cfg.control;
     if let Err(msg) = WheelAllocator::new(sc, c.wheel_max_torque_nm, c.wheel_max_speed_rad_s, c.null_gain_per_s, c.null_bias_nms) {
         errs.push(path, msg);
+    }
+}
+
+/// `fsw.articulation.travel_limit_deg`: one value, or one per array of the
+/// flight software's model, as its build requires.
+fn travel_limits(sc: &Spacecraft, cfg: &FswConfig, errs: &mut Problems) {
+    let (n, given) = (sc.n_joints(), cfg.articulation.travel_limit_rad.len());
+    if given > 1 && given != n {
+        errs.push("fsw.articulation.travel_limit_deg", format!("expected one value or {n} (one per array of the flight software's model), found {given}"));
     }
 }
 
