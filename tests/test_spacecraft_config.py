@@ -120,6 +120,11 @@ def problems_of(d):
         (lambda d: d["body"][1]["joint"].pop("position_m"), "body[1].joint.position_m: missing field"),
         (lambda d: d["body"][1].pop("joint"), "body[1].joint: missing field"),
         (lambda d: d["wheel"][0].update(spin_inertia_kg_m2=0.0), "wheel[0].spin_inertia_kg_m2: must be positive"),
+        # The rotors are part of the bus: no rotor may spin more inertia than the bus has about its axis,
+        # nor all of them together more than it has (fuzz seeds 1001 and 1004: a mass-matrix ValueError before).
+        (lambda d: d["wheel"][2].update(spin_inertia_kg_m2=200.0),
+         "wheel[2].spin_inertia_kg_m2: 200 kg m^2 is not below the bus's inertia about the wheel's axis, 6.0467 kg m^2"),
+        (lambda d: [w.update(spin_inertia_kg_m2=4.0) for w in d["wheel"]], "wheel: the rotors' spin inertias together exceed the bus's inertia"),
         (lambda d: d["body"][0].update(mass_kg=object()), "body[0].mass_kg: unsupported type object"),
     ],
 )

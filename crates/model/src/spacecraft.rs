@@ -249,7 +249,7 @@ fn read_spacecraft(top: &mut Fields<'_>, errs: &mut Problems) -> Option<Spacecra
     if errs.len() != before {
         return None;
     }
-    let bodies = bodies
+    let bodies: Vec<Body> = bodies
         .into_iter()
         .zip(parents)
         .map(|(b, parent)| {
@@ -258,8 +258,35 @@ fn read_spacecraft(top: &mut Fields<'_>, errs: &mut Problems) -> Option<Spacecra
             body
         })
         .collect();
-    let wheels = wheels.into_iter().map(|w| w.1.expect("no problems recorded")).collect();
+    let wheels: Vec<Wheel> = wheels.into_iter().map(|w| w.1.expect("no problems recorded")).collect();
+    check_rotors_in_bus(&bodies[0].inertia_kg_m2, &wheels, &wheel_path, errs);
+    if errs.len() != before {
+        return None;
+    }
     Some(Spacecraft { bodies, wheels })
+}
+
+/// The wheel rotors are part of the bus, whose inertia includes them: the
+/// bus's inertia less each rotor's spin inertia about its axis is the
+/// inertia of the rest of the bus and must stay positive definite, as the
+/// mass matrix needs.
+fn check_rotors_in_bus(bus_inertia: &Matrix3<f64>, wheels: &[Wheel], wheel_path: &str, errs: &mut Problems) {
+    let before = errs.len();
+    let mut rest = *bus_inertia;
+    for (i, w) in wheels.iter().enumerate() {
+        let e = w.axis_b.into_inner();
+        let about_axis = e.dot(&(bus_inertia * e));
+        if w.spin_inertia_kg_m2 >= about_axis {
+            errs.push(
+                format!("{wheel_path}[{i}].spin_inertia_kg_m2"),
+                format!("{} kg m^2 is not below the bus's inertia about the wheel's axis, {about_axis:.4} kg m^2 (the bus's inertia includes its rotors)", show(w.spin_inertia_kg_m2)),
+            );
+        }
+        rest -= e * e.transpose() * w.spin_inertia_kg_m2;
+    }
+    if errs.len() == before && rest.cholesky().is_none() {
+        errs.push(wheel_path, "the rotors' spin inertias together exceed the bus's inertia, which includes them: the bus's inertia less each rotor's spin inertia about its axis must stay positive definite");
+    }
 }
 
 /// A body as read: its name on its own (so joints naming it resolve even
