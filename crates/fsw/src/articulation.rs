@@ -37,8 +37,13 @@
 //! # Staggering
 //! [`ArrayChannel::held`] says whether moves from rest wait this cycle; the flight software
 //! sets it from the other arrays' drives (flight.rs, one rule: no two drives'
-//! ramps together). A move queued behind a running one and the return leg of
-//! a test move never wait. Where the Sun sweeps about the axis (a slew about
+//! ramps together), and [`ArrayChannel::others_ramps_s`] holds their ramps,
+//! which a move from rest must not end in: two long moves started a ramp
+//! apart (both arrays unwinding in eclipse) otherwise decelerate together
+//! (drives at 1.25x the nominal rate and 2x its acceleration: the wheels
+//! saturated for 0.6 s at the end of an unwinding, pointing 0.12 deg in a
+//! pass). A move queued behind a running one and the return leg of a test
+//! move never wait. Where the Sun sweeps about the axis (a slew about
 //! the joint axis turns it at the slew rate), the step grows to
 //! `step_span_s` of its motion (the desired angle's rate from its samples),
 //! so each drive flies fewer, longer moves and the drives' ramps fit between
@@ -316,6 +321,11 @@ pub struct ArrayChannel {
     /// arrays' moves, so their ramps' reaction torques do not add on the
     /// wheels); a command queued behind a move is issued as usual.
     pub held: bool,
+    /// The other drives' ramps `(start, end)` [s], set by the flight software
+    /// each cycle when it staggers: a move from rest also waits while its
+    /// deceleration would fall within one (two long moves started a ramp apart,
+    /// an unwinding, end together otherwise). Empty: no such wait.
+    pub others_ramps_s: Vec<(f64, f64)>,
     /// Drive health check: a test move once the drive model has rested this long [s] (infinite: none).
     pub check_interval_s: f64,
     /// ... out by this much and back [rad].
@@ -390,6 +400,7 @@ impl ArrayChannel {
             last_desired: None,
             waiting_since_s: None,
             held: false,
+            others_ramps_s: Vec::new(),
             check_interval_s: f64::INFINITY,
             check_rad: 0.0,
             imaging: false,
@@ -418,10 +429,14 @@ impl ArrayChannel {
     /// active or queued move falls within `[t0_s, t1_s]`: where its reaction
     /// torque on the bus peaks.
     pub fn ramps_within(&self, t0_s: f64, t1_s: f64) -> bool {
-        let Some(m) = self.active else { return false };
-        let hits = |a: f64, b: f64| a < t1_s && b > t0_s;
-        let ramps = |m: &MoveProfile| hits(m.start_s, m.start_s + m.t_ramp) || hits(m.end_s() - m.t_ramp, m.end_s());
-        ramps(&m) || self.pending.is_some_and(|to| ramps(&self.profile(m.end_s(), m.to_rad, to)))
+        self.ramps_s().any(|(a, b)| a < t1_s && b > t0_s)
+    }
+
+    /// The ramps `(start, end)` [s] of the drive model's active move and of
+    /// the one queued behind it: acceleration, then deceleration.
+    pub fn ramps_s(&self) -> impl Iterator<Item = (f64, f64)> {
+        let queued = self.active.zip(self.pending).map(|(m, to)| self.profile(m.end_s(), m.to_rad, to));
+        self.active.into_iter().chain(queued).flat_map(|m| [(m.start_s, m.start_s + m.t_ramp), (m.end_s() - m.t_ramp, m.end_s())])
     }
 
     /// The acceleration ramp of a full-rate move of the drive model [s].
@@ -441,6 +456,18 @@ impl ArrayChannel {
     /// Whether a move may be commanded at `t_s`: always behind a running one, from rest unless held.
     fn may_command(&self, t_s: f64) -> bool {
         !self.held || self.is_moving_at(t_s)
+    }
+
+    /// Whether a move to `to_rad` may be commanded at `t_s`: as
+    /// [`Self::may_command`], and from rest only if its deceleration misses
+    /// the other drives' ramps ([`Self::others_ramps_s`]).
+    fn may_move(&self, t_s: f64, to_rad: f64) -> bool {
+        if self.is_moving_at(t_s) {
+            return true;
+        }
+        let m = self.profile(t_s, self.target_rad, to_rad);
+        let (a, b) = (m.end_s() - m.t_ramp, m.end_s());
+        !self.held && !self.others_ramps_s.iter().any(|&(c, d)| a < d && b > c)
     }
 
     /// The test move's outward leg when one is due at `t_s`, `toward_rad`
@@ -567,15 +594,17 @@ impl ArrayChannel {
         if self.unwound || !self.travel_limit_rad.is_finite() || !self.may_command(t_s) {
             return false;
         }
-        self.unwound = true;
         let (up, down) = self.last_winding_rad;
         let to = unwound_target(d, self.target_rad, self.travel_limit_rad, up, down);
-        if (to - travel_target(d, self.target_rad, self.travel_limit_rad)).abs() > std::f64::consts::PI {
-            self.issue(t_s, to);
-            true
-        } else {
-            false
+        let needed = (to - travel_target(d, self.target_rad, self.travel_limit_rad)).abs() > std::f64::consts::PI;
+        if needed && !self.may_move(t_s, to) {
+            return false;
         }
+        self.unwound = true;
+        if needed {
+            self.issue(t_s, to);
+        }
+        needed
     }
 
     /// One cycle. `sun_b`: estimated Sun direction in B (None if unknown);
@@ -609,7 +638,7 @@ impl ArrayChannel {
         let mut holding = false;
         let desired = match self.mode {
             ArrayMode::Fixed(angle) => {
-                if (angle - self.target_rad).abs() > 1e-12 && self.may_command(t_s) {
+                if (angle - self.target_rad).abs() > 1e-12 && self.may_move(t_s, angle) {
                     self.issue(t_s, angle);
                     issued = true;
                 }
@@ -651,7 +680,8 @@ impl ArrayChannel {
                         let leading = lead > 0.0 && moved.abs() >= 0.25 * thr && moved * e > 0.0;
                         // Only the steady steps wait: a catch-up (an error past twice the threshold) goes at once.
                         let due = e.abs() >= if leading { thr - lead } else { thr };
-                        let held = !self.may_command(t_s);
+                        let cmd = if leading { from_cmd + lead * e.signum() } else { from_cmd }.clamp(-self.travel_limit_rad, self.travel_limit_rad);
+                        let held = due && !self.may_move(t_s, cmd);
                         // Waiting only while the step is due and held (a step no longer due, the
                         // desired angle turned back, must not keep the other drives waiting).
                         if due && held {
@@ -661,8 +691,7 @@ impl ArrayChannel {
                         }
                         if !held && due {
                             self.desired_at_step = Some(d);
-                            let cmd = if leading { from_cmd + lead * e.signum() } else { from_cmd };
-                            self.issue(t_s, cmd.clamp(-self.travel_limit_rad, self.travel_limit_rad));
+                            self.issue(t_s, cmd);
                             issued = true;
                         }
                         d
@@ -850,6 +879,35 @@ mod tests {
         assert_eq!(back.waiting_since_s, Some(1.0));
         back.update(1.1, Some(&sun_at(1.0 * deg)), Light::Sunlit, 0.0);
         assert_eq!(back.waiting_since_s, None, "no longer due, no longer waiting");
+    }
+
+    /// Staggering the ends: a move from rest waits while its deceleration
+    /// would fall within another drive's ramp (`others_ramps_s`), and goes
+    /// once it clears; a step queued behind a running move never waits.
+    #[test]
+    fn a_move_from_rest_waits_while_it_would_end_in_another_drives_ramp() {
+        let deg = std::f64::consts::PI / 180.0;
+        let axis = Unit::new_normalize(Vector3::x());
+        let sun_at = |angle: f64| Vector3::new(0.0, -angle.sin(), angle.cos());
+        // The other drive: 100 deg at 2 deg/s and 1 deg/s^2 from 0 s, ramps [0, 2] and [50, 52] s.
+        let mut other = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
+        other.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
+        assert!(other.update(0.0, Some(&sun_at(100.0 * deg)), Light::Sunlit, 0.0).issued);
+        let ramps: Vec<(f64, f64)> = other.ramps_s().collect();
+        assert_eq!(ramps, vec![(0.0, 2.0), (50.0, 52.0)]);
+        // This one: 96 deg (50 s) from t decelerates over [t + 48, t + 50] s, within [50, 52] s for t < 4 s.
+        let mut ch = ArrayChannel::new(axis, Vector3::z(), ArrayMode::SunTrack, 4.0 * deg, 2.0 * deg, 1.0 * deg);
+        ch.update(0.0, Some(&sun_at(0.0)), Light::Sunlit, 0.0);
+        ch.others_ramps_s = ramps;
+        for t in [1.0, 2.0, 3.9] {
+            let c = ch.update(t, Some(&sun_at(96.0 * deg)), Light::Sunlit, 0.0);
+            assert!(!c.issued && ch.waiting_since_s == Some(1.0), "from {t} s it would end within [50, 52] s: it waits");
+        }
+        let c = ch.update(4.0, Some(&sun_at(96.0 * deg)), Light::Sunlit, 0.0);
+        assert!(c.issued && ch.ramps_within(52.5, 54.0) && !ch.ramps_within(50.0, 52.0), "past the other's ramp, it goes");
+        // Queued behind its running move, a step is issued whatever the others' ramps.
+        ch.others_ramps_s = vec![(0.0, 1e9)];
+        assert!(ch.update(7.0, Some(&sun_at(150.0 * deg)), Light::Sunlit, 0.0).issued);
     }
 
     /// A move's ramps: acceleration `[start, start + tr]`, deceleration

@@ -287,6 +287,8 @@ impl Fsw {
                 ch.drive = crate::drive_id::DriveIdentifier::new(a.drive_rate_rad_s, a.drive_accel_rad_s2, a.encoder_sigma_rad);
                 ch.travel_limit_rad = a.travel_limit_of(k - 1);
                 ch.preposition_margin_s = a.preposition_margin_s;
+                // Each other drive's ramps: two for its move, two for the one queued behind it.
+                ch.others_ramps_s = Vec::with_capacity(4 * (n - 1));
                 if cfg.fdir.enabled {
                     (ch.check_interval_s, ch.check_rad) = (cfg.fdir.drive_check_interval_s, cfg.fdir.drive_check_rad);
                 }
@@ -484,7 +486,8 @@ impl Fsw {
     /// `t_s`. With `stagger_steps` a move from rest waits while a ramp of
     /// another drive (acceleration or deceleration, of its move or the one
     /// queued behind it) falls within this move's first ramp, where the
-    /// reaction torques would add on the wheels, and while another drive has
+    /// reaction torques would add on the wheels (its last ramp is kept out of
+    /// theirs by the channel: [`ArrayChannel::others_ramps_s`]), and while another drive has
     /// waited longer for its own move (so neither starves). Each step then
     /// spans at least `step_span_s` of the Sun's motion about the axis, so
     /// the n drives' ramps fit apart even where the Sun sweeps round in a
@@ -649,8 +652,15 @@ impl Fsw {
         let imaging = gout.is_some_and(|g| g.mode == Mode::Target && g.target_visible);
         for j in 0..self.arrays.len() {
             let held = self.stagger(j, t_s);
+            let mut others_ramps = std::mem::take(&mut self.arrays[j].others_ramps_s);
+            others_ramps.clear();
+            if self.cfg.articulation.stagger_steps && !self.fdir.state.wheel_failed.iter().any(|f| *f) {
+                let others = self.arrays.iter().enumerate().filter(|(k, _)| *k != j && !self.fdir.state.array_failed[*k]);
+                others_ramps.extend(others.flat_map(|(_, ch)| ch.ramps_s()));
+            }
             let ch = &mut self.arrays[j];
             ch.held = held;
+            ch.others_ramps_s = others_ramps;
             ch.imaging = imaging;
             let pose = &self.nominal.poses().bodies[j + 1];
             ch.axis_b = Unit::new_normalize(pose.axis_b);
