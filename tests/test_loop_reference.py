@@ -1,7 +1,7 @@
 """Issue 13: the optimised mission loop computes what the loop before it computed, within the
 tolerances of validation/mission/README.md. The reference (validation/mission/loop_reference.json)
-was written by validation/mission/loop_reference.py --write from main (cefc501) without issue 13's
-arithmetic changes; runs are seeded, so both sides fly the same noise."""
+was written by validation/mission/loop_reference.py --write from main (the commit is in the file; a
+flight-software change rewrites it); runs are seeded, so both sides fly the same noise."""
 
 from __future__ import annotations
 

@@ -102,6 +102,7 @@ VARIANTS = [
     ("accel x0.5", "truth drives at half the nominal acceleration", [drive("accel_deg_s2", 0.5)]),
     ("mode +30 %", "panel first mode 1.3x (1.95 Hz cantilevered)", [panel_frequency(1.3)]),
     ("mode -30 %", "panel first mode 0.7x (1.05 Hz cantilevered)", [panel_frequency(0.7)]),
+    ("rate +25 %, accel x2", "truth drives at 1.25x the nominal rate and 2x its acceleration", [drive("max_rate_deg_s", 1.25), drive("accel_deg_s2", 2.0)]),
     ("worst corner", "inertia +20 %, rate +25 %, accel x2, mode -30 %", [array_inertia(1.2), drive("max_rate_deg_s", 1.25), drive("accel_deg_s2", 2.0), panel_frequency(0.7)]),
     ("ablation: feedforward off", "[fsw.control] coupling_compensation = false", [fsw("control", "coupling_compensation", False)]),
     ("ablation: no learning", "the FSW neither identifies the drives nor learns the coupling", [fsw("articulation", "identify_drive", False), fsw("control", "adapt_coupling", False)]),
