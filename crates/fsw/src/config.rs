@@ -237,6 +237,16 @@ impl ArticulationConfig {
     pub fn travel_limit_of(&self, j: usize) -> f64 {
         self.travel_limit_rad.get(j).or(self.travel_limit_rad.last()).copied().unwrap_or(f64::INFINITY)
     }
+
+    /// `Err` (the problem, for `fsw.articulation.travel_limit_deg`) unless
+    /// the travel limits are one value or one per array of `n_arrays`.
+    pub fn check_travel_limits(&self, n_arrays: usize) -> Result<(), String> {
+        let given = self.travel_limit_rad.len();
+        if given > 1 && given != n_arrays {
+            return Err(format!("expected one value or {n_arrays} (one per array of the flight software's model), found {given}"));
+        }
+        Ok(())
+    }
 }
 
 /// The whole flight-software configuration.

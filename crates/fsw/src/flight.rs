@@ -270,9 +270,7 @@ impl Fsw {
         let nominal = Nominal::new(sc);
         let n = nominal.n_joints();
         let a = &cfg.articulation;
-        if a.travel_limit_rad.len() > 1 && a.travel_limit_rad.len() != n {
-            return Err(BuildError::Invalid(format!("fsw.articulation.travel_limit_deg: expected one value or {n} (one per array), found {}", a.travel_limit_rad.len())));
-        }
+        a.check_travel_limits(n).map_err(|e| BuildError::Invalid(format!("fsw.articulation.travel_limit_deg: {e}")))?;
         let arrays = (1..=n)
             .map(|k| {
                 let pose = &nominal.poses().bodies[k];

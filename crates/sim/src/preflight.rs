@@ -249,9 +249,8 @@ fn wheel_cluster(sc: &Spacecraft, cfg: &FswConfig, path: &str, errs: &mut Proble
 /// `fsw.articulation.travel_limit_deg`: one value, or one per array of the
 /// flight software's model, as its build requires.
 fn travel_limits(sc: &Spacecraft, cfg: &FswConfig, errs: &mut Problems) {
-    let (n, given) = (sc.n_joints(), cfg.articulation.travel_limit_rad.len());
-    if given > 1 && given != n {
-        errs.push("fsw.articulation.travel_limit_deg", format!("expected one value or {n} (one per array of the flight software's model), found {given}"));
+    if let Err(e) = cfg.articulation.check_travel_limits(sc.n_joints()) {
+        errs.push("fsw.articulation.travel_limit_deg", e);
     }
 }
 
