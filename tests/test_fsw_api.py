@@ -58,6 +58,10 @@ def test_sun_tracking_angle_contract_and_printed_form_is_wrong():
             wrong += 1
     assert abs(wrong / n - 0.5) < 0.05
     assert fsw.sun_tracking_angle([1, 0, 0], 0.3) == 0.3
+    # A zero vector is no direction: refused by name, not held at theta_est_rad.
+    for f in (fsw.sun_tracking_angle, fsw.sun_tracking_angle_printed_eq24):
+        with pytest.raises(ValueError, match="sun_b: must be a non-zero vector"):
+            f([0.0, 0.0, 0.0], 0.3)
 
 
 def test_check_config_collects_every_problem_with_paths():

@@ -34,7 +34,8 @@ def sun_tracking_angle(sun_b, theta_est_rad: float) -> float:
     """Desired angle [rad] of an X-axis array joint whose power face is +Z at
     theta = 0: corrected Eq. 24 in incremental form, within pi of
     ``theta_est_rad``; returns ``theta_est_rad`` (hold) when the Sun lies
-    along the joint axis. ``sun_b`` is the Sun direction in the bus frame."""
+    along the joint axis. ``sun_b`` is the Sun direction in the bus frame
+    (any length but zero: a zero vector raises ``ValueError``)."""
     return _fsw.sun_tracking_angle(sun_b, theta_est_rad)
 
 

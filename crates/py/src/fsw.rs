@@ -34,6 +34,15 @@ fn align_constrain<'py>(py: Python<'py>, primary_b: &Bound<'py, PyAny>, primary_
     })
 }
 
+/// `sun_b`, a direction: three finite values, not all zero (a zero vector points nowhere).
+fn sun_direction(sun_b: &Bound<'_, PyAny>) -> PyResult<nalgebra::Vector3<f64>> {
+    let v = vec3(sun_b, "sun_b")?;
+    if v.norm() == 0.0 {
+        return Err(value_error("sun_b: must be a non-zero vector (the Sun's direction)"));
+    }
+    Ok(v)
+}
+
 /// Corrected Eq. 24 (ERRATA E4) for an X-axis joint with power face +Z at theta = 0, within pi of `theta_est_rad`.
 #[pyfunction]
 fn sun_tracking_angle(sun_b: &Bound<'_, PyAny>, theta_est_rad: f64) -> PyResult<f64> {
@@ -41,14 +50,14 @@ fn sun_tracking_angle(sun_b: &Bound<'_, PyAny>, theta_est_rad: f64) -> PyResult<
         if !theta_est_rad.is_finite() {
             return Err(value_error(format!("theta_est_rad: must be finite, found {theta_est_rad}")));
         }
-        Ok(articulation::sun_tracking_angle(&vec3(sun_b, "sun_b")?, theta_est_rad))
+        Ok(articulation::sun_tracking_angle(&sun_direction(sun_b)?, theta_est_rad))
     })
 }
 
 /// Eq. 24 as printed in the paper (wrong in half of all geometries; for comparison only).
 #[pyfunction]
 fn sun_tracking_angle_printed_eq24(sun_b: &Bound<'_, PyAny>, theta_est_rad: f64) -> PyResult<f64> {
-    guard(|| Ok(articulation::sun_tracking_angle_printed_eq24(&vec3(sun_b, "sun_b")?, theta_est_rad)))
+    guard(|| Ok(articulation::sun_tracking_angle_printed_eq24(&sun_direction(sun_b)?, theta_est_rad)))
 }
 
 fn read_config(py: Python<'_>, cfg: Arg) -> PyResult<FswConfig> {
