@@ -75,6 +75,16 @@ def test_igrf_ned_scalars_arrays_and_dipole():
         env.igrf_ned_nt("2035-01-01T00:00:00", 0.0, 0.0, 500.0)
     with pytest.raises(ValueError, match="lat_deg: expected 1 or 3 values"):
         env.igrf_ned_nt(EPOCH, [1.0, 2.0], [1.0, 2.0, 3.0], 500.0)
+    # Inside the Earth the expansion diverges (1e28 nT at 100 km): refused, the surface itself is not.
+    with pytest.raises(ValueError, match="r_eci_km: radius 100.0 km is inside the Earth"):
+        env.igrf_eci_nt(EPOCH, [100.0, 0.0, 0.0])
+    assert 10_000 < np.linalg.norm(env.igrf_eci_nt(EPOCH, [0.0, 0.0, 6357.0])) < 70_000
+
+
+def test_epochs_between_bounds_its_count():
+    assert len(env.epochs_between(EPOCH, 10.0, 1.0)) == 11
+    with pytest.raises(ValueError, match="stop_s / step_s: .* epochs is more than 10000000"):
+        env.epochs_between(EPOCH, 1e12, 1e-3)
 
 
 def test_elevation_of_a_point_straight_above_the_target():

@@ -75,3 +75,18 @@ def test_bad_spec_names_every_field():
         hw.simulate_gyro({"rate_hz": -1.0, "arw_deg_rt_h": "x", "colour": 1}, [0, 0, 0], 1.0, seed=0)
     paths = {p for p, _ in e.value.problems}
     assert {"gyro.rate_hz", "gyro.arw_deg_rt_h", "gyro.colour"} <= paths
+
+
+@pytest.mark.parametrize("call, words", [
+    (lambda: hw.allan_deviation(np.zeros(1000), 0.0), "dt_s: must be a finite sample period"),
+    (lambda: hw.allan_deviation(np.zeros(2), 0.1), "rate: expected at least 3 samples"),
+    (lambda: hw.allan_deviation([0.0, np.nan, 0.0, 0.0], 0.1), "rate: every sample must be finite"),
+    (lambda: hw.allan_deviation(np.zeros(100), 0.1, m=[51]), "m: averaging factors must lie in [1, 50]"),
+    (lambda: hw.fit_allan([], []), "tau_s, adev: expected two 1-D arrays"),
+    (lambda: hw.fit_allan([1.0, 2.0, 3.0], [0.0, 1.0, 1.0]), "adev: every value must be finite and > 0"),
+])
+def test_allan_tools_refuse_what_has_no_deviation(call, words):
+    # Before, these returned NaN (with a RuntimeWarning) or zeros as if fitted.
+    with pytest.raises(ValueError) as e:
+        call()
+    assert words in str(e.value)

@@ -14,7 +14,8 @@ at this boundary (SI inside). An ``epoch`` is an ISO-8601 UTC string
   fraction of the solar disk in [0, 1]; ``model="cylindrical"`` gives 0 or 1.
 - ``igrf_ned_nt(epoch, lat_deg, lon_deg, alt_km, dipole=False)`` (vectorised):
   (north, east, down) nT at a geodetic point (height above WGS-84).
-- ``igrf_eci_nt(epoch, r_eci_km, dut1_s=0)`` (vectorised): the field in GCRF, nT.
+- ``igrf_eci_nt(epoch, r_eci_km, dut1_s=0)`` (vectorised): the field in GCRF, nT, on
+  or above the Earth's surface (a point inside it raises ``ValueError``).
 - ``elevation_deg(epoch, r_sat_eci_km, lat_deg, lon_deg, alt_km, dut1_s=0)`` and
   ``look_angles(...)`` -> (elevation_deg, azimuth_deg, range_km) (vectorised in
   epoch and position).
@@ -23,6 +24,8 @@ at this boundary (SI inside). An ``epoch`` is an ISO-8601 UTC string
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -39,6 +42,9 @@ elevation_deg = _env.elevation_deg
 c_itrf_eci = _env.c_itrf_eci
 density_kg_m3 = _env.density_kg_m3
 
+#: Most epochs ``epochs_between`` builds (a year at 3 s).
+MAX_EPOCHS = 10_000_000
+
 
 def epochs_between(start, stop_s: float, step_s: float) -> list:
     """Epochs from ``start`` every ``step_s`` seconds up to ``stop_s`` seconds
@@ -47,6 +53,9 @@ def epochs_between(start, stop_s: float, step_s: float) -> list:
         raise ValueError(f"step_s: must be positive, found {step_s}")
     if not (stop_s >= 0 and np.isfinite(stop_s)):
         raise ValueError(f"stop_s: must be non-negative, found {stop_s}")
+    count = math.floor(stop_s / step_s + 1e-9) + 1
+    if count > MAX_EPOCHS:
+        raise ValueError(f"stop_s / step_s: {count} epochs is more than {MAX_EPOCHS} (each is a Python object: take a longer step or a shorter span)")
     e0 = start if isinstance(start, Epoch) else Epoch(start)
     return [e0 + float(s) for s in np.arange(0.0, stop_s + 1e-9, step_s)]
 

@@ -101,10 +101,20 @@ def allan_deviation(rate, dt_s: float, m=None, *, per_decade: int = 10) -> tuple
     x = np.asarray(rate, dtype=float)
     if x.ndim == 1:
         x = x[:, None]
+    if x.ndim != 2 or x.shape[0] < 3:
+        raise ValueError(f"rate: expected at least 3 samples, 1-D or (N, k), found shape {np.shape(rate)}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("rate: every sample must be finite")
+    if not (np.isfinite(dt_s) and dt_s > 0):
+        raise ValueError(f"dt_s: must be a finite sample period > 0 s, found {dt_s}")
+    if int(per_decade) < 1:
+        raise ValueError(f"per_decade: must be at least 1, found {per_decade}")
     n = x.shape[0]
     if m is None:
         m = np.unique(np.round(10.0 ** (np.arange(0, np.log10(max(n // 9, 1)) + 1e-9, 1.0 / per_decade))).astype(int))
-    m = np.asarray(m, dtype=int)
+    m = np.atleast_1d(np.asarray(m, dtype=int))
+    if m.size == 0 or m.min() < 1 or m.max() > n // 2:
+        raise ValueError(f"m: averaging factors must lie in [1, {n // 2}] samples for {n} samples, found {m.tolist()}")
     theta = np.vstack([np.zeros((1, x.shape[1])), np.cumsum(x, axis=0) * dt_s])
     out = np.empty(len(m))
     for i, mi in enumerate(m):
@@ -119,7 +129,13 @@ def fit_allan(tau_s, adev) -> dict[str, float]:
     residuals in variance). Returns ``arw_deg_rt_h``, ``bias_instability_deg_h``
     and ``rrw_deg_h_rt_h``."""
     tau = np.asarray(tau_s, dtype=float)
-    var = np.asarray(adev, dtype=float) ** 2
+    dev = np.asarray(adev, dtype=float)
+    if tau.ndim != 1 or tau.shape != dev.shape or tau.size < 3:
+        raise ValueError(f"tau_s, adev: expected two 1-D arrays of the same length, at least 3 points (three terms to fit), found shapes {tau.shape} and {dev.shape}")
+    for name, v in (("tau_s", tau), ("adev", dev)):
+        if not np.all(np.isfinite(v) & (v > 0)):
+            raise ValueError(f"{name}: every value must be finite and > 0")
+    var = dev**2
     a = np.column_stack([1.0 / tau, np.ones_like(tau), tau]) / var[:, None]
     c, *_ = np.linalg.lstsq(a, np.ones_like(tau), rcond=None)
     c = np.clip(c, 0.0, None)

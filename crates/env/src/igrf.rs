@@ -202,11 +202,17 @@ impl TiltedDipole {
     }
 }
 
-/// IGRF-14 field at a GCRF position, in GCRF [T].
+/// Below this geocentric radius a position is inside the Earth [m]: the
+/// polar radius (WGS-84, 6356.752 km), the surface's lowest point.
+pub const EARTH_POLAR_RADIUS_M: f64 = 6_356_752.3;
+
+/// IGRF-14 field at a GCRF position on or above the Earth's surface, in GCRF [T].
 pub fn b_gcrf_t(epoch: Epoch, r_gcrf_m: &Vector3<f64>, eop: &EarthOrientation) -> Result<Vector3<f64>, EnvError> {
     finite3("r_gcrf_m", r_gcrf_m)?;
-    if r_gcrf_m.norm() < 1e3 {
-        return Err(EnvError::input("r_gcrf_m", "must be away from the Earth's centre"));
+    let r = r_gcrf_m.norm();
+    if r < EARTH_POLAR_RADIUS_M {
+        // The expansion describes the field outside its sources; inside the Earth it grows as r^-15 (1e28 nT at 100 km).
+        return Err(EnvError::input("r_gcrf_m", format!("radius {:.1} km is inside the Earth (the field model holds on and above its surface)", r / 1e3)));
     }
     let c = c_itrf_gcrf(epoch, eop);
     Ok(c.transpose() * Igrf::igrf14().at(epoch)?.b_itrf_t(&(c * r_gcrf_m)))
