@@ -85,3 +85,19 @@ def test_flight_software_cycle_from_python():
     assert out["wheel_torque_nm"].shape == (4,) and np.all(np.isfinite(out["wheel_torque_nm"]))
     assert np.all(np.abs(out["wheel_torque_nm"]) <= 0.02 + 1e-15)
     assert out["slew_count"] == 1 and out["last_slew_duration_s"] > 0
+
+
+def test_flight_software_refuses_time_that_does_not_advance_and_impossible_samples():
+    f = fsw.FlightSoftware(heliotrope.Spacecraft.reference())
+    c = f.cycle_ns
+    f.step(c, gyro_omega_b=[0, 0, 0])
+    for t in (c, 0):
+        with pytest.raises(ValueError, match=f"t_ns: must be after the previous cycle's {c} ns, found {t} ns"):
+            f.step(t, gyro_omega_b=[0, 0, 0])
+    with pytest.raises(ValueError, match="star_tracker_t_ns: a sample's time cannot be after t_ns"):
+        f.step(2 * c, star_tracker_q_bi=[0, 0, 0, 1.0], star_tracker_t_ns=3 * c)
+    with pytest.raises(ValueError, match="gps_r_ecef_m: radius 0.1 km is inside the Earth"):
+        f.step(2 * c, gps_r_ecef_m=[100.0, 0, 0], gps_v_ecef_m_s=[0, 0, 0])
+    # A refused call leaves the flight software as it was: the next cycle goes on.
+    out = f.step(2 * c, gyro_omega_b=[0, 0, 0])
+    assert np.all(np.isfinite(out["wheel_torque_nm"]))

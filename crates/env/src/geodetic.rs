@@ -9,6 +9,9 @@ pub const WGS84_A_M: f64 = 6_378_137.0;
 pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
 /// WGS-84 first eccentricity squared.
 pub const WGS84_E2: f64 = WGS84_F * (2.0 - WGS84_F);
+/// WGS-84 polar radius [m] (6356.752 km), the surface's lowest point: a
+/// geocentric radius below it is inside the Earth.
+pub const WGS84_B_M: f64 = WGS84_A_M * (1.0 - WGS84_F);
 
 /// A geodetic position on WGS-84.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -12,7 +12,7 @@ use nalgebra::Vector3;
 
 use crate::error::{finite3, EnvError};
 use crate::frames::c_itrf_gcrf;
-use crate::geodetic::Geodetic;
+use crate::geodetic::{Geodetic, WGS84_B_M};
 use crate::time::EarthOrientation;
 
 /// Maximum spherical-harmonic degree of IGRF-14.
@@ -202,15 +202,11 @@ impl TiltedDipole {
     }
 }
 
-/// Below this geocentric radius a position is inside the Earth [m]: the
-/// polar radius (WGS-84, 6356.752 km), the surface's lowest point.
-pub const EARTH_POLAR_RADIUS_M: f64 = 6_356_752.3;
-
 /// IGRF-14 field at a GCRF position on or above the Earth's surface, in GCRF [T].
 pub fn b_gcrf_t(epoch: Epoch, r_gcrf_m: &Vector3<f64>, eop: &EarthOrientation) -> Result<Vector3<f64>, EnvError> {
     finite3("r_gcrf_m", r_gcrf_m)?;
     let r = r_gcrf_m.norm();
-    if r < EARTH_POLAR_RADIUS_M {
+    if r < WGS84_B_M {
         // The expansion describes the field outside its sources; inside the Earth it grows as r^-15 (1e28 nT at 100 km).
         return Err(EnvError::input("r_gcrf_m", format!("radius {:.1} km is inside the Earth (the field model holds on and above its surface)", r / 1e3)));
     }

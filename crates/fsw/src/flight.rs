@@ -517,6 +517,11 @@ impl Fsw {
         self.sunrise.map(|(rise, _)| (rise - t_ns) as f64 * 1e-9)
     }
 
+    /// The time of the last cycle [ns] (None before the first).
+    pub fn last_step_ns(&self) -> Option<i64> {
+        self.last_t_ns
+    }
+
     /// How far the flight software believes each array's coupling is from the nominal (`eps_j`).
     pub fn coupling_error(&self) -> &[f64] {
         &self.coupling_id.eps

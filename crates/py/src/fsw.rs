@@ -5,6 +5,7 @@
 
 use std::sync::Mutex;
 
+use heliotrope_env::geodetic::WGS84_B_M;
 use heliotrope_fsw::flight::{GyroSample, MagnetometerSample, StarTrackerSample};
 use heliotrope_fsw::models::AnalyticEphemeris;
 use heliotrope_fsw::nav::GpsFix;
@@ -104,7 +105,8 @@ impl PyFsw {
         self.inner.lock().map(|g| g.0.cycle_ns()).unwrap_or(0)
     }
 
-    /// One cycle at `t_ns` with whichever measurements are given; returns commands and telemetry.
+    /// One cycle at `t_ns` (after the previous cycle's) with whichever measurements are given
+    /// (a star-tracker sample's `star_tracker_t_ns` at or before `t_ns`); returns commands and telemetry.
     #[pyo3(signature = (t_ns, *, gyro_omega_b=None, star_tracker_q_bi=None, star_tracker_t_ns=None, fine_sun_b=None, magnetometer_b_b_t=None, gps_r_ecef_m=None, gps_v_ecef_m_s=None, encoder_rad=None, wheel_speed_rad_s=None))]
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(
@@ -124,6 +126,13 @@ impl PyFsw {
         guard(|| {
             let mut g = self.inner.lock().map_err(|_| value_error("flight software poisoned by an earlier error"))?;
             let (fsw, m) = &mut *g;
+            // Each cycle follows the last: its filters integrate over the interval between them.
+            if let Some(t0) = fsw.last_step_ns().filter(|t0| t_ns <= *t0) {
+                return Err(value_error(format!("t_ns: must be after the previous cycle's {t0} ns, found {t_ns} ns")));
+            }
+            if let Some(ts) = star_tracker_t_ns.filter(|ts| *ts > t_ns) {
+                return Err(value_error(format!("star_tracker_t_ns: a sample's time cannot be after t_ns ({t_ns} ns), found {ts} ns")));
+            }
             m.clear();
             if let Some(o) = some(gyro_omega_b) {
                 m.gyros[0] = Some(GyroSample { t_ns, omega_b_rad_s: vec3(o, "gyro_omega_b")? });
@@ -138,7 +147,13 @@ impl PyFsw {
                 m.magnetometers[0] = Some(MagnetometerSample { t_ns, b_b_t: vec3(o, "magnetometer_b_b_t")? });
             }
             match (some(gps_r_ecef_m), some(gps_v_ecef_m_s)) {
-                (Some(r), Some(v)) => m.gps = Some(GpsFix { t_ns, r_ecef_m: vec3(r, "gps_r_ecef_m")?, v_ecef_m_s: vec3(v, "gps_v_ecef_m_s")? }),
+                (Some(r), Some(v)) => {
+                    let r_ecef_m = vec3(r, "gps_r_ecef_m")?;
+                    if r_ecef_m.norm() < WGS84_B_M {
+                        return Err(value_error(format!("gps_r_ecef_m: radius {:.1} km is inside the Earth", r_ecef_m.norm() / 1e3)));
+                    }
+                    m.gps = Some(GpsFix { t_ns, r_ecef_m, v_ecef_m_s: vec3(v, "gps_v_ecef_m_s")? });
+                }
                 (None, None) => {}
                 _ => return Err(value_error("gps_r_ecef_m and gps_v_ecef_m_s go together")),
             }
