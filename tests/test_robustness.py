@@ -346,9 +346,17 @@ def test_10_an_exception_in_progress_propagates():
 
 
 @pytest.mark.parametrize("arg, value", [("seed", -1), ("seed", 2**64), ("seed", 1.5), ("seed", True), ("hours", "x"),
-                                        ("hours", float("nan")), ("hours", -1.0), ("case", "sideways"), ("case", 3)])
+                                        ("hours", float("nan")), ("hours", -1.0), ("case", "sideways"), ("case", 3),
+                                        ("progress", 5), ("keep_channels", "all")])
 def test_10_run_arguments_are_checked_by_name(arg, value):
     assert [p for p, _ in problems(mission.default_scenario(), **{arg: value})] == [arg]
+
+
+def test_10_a_scenario_is_a_dict_or_a_file_path():
+    # A path is read as load_scenario reads it (a missing file is named); anything else is refused by name.
+    assert mission.run(str(SAMPLE), hours=HOURS).summary["sim_duration_s"] == pytest.approx(HOURS * 3600.0)
+    assert [p for p, _ in problems(str(SAMPLE.with_name("missing.toml")), hours=HOURS)] == [str(SAMPLE.with_name("missing.toml"))]
+    assert [p for p, _ in problems(5, hours=HOURS)] == ["scenario"]
 
 
 @pytest.mark.parametrize("edits, path", [({"targets.seed": 7.9}, "targets.seed"), ({"targets.seed": -1}, "targets.seed"),

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import numbers
+import os
 import pathlib
 import shutil
 import sys
@@ -155,7 +156,8 @@ def run(scenario: dict | None = None, *, hours: float | None = None, case: str |
         seed: int | None = None, progress: Callable[[float], object] | None = None,
         telemetry_path: str | pathlib.Path | None = None,
         keep_channels: Callable[[str], bool] | None = None) -> MissionResult:
-    """Runs one case of ``scenario`` (default: the sample mission as configured).
+    """Runs one case of ``scenario``, a dict or the path of a scenario file (default: the
+    sample mission as configured).
 
     ``case`` overrides ``mission.arrays``; ``hours`` the duration; ``seed`` the
     master seed (a whole number in [0, 2**64)). ``progress(fraction)`` is
@@ -171,11 +173,14 @@ def run(scenario: dict | None = None, *, hours: float | None = None, case: str |
     ``result.telemetry`` holds only the channels for which ``keep_channels(name)`` is true (by
     default none: the channels, no samples).
     """
-    scenario = default_scenario() if scenario is None else scenario
+    scenario = default_scenario() if scenario is None else _scenario_arg(scenario)
     hours = _hours_arg(hours)
     seed = _seed_arg(seed)
     if case is not None and not isinstance(case, str):
         raise _config_error("case", f"expected \"fixed\" or \"sun_track\", found {case!r}")
+    for name, f in (("progress", progress), ("keep_channels", keep_channels)):
+        if f is not None and not callable(f):
+            raise _config_error(name, f"expected a function or None, found {type(f).__name__} {f!r}")
     stream = None if telemetry_path is None else telemetry_file.ParquetStream(telemetry_path, keep_channels)
     _numpy_before_the_clock()
     t0 = time.perf_counter()
@@ -197,6 +202,15 @@ def run(scenario: dict | None = None, *, hours: float | None = None, case: str |
             stream.close()
         raise
     return _result(out, wall_s, stream=stream)
+
+
+def _scenario_arg(scenario) -> dict:
+    """The scenario as a dict: a path (str or path-like) is read with :func:`load_scenario`."""
+    if isinstance(scenario, (str, os.PathLike)):
+        return load_scenario(scenario)
+    if not isinstance(scenario, dict):
+        raise _config_error("scenario", f"expected a dict (a scenario table) or a scenario file's path, found {type(scenario).__name__}")
+    return scenario
 
 
 def _hours_arg(hours) -> float | None:
@@ -244,6 +258,7 @@ def _discard(chunk: dict) -> None:
 def run_summary(scenario: dict, *, hours: float | None = None, seed: int | None = None) -> dict:
     """The ``summary.json`` metrics of one run (the Monte Carlo worker's job); the telemetry is
     dropped as it is recorded."""
+    scenario = _scenario_arg(scenario)
     _numpy_before_the_clock()
     t0 = time.perf_counter()
     out = _mission.run_case(scenario, hours=_hours_arg(hours), seed=_seed_arg(seed), telemetry_sink=_discard)
