@@ -152,7 +152,7 @@ def _config_error(path: str, message: str) -> ConfigError:
     return err
 
 
-def run(scenario: dict | None = None, *, hours: float | None = None, case: str | None = None,
+def run(scenario: dict | str | os.PathLike | None = None, *, hours: float | None = None, case: str | None = None,
         seed: int | None = None, progress: Callable[[float], object] | None = None,
         telemetry_path: str | pathlib.Path | None = None,
         keep_channels: Callable[[str], bool] | None = None) -> MissionResult:
@@ -255,7 +255,7 @@ def _discard(chunk: dict) -> None:
     """A telemetry sink that keeps nothing (runs wanted for their summary only)."""
 
 
-def run_summary(scenario: dict, *, hours: float | None = None, seed: int | None = None) -> dict:
+def run_summary(scenario: dict | str | os.PathLike, *, hours: float | None = None, seed: int | None = None) -> dict:
     """The ``summary.json`` metrics of one run (the Monte Carlo worker's job); the telemetry is
     dropped as it is recorded."""
     scenario = _scenario_arg(scenario)
