@@ -15,6 +15,7 @@ import sys
 import textwrap
 import time
 
+import numpy as np
 import pytest
 
 import heliotrope
@@ -286,6 +287,21 @@ def test_6_propagate_rejects_bad_durations_and_sample_counts():
             heliotrope.dynamics.propagate(sc, s, bad)
     with pytest.raises(ValueError, match="samples must be at most"):
         heliotrope.dynamics.propagate(sc, s, 1.0, samples=10**9)
+
+
+def test_6_an_unstable_rk4_step_is_named_with_its_time_and_step():
+    # A 1e6 N m/rad hinge under a 10 g panel (mode about 2e4 rad/s) at dt_s = 0.1 s: before, "mass
+    # matrix is not positive definite" from the overflowed state; the craft itself is sound.
+    from heliotrope.dynamics import State
+    d = heliotrope.Spacecraft.reference().to_dict()
+    d["body"][1]["joint"]["stiffness_nm_rad"] = 1e6
+    d["body"][1]["mass_kg"] = 0.01
+    d["body"][1]["inertia_kg_m2"] = [[1e-5, 0, 0], [0, 1e-5, 0], [0, 0, 1e-5]]
+    sc = heliotrope.Spacecraft.from_dict(d)
+    s = State(omega_b=[0.01, 0, 0], theta=[0.01, 0.0])
+    with pytest.raises(ValueError, match=r"non-finite in the RK4 step ending at t = 0\.\d+ s \(dt_s = 0\.1 s\): the step is unstable"):
+        heliotrope.dynamics.propagate(sc, s, 10.0, method="rk4", dt_s=0.1)
+    assert np.all(np.isfinite(heliotrope.dynamics.propagate(sc, s, 0.01, method="rk4", dt_s=1e-5).omega_b))
 
 
 # 7. Inconsistent rates.

@@ -41,6 +41,9 @@ pub enum IntegrationError {
     /// The caller's `keep_going` returned false (e.g. Ctrl-C).
     #[error("stopped at t = {t_s} s")]
     Stopped { t_s: f64 },
+    /// A fixed step left the state non-finite: the step is unstable for the craft's fastest mode.
+    #[error("the state became non-finite in the RK4 step ending at t = {t_s:.3} s (dt_s = {dt_s} s): the step is unstable for the craft's fastest mode (a stiff joint: take a smaller dt_s, or method \"dop853\"), or the state overflows (rates beyond any spacecraft)")]
+    Diverged { t_s: f64, dt_s: f64 },
 }
 
 /// Steps between two calls of `keep_going` in [`propagate_until`].
@@ -210,6 +213,9 @@ pub fn propagate_until(mb: &mut Multibody, state: &State, loads: &Loads, duratio
             if !(dt_s.is_finite() && dt_s > 0.0) {
                 return Err(IntegrationError::Setting(format!("dt_s must be finite and > 0, found {dt_s}")));
             }
+            // A craft degenerate at the initial state says so here; after it, a singular mass matrix
+            // within a step is the step's instability (below).
+            mb.forward_dynamics(state, loads)?;
             let mut rk = Rk4::new(mb);
             let mut t = 0.0;
             let mut next = 0;
@@ -226,8 +232,13 @@ pub fn propagate_until(mb: &mut Multibody, state: &State, loads: &Loads, duratio
                     return Err(IntegrationError::Stopped { t_s: t });
                 }
                 let h = (duration_s - t).min(dt_s);
-                rk.step(mb, loads, &mut y, h)?;
-                t = if i + 1 == steps { duration_s } else { t + h };
+                let t1 = if i + 1 == steps { duration_s } else { t + h };
+                match rk.step(mb, loads, &mut y, h) {
+                    Ok(()) if y.iter().all(|x| x.is_finite()) => {}
+                    // Unstable: the state overflows, or a stage's does and its mass matrix with it.
+                    Ok(()) | Err(DynamicsError::SingularMassMatrix) => return Err(IntegrationError::Diverged { t_s: t1, dt_s }),
+                }
+                t = t1;
             }
         }
         Method::Dop853 { rtol, atol } => {
