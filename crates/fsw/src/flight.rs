@@ -493,14 +493,33 @@ impl Fsw {
     /// cancel two drives' reactions at once: then every move from rest waits
     /// while another drive moves at all.
     fn stagger(&self, j: usize, t_s: f64) -> bool {
-        let others = || self.arrays.iter().enumerate().filter(move |(k, _)| *k != j && !self.fdir.state.array_failed[*k]).map(|(_, ch)| ch);
         let own = &self.arrays[j];
-        if self.fdir.state.wheel_failed.iter().any(|f| *f) {
-            others().any(|ch| ch.is_moving_at(t_s))
+        if self.wheel_lost() {
+            self.other_channels(j).any(|ch| ch.is_moving_at(t_s))
         } else {
             self.cfg.articulation.stagger_steps
-                && others().any(|ch| ch.waiting_since_s.is_some_and(|w| own.waiting_since_s.is_none_or(|w0| w < w0)) || ch.ramps_within(t_s, t_s + own.ramp_s()))
+                && self.other_channels(j).any(|ch| ch.waiting_since_s.is_some_and(|w| own.waiting_since_s.is_none_or(|w0| w < w0)) || ch.ramps_within(t_s, t_s + own.ramp_s()))
         }
+    }
+
+    /// The ramps of the other working drives that array `j`'s moves from rest
+    /// must not end in ([`ArrayChannel::others_ramps_s`]), into `out`: none
+    /// unless the ramp staggering applies (with a wheel lost, [`Self::stagger`]
+    /// holds every move from rest while another drive moves).
+    fn others_ramps_into(&self, j: usize, out: &mut Vec<(f64, f64)>) {
+        out.clear();
+        if self.cfg.articulation.stagger_steps && !self.wheel_lost() {
+            out.extend(self.other_channels(j).flat_map(ArrayChannel::ramps_s));
+        }
+    }
+
+    /// The channels of the arrays other than `j` whose drives work.
+    fn other_channels(&self, j: usize) -> impl Iterator<Item = &ArrayChannel> {
+        self.arrays.iter().enumerate().filter(move |(k, _)| *k != j && !self.fdir.state.array_failed[*k]).map(|(_, ch)| ch)
+    }
+
+    fn wheel_lost(&self) -> bool {
+        self.fdir.state.wheel_failed.iter().any(|f| *f)
     }
 
     /// In eclipse: seconds to the predicted sunrise (from the orbit estimate,
@@ -656,11 +675,7 @@ impl Fsw {
         for j in 0..self.arrays.len() {
             let held = self.stagger(j, t_s);
             let mut others_ramps = std::mem::take(&mut self.arrays[j].others_ramps_s);
-            others_ramps.clear();
-            if self.cfg.articulation.stagger_steps && !self.fdir.state.wheel_failed.iter().any(|f| *f) {
-                let others = self.arrays.iter().enumerate().filter(|(k, _)| *k != j && !self.fdir.state.array_failed[*k]);
-                others_ramps.extend(others.flat_map(|(_, ch)| ch.ramps_s()));
-            }
+            self.others_ramps_into(j, &mut others_ramps);
             let ch = &mut self.arrays[j];
             ch.held = held;
             ch.others_ramps_s = others_ramps;
